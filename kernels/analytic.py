@@ -1,0 +1,73 @@
+"""Analytic dynamics models as rollout kernels: MPPI needs no simulator.
+
+Each kernel rolls out sample ``k`` over the horizon from one start state with explicit
+(semi-implicit Euler) integration and writes the running cost of every step and a terminal cost.
+"""
+
+import warp as wp
+
+__all__ = ["rollout_point_mass", "rollout_unicycle"]
+
+
+@wp.kernel
+def rollout_point_mass(
+    controls: wp.array3d(dtype=float),
+    start: wp.array(dtype=float),
+    goal: wp.array(dtype=float),
+    weights: wp.array(dtype=float),
+    dt: float,
+    step_costs: wp.array2d(dtype=float),
+    terminal_costs: wp.array(dtype=float),
+):
+    """Planar double integrator. State ``(px, py, vx, vy)`` [m, m/s], control ``(ax, ay)`` [m/s^2].
+
+    ``v += a dt; p += v dt``; running cost ``w0 |p - goal|^2 + w1 |v|^2 + w2 |a|^2`` after each step,
+    terminal cost ``w3 (|p - goal|^2 + |v|^2)``; ``weights = (w0, w1, w2, w3)``.
+    """
+    k = wp.tid()
+    p = wp.vec2(start[0], start[1])
+    v = wp.vec2(start[2], start[3])
+    g = wp.vec2(goal[0], goal[1])
+    for t in range(controls.shape[1]):
+        a = wp.vec2(controls[k, t, 0], controls[k, t, 1])
+        v = v + a * dt
+        p = p + v * dt
+        e = p - g
+        step_costs[k, t] = weights[0] * wp.dot(e, e) + weights[1] * wp.dot(v, v) + weights[2] * wp.dot(a, a)
+    e = p - g
+    terminal_costs[k] = weights[3] * (wp.dot(e, e) + wp.dot(v, v))
+
+
+@wp.kernel
+def rollout_unicycle(
+    controls: wp.array3d(dtype=float),
+    start: wp.array(dtype=float),
+    goal: wp.array(dtype=float),
+    weights: wp.array(dtype=float),
+    dt: float,
+    step_costs: wp.array2d(dtype=float),
+    terminal_costs: wp.array(dtype=float),
+):
+    """Unicycle. State ``(x, y, theta)`` [m, m, rad], control ``(v, omega)`` [m/s, rad/s].
+
+    ``x += v cos(theta) dt; y += v sin(theta) dt; theta += omega dt``; running cost
+    ``w0 |p - goal_p|^2 + w1 (1 - cos(theta - goal_theta)) + w2 |u|^2``, terminal cost
+    ``w3 (|p - goal_p|^2 + 1 - cos(theta - goal_theta))``; ``weights = (w0, w1, w2, w3)``.
+    """
+    k = wp.tid()
+    x = start[0]
+    y = start[1]
+    theta = start[2]
+    for t in range(controls.shape[1]):
+        v = controls[k, t, 0]
+        omega = controls[k, t, 1]
+        x += v * wp.cos(theta) * dt
+        y += v * wp.sin(theta) * dt
+        theta += omega * dt
+        ex = x - goal[0]
+        ey = y - goal[1]
+        yaw = 1.0 - wp.cos(theta - goal[2])
+        step_costs[k, t] = weights[0] * (ex * ex + ey * ey) + weights[1] * yaw + weights[2] * (v * v + omega * omega)
+    ex = x - goal[0]
+    ey = y - goal[1]
+    terminal_costs[k] = weights[3] * (ex * ex + ey * ey + 1.0 - wp.cos(theta - goal[2]))

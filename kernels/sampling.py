@@ -1,0 +1,146 @@
+"""Sampling stage: Halton-spline or Gaussian noise added to the mean plan, clamped to the limits.
+
+Conventions: controls are ``(K, T, nu)`` arrays, the plan is ``(T, nu)``; the Halton dimension of knot ``j``
+of control ``i`` is ``d = j * nu + i``; non-reserved sample ``k`` takes Halton point index
+``k - reserved + 1`` (index 0 would be the origin).
+"""
+
+import warp as wp
+
+__all__ = [
+    "radical_inverse",
+    "inverse_normal",
+    "clamp_control",
+    "draw_halton_shift",
+    "sample_halton_spline",
+    "sample_gaussian",
+    "clamp_plan",
+]
+
+_SQRT2 = wp.constant(1.4142135623730951)
+_U_EPS = wp.constant(1.0e-7)
+
+
+@wp.func
+def radical_inverse(index: int, base: int) -> float:
+    """Van der Corput radical inverse of ``index`` in ``base``: the Halton coordinate of that base."""
+    result = float(0.0)
+    inv_base = 1.0 / float(base)
+    factor = inv_base
+    i = index
+    while i > 0:
+        result += factor * float(i % base)
+        i = i // base
+        factor *= inv_base
+    return result
+
+
+@wp.func
+def inverse_normal(u: float) -> float:
+    """Standard normal quantile of ``u`` in (0, 1); ``u`` is kept ``1e-7`` away from 0 and 1."""
+    v = wp.clamp(u, _U_EPS, 1.0 - _U_EPS)
+    return _SQRT2 * wp.erfinv(2.0 * v - 1.0)
+
+
+@wp.func
+def clamp_control(value: float, lower: float, upper: float) -> float:
+    """The control limits: ``min(max(value, lower), upper)``."""
+    return wp.min(wp.max(value, lower), upper)
+
+
+@wp.func
+def iteration_seed(seed: int, iteration: int) -> int:
+    """A seed for one iteration's random numbers, mixed from the user seed and the iteration count."""
+    state = wp.rand_init(seed, iteration)
+    return wp.randi(state)
+
+
+@wp.kernel
+def draw_halton_shift(
+    seed: int,
+    iteration: wp.array(dtype=int),
+    enabled: int,
+    shift: wp.array(dtype=float),
+):
+    """Cranley-Patterson shift per Halton dimension, uniform in [0, 1); zero when ``enabled == 0``."""
+    d = wp.tid()
+    if enabled == 0:
+        shift[d] = 0.0
+        return
+    state = wp.rand_init(iteration_seed(seed, iteration[0]), d)
+    shift[d] = wp.randf(state)
+
+
+@wp.kernel
+def sample_halton_spline(
+    plan: wp.array2d(dtype=float),
+    sigma: wp.array(dtype=float),
+    basis: wp.array2d(dtype=float),
+    primes: wp.array(dtype=int),
+    shift: wp.array(dtype=float),
+    u_min: wp.array(dtype=float),
+    u_max: wp.array(dtype=float),
+    mean_slot: int,
+    zero_slot: int,
+    reserved: int,
+    controls: wp.array3d(dtype=float),
+):
+    """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * sum_j basis[t, j] * z(k, j * nu + i))``.
+
+    ``z`` is the normal quantile of the shifted Halton point; the reserved slots hold the clamped
+    mean (``mean_slot``) and the clamped zero action (``zero_slot``); -1 disables a slot.
+    """
+    k, t, i = wp.tid()
+    lower = u_min[i]
+    upper = u_max[i]
+    if k == zero_slot:
+        controls[k, t, i] = clamp_control(0.0, lower, upper)
+        return
+    value = plan[t, i]
+    if k != mean_slot:
+        nu = plan.shape[1]
+        index = k - reserved + 1
+        noise = float(0.0)
+        for j in range(basis.shape[1]):
+            b = basis[t, j]
+            if b != 0.0:
+                d = j * nu + i
+                u = radical_inverse(index, primes[d]) + shift[d]
+                u = u - wp.floor(u)
+                noise += b * inverse_normal(u)
+        value += sigma[i] * noise
+    controls[k, t, i] = clamp_control(value, lower, upper)
+
+
+@wp.kernel
+def sample_gaussian(
+    plan: wp.array2d(dtype=float),
+    sigma: wp.array(dtype=float),
+    seed: int,
+    iteration: wp.array(dtype=int),
+    u_min: wp.array(dtype=float),
+    u_max: wp.array(dtype=float),
+    mean_slot: int,
+    zero_slot: int,
+    controls: wp.array3d(dtype=float),
+):
+    """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * n)`` with ``n`` standard normal per entry."""
+    k, t, i = wp.tid()
+    lower = u_min[i]
+    upper = u_max[i]
+    if k == zero_slot:
+        controls[k, t, i] = clamp_control(0.0, lower, upper)
+        return
+    value = plan[t, i]
+    if k != mean_slot:
+        entry = (k * plan.shape[0] + t) * plan.shape[1] + i
+        state = wp.rand_init(iteration_seed(seed, iteration[0]), entry)
+        value += sigma[i] * wp.randn(state)
+    controls[k, t, i] = clamp_control(value, lower, upper)
+
+
+@wp.kernel
+def clamp_plan(plan: wp.array2d(dtype=float), u_min: wp.array(dtype=float), u_max: wp.array(dtype=float)):
+    """Clamp a ``(T, nu)`` plan to the control limits in place."""
+    t, i = wp.tid()
+    plan[t, i] = clamp_control(plan[t, i], u_min[i], u_max[i])

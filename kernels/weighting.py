@@ -1,0 +1,153 @@
+"""Weighting stage: discounted costs, importance weights and the adaptive inverse temperature beta.
+
+One kernel, launched as a single tiled block (``wp.launch_tiled(..., dim=[1], block_dim=...)``): every
+reduction over the K samples is a block reduction, so results are deterministic and beta and eta never
+leave the device. Samples whose cost is NaN or infinite get zero weight and are counted.
+"""
+
+import warp as wp
+
+__all__ = ["compute_weights", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA", "STAT_MIN_COST",
+           "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED"]
+
+BETA_BISECTION = 0
+BETA_MULTIPLICATIVE = 1
+
+# layout of the ``stats`` (float) and ``counts`` (int) diagnostics arrays
+STAT_ETA, STAT_BETA, STAT_MIN_COST, STAT_MEAN_COST = 0, 1, 2, 3
+COUNT_BEST, COUNT_BAD, COUNT_ALL_BAD, COUNT_BAND_MISSED = 0, 1, 2, 3
+
+
+@wp.kernel
+def compute_weights(
+    step_costs: wp.array2d(dtype=float),
+    terminal_costs: wp.array(dtype=float),
+    gamma: float,
+    rule: int,
+    eta_lower: float,
+    eta_upper: float,
+    beta_step: float,
+    beta_min: float,
+    beta_max: float,
+    bisection_steps: int,
+    beta_state: wp.array(dtype=float),
+    costs: wp.array(dtype=float),
+    weights: wp.array(dtype=float),
+    stats: wp.array(dtype=float),
+    counts: wp.array(dtype=int),
+):
+    """``C_k = sum_t gamma^t step_costs[k, t] + terminal_costs[k]``; ``w_k = exp(-(C_k - min C) / beta) / eta``.
+
+    ``beta_state[0]`` is the beta of the previous iteration. With ``rule == BETA_BISECTION`` it is kept when
+    eta already lies in ``[eta_lower, eta_upper]``, else replaced by a bisection on log beta over
+    ``[beta_min, beta_max]`` that stops as soon as eta lands in the band. With ``BETA_MULTIPLICATIVE`` this
+    iteration's weights use ``beta_state[0]``, and the next beta is one step ``(1 -+ beta_step)`` towards the band.
+    Writes ``costs`` (+inf for non-finite samples), ``weights``, ``stats`` (eta, beta used, min cost, mean cost
+    of the finite samples) and ``counts`` (best sample, non-finite samples, all-bad flag, band-missed flag).
+    """
+    _, lane = wp.tid()
+    stride = wp.block_dim()
+    sample_count = costs.shape[0]
+    horizon = step_costs.shape[1]
+
+    local_min = float(wp.inf)
+    local_sum = float(0.0)
+    local_bad = int(0)
+    k = lane
+    while k < sample_count:
+        cost = float(0.0)
+        discount = float(1.0)
+        for t in range(horizon):
+            cost += discount * step_costs[k, t]
+            discount *= gamma
+        cost += terminal_costs[k]
+        if wp.isfinite(cost):
+            local_min = wp.min(local_min, cost)
+            local_sum += cost
+        else:
+            cost = wp.inf
+            local_bad += 1
+        costs[k] = cost
+        k += stride
+    min_cost = wp.tile_min(wp.tile(local_min))[0]
+    bad = wp.tile_sum(wp.tile(local_bad))[0]
+    total = wp.tile_sum(wp.tile(local_sum))[0]
+    good = sample_count - bad
+
+    local_best = sample_count
+    k = lane
+    while k < sample_count:
+        if costs[k] == min_cost and local_best == sample_count:
+            local_best = k
+        k += stride
+    best = wp.tile_min(wp.tile(local_best))[0]
+
+    beta = beta_state[0]
+    if good == 0:
+        k = lane
+        while k < sample_count:
+            weights[k] = 0.0
+            k += stride
+        if lane == 0:
+            stats[0] = 0.0
+            stats[1] = beta
+            stats[2] = wp.inf
+            stats[3] = wp.inf
+            counts[0] = -1
+            counts[1] = bad
+            counts[2] = 1
+            counts[3] = 1
+        return
+
+    # eta at the previous beta
+    local_eta = float(0.0)
+    k = lane
+    while k < sample_count:
+        local_eta += wp.exp(-(costs[k] - min_cost) / beta)
+        k += stride
+    eta = wp.tile_sum(wp.tile(local_eta))[0]
+
+    in_band = eta >= eta_lower and eta <= eta_upper
+    if rule == 0 and not in_band:
+        lo = wp.log(beta_min)
+        hi = wp.log(beta_max)
+        for _step in range(bisection_steps):
+            mid = 0.5 * (lo + hi)
+            beta = wp.exp(mid)
+            local_eta = float(0.0)
+            k = lane
+            while k < sample_count:
+                local_eta += wp.exp(-(costs[k] - min_cost) / beta)
+                k += stride
+            eta = wp.tile_sum(wp.tile(local_eta))[0]
+            if eta > eta_upper:
+                hi = mid
+            elif eta < eta_lower:
+                lo = mid
+            else:
+                break
+        in_band = eta >= eta_lower and eta <= eta_upper
+
+    inv_eta = 1.0 / eta
+    k = lane
+    while k < sample_count:
+        weights[k] = wp.exp(-(costs[k] - min_cost) / beta) * inv_eta
+        k += stride
+
+    next_beta = beta
+    if rule == 1:
+        if eta > eta_upper:
+            next_beta = beta * (1.0 - beta_step)
+        elif eta < eta_lower:
+            next_beta = beta * (1.0 + beta_step)
+        next_beta = wp.clamp(next_beta, beta_min, beta_max)
+    if lane == 0:
+        beta_state[0] = next_beta
+        stats[0] = eta
+        stats[1] = beta
+        stats[2] = min_cost
+        stats[3] = total / float(good)
+        counts[0] = best
+        counts[1] = bad
+        counts[2] = 0
+        counts[3] = wp.where(in_band, 0, 1)

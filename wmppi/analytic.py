@@ -1,0 +1,85 @@
+"""Analytic rollouts (point mass, unicycle): MPPI without a simulator, for tests and examples."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from wmppi import reference
+from wmppi.kernels import analytic
+
+__all__ = ["PointMassRollout", "UnicycleRollout"]
+
+
+class _AnalyticRollout:
+    kernel = None
+    state_size = 0
+    goal_size = 0
+    plant_step = None
+
+    def __init__(self, *, start, goal, dt: float, weights, device=None):
+        self.device = wp.get_device(device)
+        self.dt = float(dt)
+        if not self.dt > 0.0:
+            raise ValueError(f"{type(self).__name__}: dt must be > 0 [s], got {dt}")
+        weights = self._vector(weights, 4, "weights")
+        with wp.ScopedDevice(self.device):
+            self.start = wp.array(self._vector(start, self.state_size, "start"))
+            self.goal = wp.array(self._vector(goal, self.goal_size, "goal"))
+            self.cost_weights = wp.array(weights)
+
+    def _vector(self, value, size, name) -> np.ndarray:
+        value = np.asarray(value, dtype=np.float64).reshape(-1)
+        if value.shape != (size,):
+            raise ValueError(f"{type(self).__name__}: {name} must have {size} entries, got {value.shape[0]}")
+        if not np.all(np.isfinite(value)):
+            raise ValueError(f"{type(self).__name__}: {name} holds NaN or infinite values: {value}")
+        return value.astype(np.float32)
+
+    def set_state(self, state) -> None:
+        """Set the start state of the next rollouts (copied into the same device array)."""
+        self.start.assign(self._vector(state, self.state_size, "state"))
+
+    def rollout(self, controls, step_costs, terminal_costs) -> None:
+        wp.launch(self.kernel, dim=controls.shape[0],
+                  inputs=[controls, self.start, self.goal, self.cost_weights, self.dt],
+                  outputs=[step_costs, terminal_costs], device=self.device)
+
+    def advance(self, state, command) -> np.ndarray:
+        """The plant: the true next state after one control period under ``command`` (float64)."""
+        return type(self).plant_step(np.asarray(state, dtype=np.float64), np.asarray(command, dtype=np.float64),
+                                     self.dt)
+
+
+class PointMassRollout(_AnalyticRollout):
+    """Planar double integrator: state ``(px, py, vx, vy)`` [m, m/s], control ``(ax, ay)`` [m/s^2].
+
+    Args:
+        start: the start state.
+        goal: the goal position ``(x, y)`` [m].
+        dt: the control period [s].
+        weights: ``(position, velocity, control, terminal)`` cost weights.
+        device: the Warp device.
+    """
+
+    kernel = analytic.rollout_point_mass
+    state_size = 4
+    goal_size = 2
+    plant_step = staticmethod(reference.point_mass_step)
+
+
+class UnicycleRollout(_AnalyticRollout):
+    """Unicycle: state ``(x, y, theta)`` [m, m, rad], control ``(v, omega)`` [m/s, rad/s].
+
+    Args:
+        start: the start state.
+        goal: the goal pose ``(x, y, theta)`` [m, m, rad].
+        dt: the control period [s].
+        weights: ``(position, yaw, control, terminal)`` cost weights.
+        device: the Warp device.
+    """
+
+    kernel = analytic.rollout_unicycle
+    state_size = 3
+    goal_size = 3
+    plant_step = staticmethod(reference.unicycle_step)
