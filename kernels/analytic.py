@@ -6,7 +6,7 @@ Each kernel rolls out sample ``k`` over the horizon from one start state with ex
 
 import warp as wp
 
-__all__ = ["rollout_point_mass", "rollout_unicycle"]
+__all__ = ["rollout_point_mass", "rollout_unicycle", "rollout_integrator"]
 
 
 @wp.kernel
@@ -71,3 +71,36 @@ def rollout_unicycle(
     ex = x - goal[0]
     ey = y - goal[1]
     terminal_costs[k] = weights[3] * (ex * ex + ey * ey + 1.0 - wp.cos(theta - goal[2]))
+
+
+@wp.kernel
+def rollout_integrator(
+    controls: wp.array3d(dtype=float),
+    start: wp.array(dtype=float),
+    goal: wp.array(dtype=float),
+    weights: wp.array(dtype=float),
+    dt: float,
+    step_costs: wp.array2d(dtype=float),
+    terminal_costs: wp.array(dtype=float),
+):
+    """Single integrator in ``nu`` dimensions: ``x += u dt``, any number of controls.
+
+    Running cost ``w0 |x - goal|^2 + w2 |u|^2``, terminal cost ``w3 |x - goal|^2``; ``weights = (w0, w1, w2, w3)``,
+    ``w1`` unused. ``start`` and ``goal`` have ``nu`` entries.
+    """
+    k = wp.tid()
+    terminal = float(0.0)
+    for i in range(controls.shape[2]):
+        x = start[i]
+        for t in range(controls.shape[1]):
+            u = controls[k, t, i]
+            x += u * dt
+            e = x - goal[i]
+            c = weights[0] * e * e + weights[2] * u * u
+            if i == 0:
+                step_costs[k, t] = c
+            else:
+                step_costs[k, t] = step_costs[k, t] + c
+        e = x - goal[i]
+        terminal += weights[3] * e * e
+    terminal_costs[k] = terminal

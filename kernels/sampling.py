@@ -11,8 +11,8 @@ __all__ = [
     "radical_inverse",
     "inverse_normal",
     "clamp_control",
-    "draw_halton_shift",
-    "sample_halton_spline",
+    "sample_halton_knots",
+    "sample_spline",
     "sample_gaussian",
     "clamp_plan",
 ]
@@ -56,39 +56,48 @@ def iteration_seed(seed: int, iteration: int) -> int:
 
 
 @wp.kernel
-def draw_halton_shift(
+def sample_halton_knots(
     seed: int,
     iteration: wp.array(dtype=int),
-    enabled: int,
+    shifted: int,
+    primes: wp.array(dtype=int),
+    reserved: int,
     shift: wp.array(dtype=float),
+    knots: wp.array2d(dtype=float),
 ):
-    """Cranley-Patterson shift per Halton dimension, uniform in [0, 1); zero when ``enabled == 0``."""
-    d = wp.tid()
-    if enabled == 0:
-        shift[d] = 0.0
+    """Standard normal knot noise ``knots[k, d] = z(frac(halton(k - reserved + 1, primes[d]) + shift[d]))``.
+
+    The Cranley-Patterson shift ``shift[d]`` is uniform in [0, 1), new for every iteration (written by the
+    threads of row 0), or zero when ``shifted == 0``. Rows of reserved slots are left untouched.
+    """
+    k, d = wp.tid()
+    offset = float(0.0)
+    if shifted != 0:
+        offset = wp.randf(wp.rand_init(iteration_seed(seed, iteration[0]), d))
+    if k == 0:
+        shift[d] = offset
+    if k < reserved:
         return
-    state = wp.rand_init(iteration_seed(seed, iteration[0]), d)
-    shift[d] = wp.randf(state)
+    u = radical_inverse(k - reserved + 1, primes[d]) + offset
+    knots[k, d] = inverse_normal(u - wp.floor(u))
 
 
 @wp.kernel
-def sample_halton_spline(
+def sample_spline(
     plan: wp.array2d(dtype=float),
     sigma: wp.array(dtype=float),
     basis: wp.array2d(dtype=float),
-    primes: wp.array(dtype=int),
-    shift: wp.array(dtype=float),
+    knots: wp.array2d(dtype=float),
     u_min: wp.array(dtype=float),
     u_max: wp.array(dtype=float),
     mean_slot: int,
     zero_slot: int,
-    reserved: int,
     controls: wp.array3d(dtype=float),
 ):
-    """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * sum_j basis[t, j] * z(k, j * nu + i))``.
+    """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * sum_j basis[t, j] * knots[k, j * nu + i])``.
 
-    ``z`` is the normal quantile of the shifted Halton point; the reserved slots hold the clamped
-    mean (``mean_slot``) and the clamped zero action (``zero_slot``); -1 disables a slot.
+    The reserved slots hold the clamped mean (``mean_slot``) and the clamped zero action (``zero_slot``);
+    -1 disables a slot.
     """
     k, t, i = wp.tid()
     lower = u_min[i]
@@ -99,15 +108,9 @@ def sample_halton_spline(
     value = plan[t, i]
     if k != mean_slot:
         nu = plan.shape[1]
-        index = k - reserved + 1
         noise = float(0.0)
         for j in range(basis.shape[1]):
-            b = basis[t, j]
-            if b != 0.0:
-                d = j * nu + i
-                u = radical_inverse(index, primes[d]) + shift[d]
-                u = u - wp.floor(u)
-                noise += b * inverse_normal(u)
+            noise += basis[t, j] * knots[k, j * nu + i]
         value += sigma[i] * noise
     controls[k, t, i] = clamp_control(value, lower, upper)
 

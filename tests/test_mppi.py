@@ -6,7 +6,7 @@ import warp as wp
 
 from wmppi import MPPI, MPPIConfig
 from wmppi import reference as ref
-from wmppi.analytic import PointMassRollout, UnicycleRollout
+from wmppi.analytic import IntegratorRollout, PointMassRollout, UnicycleRollout
 
 PM = dict(start=[0.0, 0.0, 0.0, 0.0], goal=[1.0, -0.5], dt=0.05, weights=[1.0, 0.1, 0.01, 5.0])
 
@@ -193,3 +193,23 @@ def test_reset_restores_the_start(device):
         mppi.step()
         plans.append(mppi.plan_star_numpy())
     np.testing.assert_array_equal(a, np.array(plans))
+
+
+@pytest.mark.parametrize("model, nu", [("point_mass", 2), ("unicycle", 2), ("integrator", 1), ("integrator", 12)])
+def test_analytic_rollout_kernels_match_reference(device, rng, model, nu):
+    K, T = 37, 9
+    controls = rng.normal(size=(K, T, nu))
+    if model == "point_mass":
+        args = dict(start=[0.1, -0.2, 0.3, 0.0], goal=[1.0, 2.0], dt=0.05, weights=[1.0, 0.5, 0.1, 3.0])
+        rollout, expected = PointMassRollout(device=device, **args), ref.point_mass_rollout(controls, **args)
+    elif model == "unicycle":
+        args = dict(start=[0.1, -0.2, 0.3], goal=[1.0, 2.0, -1.0], dt=0.1, weights=[1.0, 0.5, 0.1, 3.0])
+        rollout, expected = UnicycleRollout(device=device, **args), ref.unicycle_rollout(controls, **args)
+    else:
+        args = dict(start=rng.normal(size=nu), goal=rng.normal(size=nu), dt=0.1, weights=[1.0, 0.0, 0.1, 3.0])
+        rollout, expected = IntegratorRollout(device=device, **args), ref.integrator_rollout(controls, **args)
+    step_costs = wp.zeros((K, T), dtype=float, device=device)
+    terminal = wp.zeros(K, dtype=float, device=device)
+    rollout.rollout(wp.array(controls.astype(np.float32), device=device), step_costs, terminal)
+    np.testing.assert_allclose(step_costs.numpy(), expected[0], rtol=1e-4, atol=1e-5)
+    np.testing.assert_allclose(terminal.numpy(), expected[1], rtol=1e-4, atol=1e-5)

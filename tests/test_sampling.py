@@ -82,9 +82,20 @@ def _halton_samples(device, K, T, nu, n_knots, degree, mean_slot, zero_slot, rng
     reserved = int(mean_slot >= 0) + int(zero_slot >= 0)
     out = wp.zeros((K, T, nu), dtype=float, device=device)
     f32 = lambda a: wp.array(np.asarray(a, dtype=np.float32), device=device)  # noqa: E731
-    wp.launch(sampling.sample_halton_spline, dim=(K, T, nu),
-              inputs=[f32(plan), f32(sigma), f32(spline_basis(T, n_knots, degree)), wp.array(primes, device=device),
-                      f32(shift), f32(u_min), f32(u_max), mean_slot, zero_slot, reserved, out], device=device)
+    # the fixed-shift kernel gives the unshifted points; the shift is added by the spline test below
+    knots = wp.zeros((K, n_knots * nu), dtype=float, device=device)
+    shift_out = wp.zeros(n_knots * nu, dtype=float, device=device)
+    wp.launch(sampling.sample_halton_knots, dim=knots.shape,
+              inputs=[0, wp.zeros(1, dtype=int, device=device), 0, wp.array(primes, device=device), reserved,
+                      shift_out, knots], device=device)
+    unshifted = ref.halton_points(np.maximum(np.arange(K) - reserved + 1, 0), primes)
+    z = knots.numpy()[reserved:]
+    np.testing.assert_allclose(z, ref.normal_quantile(unshifted[reserved:]), rtol=1e-4, atol=1e-4)
+    # shifted knots from the reference, then the spline kernel
+    z = ref.normal_quantile(np.mod(unshifted + shift, 1.0))
+    wp.launch(sampling.sample_spline, dim=(K, T, nu),
+              inputs=[f32(plan), f32(sigma), f32(spline_basis(T, n_knots, degree)), f32(z), f32(u_min), f32(u_max),
+                      mean_slot, zero_slot, out], device=device)
     expected = ref.sample_controls(plan, sigma, u_min, u_max, samples=K, shift=shift, n_knots=n_knots,
                                    degree=degree, primes=primes, mean_slot=mean_slot, zero_slot=zero_slot)
     return out.numpy(), expected, plan, u_min, u_max
@@ -112,16 +123,22 @@ def test_clamp_semantics(device):
     np.testing.assert_array_equal(plan.numpy(), [[-1.0, 0.0], [1.0, 0.0]])
 
 
-def test_shift_is_uniform_and_changes_per_iteration(device):
-    shift = wp.zeros(4000, dtype=float, device=device)
+def test_shift_is_uniform_changes_per_iteration_and_is_applied(device):
+    D, K = 4000, 3
+    primes = wp.array(first_primes(D), device=device)
+    shift = wp.zeros(D, dtype=float, device=device)
+    knots = wp.zeros((K, D), dtype=float, device=device)
     it = wp.zeros(1, dtype=int, device=device)
-    wp.launch(sampling.draw_halton_shift, dim=4000, inputs=[7, it, 1, shift], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, shift, knots], device=device)
     a = shift.numpy().copy()
     assert 0.0 <= a.min() and a.max() < 1.0 and abs(a.mean() - 0.5) < 0.02
+    h = ref.halton_points([1, 2], first_primes(D))
+    np.testing.assert_allclose(knots.numpy()[1:], ref.normal_quantile(np.mod(h + a, 1.0)), rtol=1e-3, atol=1e-3)
+    assert np.all(knots.numpy()[0] == 0.0)  # the reserved row is untouched
     it.fill_(1)
-    wp.launch(sampling.draw_halton_shift, dim=4000, inputs=[7, it, 1, shift], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, shift, knots], device=device)
     assert not np.allclose(a, shift.numpy())
-    wp.launch(sampling.draw_halton_shift, dim=4000, inputs=[7, it, 0, shift], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 0, primes, 1, shift, knots], device=device)
     assert np.all(shift.numpy() == 0.0)
 
 
@@ -143,3 +160,11 @@ def test_gaussian_samples(device, K, T, nu):
     if K * T >= 500:
         z = (u[1:] - plan) / sigma
         assert abs(z.mean()) < 0.1 and abs(z.std() - 1.0) < 0.1
+
+
+def test_reference_halton_is_the_scalar_radical_inverse():
+    indices = [0, 1, 2, 3, 17, 1000, 4095]
+    bases = [2, 3, 7, 97]
+    expected = [[ref.radical_inverse(i, b) for b in bases] for i in indices]
+    np.testing.assert_allclose(ref.halton_points(indices, bases), expected, rtol=1e-12)
+    assert ref.radical_inverse(6, 2) == 0.375  # 110 -> 0.011

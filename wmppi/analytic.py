@@ -8,7 +8,7 @@ import warp as wp
 from wmppi import reference
 from wmppi.kernels import analytic
 
-__all__ = ["PointMassRollout", "UnicycleRollout"]
+__all__ = ["PointMassRollout", "UnicycleRollout", "IntegratorRollout"]
 
 
 class _AnalyticRollout:
@@ -83,3 +83,22 @@ class UnicycleRollout(_AnalyticRollout):
     state_size = 3
     goal_size = 3
     plant_step = staticmethod(reference.unicycle_step)
+
+
+class IntegratorRollout(_AnalyticRollout):
+    """Single integrator in any number of dimensions: state ``x`` [m], control ``u = dx/dt`` [m/s].
+
+    Args:
+        start: the start state, one entry per control dimension.
+        goal: the goal state, as ``start``.
+        dt: the control period [s].
+        weights: ``(position, unused, control, terminal)`` cost weights.
+        device: the Warp device.
+    """
+
+    kernel = analytic.rollout_integrator
+    plant_step = staticmethod(reference.integrator_step)
+
+    def __init__(self, *, start, goal, dt: float, weights, device=None):
+        self.state_size = self.goal_size = len(np.asarray(start).reshape(-1))
+        super().__init__(start=start, goal=goal, dt=dt, weights=weights, device=device)

@@ -105,6 +105,7 @@ class MPPI:
             self.iteration = wp.zeros(1, dtype=int)
             dims = c.n_knots * nu if c.uses_spline else 1
             self.shift = wp.zeros(dims, dtype=float)
+            self.knots = wp.zeros((K, dims) if c.uses_spline else (1, 1), dtype=float)
             self.primes = wp.array(first_primes(dims))
             basis = spline_basis(T, c.n_knots, c.spline_degree) if c.uses_spline else np.ones((T, 1))
             self.basis = wp.array(basis.astype(np.float32))
@@ -154,11 +155,12 @@ class MPPI:
         K, T, nu = c.samples, c.horizon, c.nu
         d = self.device
         if c.uses_spline:
-            wp.launch(sampling.draw_halton_shift, dim=self.shift.shape[0],
-                      inputs=[c.seed, self.iteration, int(c.noise == "halton_shifted"), self.shift], device=d)
-            wp.launch(sampling.sample_halton_spline, dim=(K, T, nu),
-                      inputs=[self.plan, self.sigma, self.basis, self.primes, self.shift, self.u_min, self.u_max,
-                              c.mean_slot, c.zero_slot, c.reserved_slots, self.controls], device=d)
+            wp.launch(sampling.sample_halton_knots, dim=self.knots.shape,
+                      inputs=[c.seed, self.iteration, int(c.noise == "halton_shifted"), self.primes,
+                              c.reserved_slots, self.shift, self.knots], device=d)
+            wp.launch(sampling.sample_spline, dim=(K, T, nu),
+                      inputs=[self.plan, self.sigma, self.basis, self.knots, self.u_min, self.u_max,
+                              c.mean_slot, c.zero_slot, self.controls], device=d)
         else:
             wp.launch(sampling.sample_gaussian, dim=(K, T, nu),
                       inputs=[self.plan, self.sigma, c.seed, self.iteration, self.u_min, self.u_max,

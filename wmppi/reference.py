@@ -29,6 +29,8 @@ __all__ = [
     "point_mass_rollout",
     "unicycle_step",
     "unicycle_rollout",
+    "integrator_step",
+    "integrator_rollout",
     "ReferenceMPPI",
     "ReferenceResult",
 ]
@@ -46,14 +48,27 @@ def radical_inverse(index: int, base: int) -> float:
 
 
 def halton_points(indices, bases) -> np.ndarray:
-    """``len(indices) x len(bases)`` Halton points: ``radical_inverse(index, base)`` per entry."""
-    return np.array([[radical_inverse(int(i), int(b)) for b in bases] for i in indices], dtype=np.float64)
+    """``len(indices) x len(bases)`` Halton points: :func:`radical_inverse` per entry, vectorised over indices."""
+    indices = np.asarray(indices, dtype=np.int64)
+    out = np.zeros((len(indices), len(bases)))
+    for column, base in enumerate(bases):
+        rest = indices.copy()
+        scale = 1.0 / float(base)
+        while np.any(rest > 0):
+            rest, digit = np.divmod(rest, int(base))
+            out[:, column] += digit * scale
+            scale /= float(base)
+    return out
 
 
 def normal_quantile(u, eps: float = 1.0e-7) -> np.ndarray:
     """The standard normal quantile of ``u``, with ``u`` kept ``eps`` away from 0 and 1."""
     u = np.clip(np.asarray(u, dtype=np.float64), eps, 1.0 - eps)
-    return np.vectorize(_NORMAL.inv_cdf, otypes=[np.float64])(u)
+    try:
+        from scipy.special import ndtri
+    except ImportError:
+        return np.vectorize(_NORMAL.inv_cdf, otypes=[np.float64])(u)
+    return ndtri(u)
 
 
 def spline_matrix(horizon: int, n_knots: int, degree: int) -> np.ndarray:
@@ -207,6 +222,19 @@ def unicycle_rollout(controls, start, goal, weights, dt):
         c[:, t] = w[0] * pos + w[1] * (1.0 - np.cos(state[:, 2] - goal[2])) + w[2] * (u**2).sum(1)
     pos = ((state[:, :2] - goal[:2]) ** 2).sum(1)
     return c, w[3] * (pos + 1.0 - np.cos(state[:, 2] - goal[2]))
+
+
+def integrator_step(state, control, dt):
+    """One step of the single integrator ``x += u dt``."""
+    return np.asarray(state, dtype=np.float64) + np.asarray(control, dtype=np.float64) * dt
+
+
+def integrator_rollout(controls, start, goal, weights, dt):
+    """``(step_costs (K, T), terminal (K,))`` of the single-integrator rollouts, as ``kernels.analytic``."""
+    controls = np.asarray(controls, dtype=np.float64)
+    x = np.asarray(start, dtype=np.float64) + np.cumsum(controls, axis=1) * dt
+    e2 = ((x - np.asarray(goal, dtype=np.float64)) ** 2).sum(-1)
+    return weights[0] * e2 + weights[2] * (controls**2).sum(-1), weights[3] * e2[:, -1]
 
 
 @dataclasses.dataclass
