@@ -1,0 +1,50 @@
+"""Contact stage: per-world contact measures on named actors, from the collision pipeline's contact rows."""
+
+import warp as wp
+
+__all__ = ["contact_penetration"]
+
+
+@wp.kernel
+def contact_penetration(
+    contact_count: wp.array(dtype=int),
+    shape0: wp.array(dtype=int),
+    shape1: wp.array(dtype=int),
+    distance: wp.array(dtype=float),
+    shape_world: wp.array(dtype=int),
+    shape_groups: wp.array(dtype=int),
+    group_bit: int,
+    margin: float,
+    stiffness: float,
+    out: wp.array(dtype=float),
+):
+    """``out[w] += stiffness * max(0, margin - d)`` over contact rows of world ``w`` touching a shape of a group.
+
+    ``distance`` is the signed gap of each row (``newton.eval_rigid_contact_kinematics``; negative is
+    penetration). ``shape_groups[s]`` is a bit mask of the groups shape ``s`` belongs to (an actor's shapes form
+    a group of each cost term or check that names the actor), or -1 for the ground: contacts with the ground
+    do not count. With ``stiffness`` the penalty contact stiffness [N/m] this is the normal
+    contact force of a penalty solver [N]; with ``stiffness = 1`` the penetration depth [m]. Speculative
+    rows (positive gap beyond ``margin``) add nothing, so it is zero when the shapes are apart.
+    """
+    i = wp.tid()
+    if i >= contact_count[0]:
+        return
+    s0 = shape0[i]
+    s1 = shape1[i]
+    if s0 < 0 or s1 < 0:
+        return
+    g0 = shape_groups[s0]
+    g1 = shape_groups[s1]
+    if g0 == -1 or g1 == -1:
+        return
+    if ((g0 | g1) & group_bit) == 0:
+        return
+    w = shape_world[s0]
+    if w < 0:
+        w = shape_world[s1]
+    if w < 0:
+        return
+    p = margin - distance[i]
+    if p > 0.0:
+        wp.atomic_add(out, w, stiffness * p)

@@ -1,0 +1,81 @@
+"""Simulator stage: reset K worlds to one observed state, and write the sampled controls of a step.
+
+Worlds are homogeneous replicas laid out contiguously (``replicate``), so entry ``i`` of world ``w`` of a
+per-world block of size ``n`` is ``w * n + i``.
+"""
+
+import warp as wp
+
+__all__ = ["broadcast_joint_state", "apply_controls", "record_position", "CONTROL_VELOCITY", "CONTROL_EFFORT", "CONTROL_POSITION"]
+
+CONTROL_VELOCITY = 0
+CONTROL_EFFORT = 1
+CONTROL_POSITION = 2
+
+
+@wp.kernel
+def broadcast_joint_state(
+    observed_q: wp.array(dtype=float),
+    observed_qd: wp.array(dtype=float),
+    coord_offsets: wp.array2d(dtype=float),
+    coords_per_world: int,
+    dofs_per_world: int,
+    joint_q: wp.array(dtype=float),
+    joint_qd: wp.array(dtype=float),
+):
+    """``joint_q[w, i] = observed_q[i] + coord_offsets[w, i]`` and ``joint_qd[w, i] = observed_qd[i]``.
+
+    ``coord_offsets`` lifts randomized objects so they rest on the ground with their own size (zero elsewhere).
+    Launch over ``(K, max(coords_per_world, dofs_per_world))``; follow with ``newton.eval_fk`` for the bodies.
+    """
+    w, i = wp.tid()
+    if i < coords_per_world:
+        joint_q[w * coords_per_world + i] = observed_q[i] + coord_offsets[w, i]
+    if i < dofs_per_world:
+        joint_qd[w * dofs_per_world + i] = observed_qd[i]
+
+
+@wp.kernel
+def apply_controls(
+    controls: wp.array3d(dtype=float),
+    step: int,
+    rows_dof: wp.array(dtype=int),
+    rows_mode: wp.array(dtype=int),
+    rows_map: wp.array2d(dtype=float),
+    dofs_per_world: int,
+    coords_per_world: int,
+    rows_coord: wp.array(dtype=int),
+    target_qd: wp.array(dtype=float),
+    joint_f: wp.array(dtype=float),
+    target_q: wp.array(dtype=float),
+):
+    """Actuator row ``r`` of world ``w`` gets ``sum_c rows_map[r, c] * controls[w, step, c]``.
+
+    Each row drives one DOF (``rows_dof``, index in the world's DOFs; ``rows_coord`` for position targets) in
+    ``rows_mode``: a velocity target, an effort, or a position target. The map is the identity for direct
+    joint control and holds the wheel mapping of a differential drive. Launch over ``(K, rows)``.
+    """
+    w, r = wp.tid()
+    value = float(0.0)
+    for c in range(controls.shape[2]):
+        value += rows_map[r, c] * controls[w, step, c]
+    mode = rows_mode[r]
+    if mode == 0:
+        target_qd[w * dofs_per_world + rows_dof[r]] = value
+    elif mode == 1:
+        joint_f[w * dofs_per_world + rows_dof[r]] = value
+    else:
+        target_q[w * coords_per_world + rows_coord[r]] = value
+
+
+@wp.kernel
+def record_position(
+    body_q: wp.array(dtype=wp.transform),
+    bodies_per_world: int,
+    body: int,
+    step: int,
+    trace: wp.array2d(dtype=wp.vec3),
+):
+    """``trace[w, step]`` = position of ``body`` in world ``w`` [m]."""
+    w = wp.tid()
+    trace[w, step] = wp.transform_get_translation(body_q[w * bodies_per_world + body])

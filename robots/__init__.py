@@ -1,0 +1,1 @@
+"""Shipped robot descriptions (URDF), primitive geometry with real dimensions."""

@@ -1,0 +1,1 @@
+"""Shipped task configurations (YAML)."""

@@ -1,0 +1,179 @@
+"""Objectives: one cost per world per step, computed on the device from the simulator's state.
+
+An objective states the optimal control problem's cost: MPPI minimises, over the control sequence ``u``,
+
+    sum_{t=0}^{T-1} gamma^t c_t(x_{t+1}, u_t) + c_T(x_T)
+
+subject to the simulated dynamics ``x_{t+1} = f(x_t, u_t)``. :meth:`Objective.running` adds ``c_t`` of every
+world to ``costs[:, t]``; :meth:`Objective.terminal` adds ``c_T``. Both only launch kernels (they are
+recorded in the planner's graph). A custom objective is a subclass with these two methods (and
+:meth:`Objective.bind` to resolve names once).
+"""
+
+from __future__ import annotations
+
+import math
+
+import newton
+import numpy as np
+import warp as wp
+
+from wmppi.config import ConfigError
+from wmppi.kernels import costs as k
+from wmppi.task import TaskConfig, TermConfig
+
+__all__ = ["Objective", "WeightedSumObjective", "TERMS"]
+
+TERMS = {
+    "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link')",
+    "goal_distance": "weight * |p_actor - p_goal| [m]",
+    "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry",
+    "push_alignment": "weight * (cos(theta) + 1), theta between object->robot (target) and object->goal",
+    "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
+    "contact": "weight * contact force estimate [N] on the named actors (contact_ke * penetration beyond margin)",
+    "control_effort": "weight * |u_t|^2",
+    "joint_limits": "weight * squared violation [rad^2] of the robot's joint limits shrunk by margin",
+}
+
+
+class Objective:
+    """Base class: running and terminal costs per world, from the simulator (see the module docstring)."""
+
+    def bind(self, sim) -> None:
+        """Resolve names to indices and allocate device arrays, once, before any rollout."""
+        self.sim = sim
+        with wp.ScopedDevice(sim.device):
+            self.goal_position = wp.zeros(1, dtype=wp.vec3)
+            self.goal_yaw = wp.zeros(1, dtype=float)
+
+    def set_goal(self, position, yaw: float = 0.0) -> None:
+        """The goal pose: position ``(x, y, z)`` [m] and yaw [rad] (copied into device arrays)."""
+        p = np.asarray(position, dtype=np.float64).reshape(-1)
+        if p.shape != (3,) or not np.all(np.isfinite(p)) or not math.isfinite(yaw):
+            raise ValueError(f"Objective.set_goal: position must be 3 finite numbers and yaw finite, got {p}, {yaw}")
+        self.goal_position.assign(np.array([p], dtype=np.float32))
+        self.goal_yaw.assign(np.array([yaw], dtype=np.float32))
+
+    def running(self, sim, controls: wp.array3d[float], step: int, costs: wp.array2d[float]) -> None:
+        """Add ``c_t`` of every world, after the simulator stepped with ``controls[:, step]``, to ``costs[:, step]``."""
+        raise NotImplementedError
+
+    def terminal(self, sim, costs: wp.array2d[float]) -> None:
+        """Add ``c_T`` of every world to ``costs[:, 0]`` (a ``(K, 1)`` view); no terminal cost by default."""
+
+
+class WeightedSumObjective(Objective):
+    """A weighted sum of the cost terms of :data:`TERMS`, as declared in a task file.
+
+    Args:
+        running_terms: the terms of ``c_t``.
+        terminal_terms: the terms of ``c_T``.
+        source: where the terms come from, named in errors.
+    """
+
+    def __init__(self, running_terms, terminal_terms=(), *, source: str = "objective"):
+        self.running_terms = tuple(running_terms)
+        self.terminal_terms = tuple(terminal_terms)
+        self.source = source
+        for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
+            for i, term in enumerate(terms):
+                where = f"{source}: field '{section}[{i}]"
+                if term.type not in TERMS:
+                    raise ConfigError(f"{where}.type': unknown term {term.type!r} (terms: {', '.join(TERMS)})")
+                needs = {"body_distance": ("actor", "target"), "goal_distance": ("actor",), "goal_yaw": ("actor",),
+                         "push_alignment": ("actor", "target"), "roll_pitch": ("actor",)}.get(term.type, ())
+                for field in needs:
+                    if getattr(term, field) is None:
+                        raise ConfigError(f"{where}.{field}': required by a {term.type} term")
+                if term.type == "contact" and not term.actors:
+                    raise ConfigError(f"{where}.actors': a contact term needs the actors to penalise")
+                if term.yaw_symmetry < 1:
+                    raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
+
+    @classmethod
+    def from_task(cls, task: TaskConfig) -> WeightedSumObjective:
+        """The objective a task file declares."""
+        return cls(task.objective, task.terminal, source=task.source)
+
+    def bind(self, sim) -> None:
+        super().bind(sim)
+        self._bound = {}
+        with wp.ScopedDevice(sim.device):
+            self.contact_measure = wp.zeros(sim.world_count, dtype=float)
+            self.control_scale = wp.ones(len(sim.task.robot.controls), dtype=float)
+            for term in self.running_terms + self.terminal_terms:
+                self._bound[id(term)] = self._resolve(sim, term)
+
+    def _resolve(self, sim, term: TermConfig) -> dict:
+        r = {}
+        if term.actor is not None:
+            r["body"] = sim.body_index(term.actor)
+        if term.target is not None:
+            r["target"] = sim.body_index(term.target)
+        if term.type == "contact":
+            r["group"] = sim.contact_group(term.actors)
+        if term.type == "roll_pitch":
+            roll, pitch, yaw = term.reference_rpy
+            r["reference"] = wp.quat_rpy(roll, pitch, yaw)
+        if term.type == "joint_limits":
+            m = sim.model
+            n = sim.dofs_per_world
+            lower = m.joint_limit_lower.numpy()[:n]
+            upper = m.joint_limit_upper.numpy()[:n]
+            types = m.joint_type.numpy()[: m.joint_count // sim.world_count]
+            q_start = m.joint_q_start.numpy()
+            qd_start = m.joint_qd_start.numpy()
+            coords, lo, hi = [], [], []
+            for j, jt in enumerate(types):
+                if jt in (int(newton.JointType.REVOLUTE), int(newton.JointType.PRISMATIC)):
+                    coords.append(q_start[j])
+                    lo.append(lower[qd_start[j]])
+                    hi.append(upper[qd_start[j]])
+            r["coords"] = wp.array(np.array(coords, dtype=np.int32))
+            r["lower"] = wp.array(np.array(lo, dtype=np.float32))
+            r["upper"] = wp.array(np.array(hi, dtype=np.float32))
+        return r
+
+    def _launch(self, sim, term, controls, step, column, costs):
+        r = self._bound[id(term)]
+        K, nb, s = sim.world_count, sim.bodies_per_world, sim.state
+        d = sim.device
+        t = term.type
+        if t == "body_distance":
+            wp.launch(k.cost_body_distance, dim=K, inputs=[s.body_q, nb, r["body"], r["target"], int(term.planar),
+                                                           term.weight, column, costs], device=d)
+        elif t == "goal_distance":
+            wp.launch(k.cost_goal_distance, dim=K, inputs=[s.body_q, nb, r["body"], self.goal_position,
+                                                           int(term.planar), term.weight, column, costs], device=d)
+        elif t == "goal_yaw":
+            wp.launch(k.cost_goal_yaw, dim=K, inputs=[s.body_q, nb, r["body"], self.goal_yaw, term.yaw_symmetry,
+                                                      term.weight, column, costs], device=d)
+        elif t == "push_alignment":
+            wp.launch(k.cost_push_alignment, dim=K, inputs=[s.body_q, nb, r["target"], r["body"], self.goal_position,
+                                                            term.weight, column, costs], device=d)
+        elif t == "roll_pitch":
+            wp.launch(k.cost_roll_pitch, dim=K, inputs=[s.body_q, nb, r["body"], r["reference"], term.weight, column,
+                                                        costs], device=d)
+        elif t == "contact":
+            self.contact_measure.zero_()
+            sim.launch_contact_measure(r["group"], self.contact_measure, margin=term.margin,
+                                       stiffness=sim.task.simulation.contact_ke)
+            wp.launch(k.cost_contact, dim=K, inputs=[self.contact_measure, term.weight, column, costs], device=d)
+        elif t == "control_effort":
+            if controls is not None:
+                wp.launch(k.cost_control_effort, dim=K, inputs=[controls, step, self.control_scale, term.weight,
+                                                                column, costs], device=d)
+        elif t == "joint_limits":
+            if sim.maximal_coordinates:  # these solvers leave joint_q stale: recover it from the bodies
+                newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
+            wp.launch(k.cost_joint_limits, dim=K, inputs=[s.joint_q, sim.coords_per_world, r["coords"], r["lower"],
+                                                          r["upper"], term.margin, term.weight, column, costs],
+                      device=d)
+
+    def running(self, sim, controls, step, costs):
+        for term in self.running_terms:
+            self._launch(sim, term, controls, step, step, costs)
+
+    def terminal(self, sim, costs):
+        for term in self.terminal_terms:
+            self._launch(sim, term, None, 0, 0, costs)

@@ -1,0 +1,83 @@
+"""The planner: configuration, simulator, objective and MPPI composed (the seed's MPPIisaacPlanner)."""
+
+from __future__ import annotations
+
+import numpy as np
+import warp as wp
+
+from wmppi.mppi import MPPI, MPPIDiagnostics
+from wmppi.objective import Objective, WeightedSumObjective
+from wmppi.sim_rollout import SimulatorRollout
+from wmppi.simulator import Simulator, WorldState
+from wmppi.task import TaskConfig
+
+__all__ = ["Planner"]
+
+
+class Planner:
+    """Plans with K randomized Newton worlds as the dynamics model.
+
+    One :meth:`compute_action` is one MPPI iteration - reset of the K worlds to the observed state,
+    sampling, T steps with their substeps, costs, weights, beta, update, shift - replayed from one
+    captured graph.
+
+    Args:
+        task: the task configuration.
+        pose: the problem configuration (default: the task's).
+        samples: K (default: the task's ``mppi.samples``).
+        seed: seed of the noise and of the rollout worlds' randomization.
+        device: the Warp device.
+        randomize: randomize the rollout worlds as the actors' ``randomize`` sections say.
+        objective: a custom objective (default: the task's weighted sum).
+        capture: capture the iteration in a graph.
+        trace_body: record the path of this body in every rollout (see :meth:`best_trace`).
+        mppi_overrides: further :class:`~wmppi.config.MPPIConfig` fields.
+    """
+
+    def __init__(self, task: TaskConfig, *, pose: str | None = None, samples: int | None = None, seed: int = 0,
+                 device=None, randomize: bool = True, objective: Objective | None = None, capture: bool = True,
+                 trace_body: str | None = None, **mppi_overrides):
+        overrides = dict(mppi_overrides, seed=seed)
+        if samples is not None:
+            overrides["samples"] = samples
+        self.task = task
+        self.config = task.mppi_config(**overrides)
+        self.device = wp.get_device(device)
+        self.sim = Simulator(task, self.config.samples, pose=pose, device=self.device)
+        if randomize:
+            self.sim.randomize(seed)
+        self.objective = objective if objective is not None else WeightedSumObjective.from_task(task)
+        self.rollout = SimulatorRollout(self.sim, self.objective, trace_body=trace_body, horizon=self.config.horizon)
+        p = self.sim.pose
+        self.objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
+        self.mppi = MPPI(self.config, self.rollout, device=self.device)
+        if capture:
+            self.mppi.capture()
+
+    def set_goal(self, position, yaw: float = 0.0) -> None:
+        """Move the goal (no recapture): position ``(x, y, z)`` [m], yaw [rad]."""
+        self.objective.set_goal(position, yaw)
+
+    def compute_action(self, world_state: WorldState) -> np.ndarray:
+        """One planning iteration from the observed state; returns ``u0*`` (``(nu,)``, within the limits).
+
+        Raises:
+            ValueError: the observed state has the wrong size or holds NaN or infinite values.
+        """
+        self.sim.set_world_state(world_state)
+        self.mppi.step()
+        command = self.mppi.command_numpy()
+        if not np.all(np.isfinite(command)):  # cannot happen by construction; never let a NaN out
+            raise FloatingPointError(f"Planner: the command is not finite: {command}")
+        return command
+
+    def diagnostics(self) -> MPPIDiagnostics:
+        """eta, beta, costs and flags of the last iteration."""
+        return self.mppi.diagnostics()
+
+    def best_trace(self) -> np.ndarray | None:
+        """``(T, 3)`` path of the traced body in the lowest-cost rollout of the last iteration [m]."""
+        if self.rollout.trace is None:
+            return None
+        best = self.mppi.diagnostics().best_index
+        return self.rollout.trace.numpy()[max(best, 0)].copy()

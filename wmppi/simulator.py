@@ -1,0 +1,454 @@
+"""The simulator wrapper: K Newton worlds of a task's actors, with names resolved to indices once.
+
+World state convention: one world's generalized coordinates ``joint_q`` (``coords_per_world``) and
+velocities ``joint_qd`` (``dofs_per_world``), in Newton's layout: an omnidirectional base first (world-frame
+x [m], y [m], yaw [rad]; its rates), then each free object's ``(px, py, pz, qx, qy, qz, qw)`` and
+``(v, omega)``. Body poses and velocities are derived by forward kinematics.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import newton
+import numpy as np
+import warp as wp
+
+from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS, ObjectConfig, RobotConfig
+from wmppi.config import ConfigError
+from wmppi.kernels import contacts as contact_kernels
+from wmppi.kernels import world_state
+from wmppi.task import PoseConfig, TaskConfig
+
+__all__ = ["Simulator", "WorldState"]
+
+_SOLVERS = {
+    "semi_implicit": "SolverSemiImplicit",
+    "xpbd": "SolverXPBD",
+    "featherstone": "SolverFeatherstone",
+    "mujoco": "SolverMuJoCo",
+}
+_MAXIMAL = ("semi_implicit", "xpbd")  # solvers that read body_q and leave joint_q stale
+
+
+@dataclasses.dataclass
+class WorldState:
+    """One world's observed state: generalized coordinates and velocities (see the module docstring)."""
+
+    joint_q: np.ndarray
+    joint_qd: np.ndarray
+
+    def copy(self) -> WorldState:
+        return WorldState(self.joint_q.copy(), self.joint_qd.copy())
+
+
+def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:
+    return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
+
+
+class Simulator:
+    """K worlds of a task, on one Warp device.
+
+    Args:
+        task: the task configuration.
+        world_count: K, the number of worlds.
+        pose: the problem configuration (placement of obstacles and start poses); default the task's.
+        device: the Warp device.
+        requires_grad: build a differentiable model.
+    """
+
+    def __init__(self, task: TaskConfig, world_count: int, *, pose: str | None = None, device=None,
+                 requires_grad: bool = False):
+        if world_count < 1:
+            raise ValueError(f"Simulator: world_count must be >= 1, got {world_count}")
+        self.task = task
+        self.pose_name = task.default_pose if pose is None else str(pose)
+        self.pose: PoseConfig = task.pose(self.pose_name)
+        self.world_count = world_count
+        self.device = wp.get_device(device)
+        sim = task.simulation
+        self.dt = sim.dt
+        self.substeps = sim.substeps
+        self.solver_name = sim.solver
+        self.maximal_coordinates = sim.solver in _MAXIMAL
+        with wp.ScopedDevice(self.device):
+            world = self._build_world()
+            scene = newton.ModelBuilder()
+            scene.rigid_gap = sim.contact_gap
+            scene.replicate(world, world_count)
+            ground_cfg = world.default_shape_cfg.copy()
+            ground_cfg.mu = sim.ground_friction
+            ground = scene.add_ground_plane(cfg=ground_cfg)
+            for s in self._ground_filtered:
+                for w in range(world_count):
+                    scene.add_shape_collision_filter_pair(w * world.shape_count + s, ground)
+            self.model = scene.finalize(requires_grad=requires_grad)
+            self._resolve(world)
+            self.solver = self._make_solver()
+            self.states = [self.model.state(), self.model.state()]
+            self.control = self.model.control()
+            self.pipeline = newton.CollisionPipeline(self.model)
+            self.contacts = self.pipeline.contacts()
+            self.contact_distance = wp.zeros(self.contacts.rigid_contact_max, dtype=float)
+            self.observed_q = wp.array(self.initial_state.joint_q.astype(np.float32))
+            self.observed_qd = wp.array(self.initial_state.joint_qd.astype(np.float32))
+            self.coord_offsets = wp.zeros((world_count, self.coords_per_world), dtype=float)
+        self._nominal = {name: getattr(self.model, name).numpy().copy() for name in
+                         ("body_mass", "body_inv_mass", "body_inertia", "body_inv_inertia", "shape_material_mu",
+                          "shape_scale", "shape_collision_radius")}
+        self._groups: dict[tuple[str, ...], int] = {}
+        self.set_world_state(self.initial_state)
+        self.reset()
+
+    # ------------------------------------------------------------------------------------ building
+    def _build_world(self) -> newton.ModelBuilder:
+        task, sim = self.task, self.task.simulation
+        b = newton.ModelBuilder()
+        b.rigid_gap = sim.contact_gap
+        cfg = b.default_shape_cfg
+        cfg.ke, cfg.kd, cfg.kf, cfg.mu = sim.contact_ke, sim.contact_kd, sim.contact_kf, 0.5
+        self._ground_filtered = []
+        self._actor_bodies: dict[str, list[int]] = {}
+        self._actor_shapes: dict[str, list[int]] = {}
+        self._actor_root_joint: dict[str, int] = {}
+        self._robot_joint_start = {}
+        for robot in task.robots:
+            self._add_robot(b, robot)
+        for obj in task.objects:
+            self._add_object(b, obj)
+        return b
+
+    def _add_robot(self, b: newton.ModelBuilder, robot: RobotConfig):
+        path = self.task.resolve_urdf(robot.urdf)
+        bodies0, shapes0, joints0 = b.body_count, b.shape_count, b.joint_count
+        Dof = newton.ModelBuilder.JointDofConfig
+        kwargs = dict(xform=wp.transform((0.0, 0.0, robot.base_height), wp.quat_identity()),
+                      collapse_fixed_joints=robot.collapse_fixed_joints, enable_self_collisions=False)
+        if robot.base == "omnidirectional":
+            kd = robot.base_gain
+            kwargs["base_joint"] = {
+                "joint_type": newton.JointType.D6,
+                "linear_axes": [Dof(axis=newton.Axis.X, target_kd=kd), Dof(axis=newton.Axis.Y, target_kd=kd)],
+                "angular_axes": [Dof(axis=newton.Axis.Z, target_kd=kd * robot.yaw_gain_scale)],
+            }
+        elif robot.base in ("floating", "differential"):
+            kwargs["floating"] = True
+        try:
+            b.add_urdf(str(path), **kwargs)
+        except Exception as e:  # the importer's errors do not name the task
+            raise ConfigError(f"{self.task.source}: field 'robots.urdf': {path} could not be imported: {e}") from e
+        self._actor_bodies[robot.name] = list(range(bodies0, b.body_count))
+        self._actor_shapes[robot.name] = list(range(shapes0, b.shape_count))
+        self._actor_root_joint[robot.name] = joints0
+        self._robot_joints = {b.joint_label[j].split("/")[-1]: j for j in range(joints0, b.joint_count)}
+        self._robot_links = {b.body_label[i].split("/")[-1]: i for i in range(bodies0, b.body_count)}
+        for s in range(shapes0, b.shape_count):
+            b.shape_material_mu[s] = robot.friction
+            if robot.base == "omnidirectional":
+                self._ground_filtered.append(s)  # the planar joint holds the height: no rubbing on the ground
+        # drive gains of URDF joints named by the controls
+        for i, c in enumerate(robot.controls):
+            if c.joint in OMNI_DOFS or c.joint in DIFFERENTIAL_COMMANDS:
+                continue
+            j = self._joint_index(c.joint, f"robots.controls[{i}].joint")
+            dof = b.joint_qd_start[j]
+            b.joint_target_ke[dof] = c.gain if c.mode == "position" else 0.0
+            b.joint_target_kd[dof] = c.gain if c.mode == "velocity" else (c.damping if c.mode == "position" else 0.0)
+        if robot.differential is not None:
+            d = robot.differential
+            for name, field in ((d.left_wheel, "left_wheel"), (d.right_wheel, "right_wheel")):
+                j = self._joint_index(name, f"robots.differential.{field}")
+                b.joint_target_ke[b.joint_qd_start[j]] = 0.0
+                b.joint_target_kd[b.joint_qd_start[j]] = d.gain
+
+    def _joint_index(self, name: str, field: str) -> int:
+        if name not in self._robot_joints:
+            raise ConfigError(f"{self.task.source}: field '{field}': no joint {name!r} in the URDF "
+                              f"(joints: {', '.join(self._robot_joints)})")
+        return self._robot_joints[name]
+
+    def _add_object(self, b: newton.ModelBuilder, obj: ObjectConfig):
+        cfg = b.default_shape_cfg.copy()
+        cfg.mu = obj.friction
+        hx, hy, hz = obj.half_extents
+        x, y, yaw = self.pose.actors.get(obj.name, (0.0, 0.0, 0.0))
+        if obj.goal_marker:
+            x, y, yaw = self.pose.goal
+        rest = wp.transform((x, y, hz), _quat_yaw(yaw))
+        if obj.fixed or obj.goal_marker:
+            body, xform = -1, rest
+            if obj.goal_marker:
+                cfg.has_shape_collision = False
+                cfg.has_particle_collision = False
+                cfg.density = 0.0
+        else:
+            body = b.add_body(xform=rest, label=obj.name)
+            self._actor_root_joint[obj.name] = b.joint_count - 1
+            volume = {"box": 8.0 * hx * hy * hz, "sphere": 4.0 / 3.0 * math.pi * hx**3,
+                      "cylinder": math.pi * hx * hx * 2.0 * hz}[obj.shape]
+            cfg.density = obj.mass / volume
+            xform = wp.transform_identity()
+        shapes0 = b.shape_count
+        color = tuple(obj.color)
+        if obj.shape == "box":
+            b.add_shape_box(body, xform=xform, hx=hx, hy=hy, hz=hz, cfg=cfg, color=color, label=obj.name)
+        elif obj.shape == "sphere":
+            b.add_shape_sphere(body, xform=xform, radius=hx, cfg=cfg, color=color, label=obj.name)
+        else:
+            b.add_shape_cylinder(body, xform=xform, radius=hx, half_height=hz, cfg=cfg, color=color, label=obj.name)
+        self._actor_shapes[obj.name] = list(range(shapes0, b.shape_count))
+        self._actor_bodies[obj.name] = [body] if body >= 0 else []
+
+    def _resolve(self, world: newton.ModelBuilder):
+        m = self.model
+        self.bodies_per_world = world.body_count
+        self.shapes_per_world = world.shape_count
+        self.coords_per_world = world.joint_coord_count
+        self.dofs_per_world = world.joint_dof_count
+        self._shape_groups = np.zeros(m.shape_count, dtype=np.int32)
+        self._shape_groups[m.shape_world.numpy() < 0] = -1  # the ground
+        q = np.array(world.joint_q, dtype=np.float64)
+        qd = np.zeros(self.dofs_per_world)
+        robot = self.task.robot
+        x, y, yaw = self.pose.actors.get(robot.name, (0.0, 0.0, 0.0))
+        j = self._actor_root_joint[robot.name]
+        q0 = world.joint_q_start[j]
+        if robot.base == "omnidirectional":
+            q[q0:q0 + 3] = (x, y, yaw)
+        elif robot.base in ("floating", "differential"):
+            q[q0:q0 + 2] = (x, y)
+            q[q0 + 3:q0 + 7] = _quat_yaw(yaw)
+        self.initial_state = WorldState(q, qd)
+        # actuator rows: one per driven DOF, each a linear map of the control vector
+        rows_dof, rows_coord, rows_mode, rows = [], [], [], []
+        nu = len(robot.controls)
+        base_dof = world.joint_qd_start[j]
+        base_coord = world.joint_q_start[j]
+        modes = {"velocity": world_state.CONTROL_VELOCITY, "effort": world_state.CONTROL_EFFORT,
+                 "position": world_state.CONTROL_POSITION}
+        for i, c in enumerate(robot.controls):
+            row = np.zeros(nu)
+            if c.joint in OMNI_DOFS:
+                k = OMNI_DOFS.index(c.joint)
+                dof, coord = base_dof + k, base_coord + k
+            elif c.joint in DIFFERENTIAL_COMMANDS:
+                continue
+            else:
+                jj = self._joint_index(c.joint, f"robots.controls[{i}].joint")
+                dof, coord = world.joint_qd_start[jj], world.joint_q_start[jj]
+            row[i] = 1.0
+            rows_dof.append(dof)
+            rows_coord.append(coord)
+            rows_mode.append(modes[c.mode])
+            rows.append(row)
+        if robot.differential is not None:
+            d = robot.differential
+            iv = [c.joint for c in robot.controls].index("v")
+            iw = [c.joint for c in robot.controls].index("omega")
+            for wheel, sign in ((d.left_wheel, -1.0), (d.right_wheel, 1.0)):
+                jj = self._robot_joints[wheel]
+                row = np.zeros(nu)
+                row[iv] = 1.0 / d.wheel_radius
+                row[iw] = sign * 0.5 * d.track / d.wheel_radius
+                rows_dof.append(world.joint_qd_start[jj])
+                rows_coord.append(world.joint_q_start[jj])
+                rows_mode.append(world_state.CONTROL_VELOCITY)
+                rows.append(row)
+        with wp.ScopedDevice(self.device):
+            self._rows_dof = wp.array(np.array(rows_dof, dtype=np.int32))
+            self._rows_coord = wp.array(np.array(rows_coord, dtype=np.int32))
+            self._rows_mode = wp.array(np.array(rows_mode, dtype=np.int32))
+            self._rows_map = wp.array(np.array(rows, dtype=np.float32).reshape(len(rows), nu))
+        self.control_map = np.array(rows).reshape(len(rows), nu)
+
+    def _make_solver(self):
+        name = self.solver_name
+        cls = getattr(newton.solvers, _SOLVERS[name])
+        options = dict(self.task.simulation.solver_options)
+        if name == "mujoco":
+            options.setdefault("use_mujoco_contacts", False)
+        try:
+            return cls(self.model, **options)
+        except TypeError as e:
+            raise ConfigError(f"{self.task.source}: field 'simulation.solver_options': {e}") from None
+
+    # ------------------------------------------------------------------------------------ names
+    def body_index(self, name: str) -> int:
+        """Index within a world of an actor's root body (``"box"``) or of a robot link (``"robot/link"``)."""
+        if "/" in name:
+            actor, link = name.split("/", 1)
+            if actor == self.task.robot.name and link in self._robot_links:
+                return self._robot_links[link]
+            raise ConfigError(f"{self.task.source}: no link {link!r} on {actor!r} "
+                              f"(links: {', '.join(self._robot_links)})")
+        bodies = self._actor_bodies.get(name)
+        if not bodies:
+            raise ConfigError(f"{self.task.source}: actor {name!r} has no body (a fixed or unknown actor)")
+        return bodies[0]
+
+    def coord_index(self, actor: str) -> int:
+        """Index within a world of the first generalized coordinate of an actor's root joint."""
+        return int(self.model.joint_q_start.numpy()[self._actor_root_joint[actor]])
+
+    def dof_index(self, actor: str) -> int:
+        """Index within a world of the first DOF of an actor's root joint."""
+        return int(self.model.joint_qd_start.numpy()[self._actor_root_joint[actor]])
+
+    def contact_group(self, actors) -> int:
+        """A bit for the shapes of ``actors``, for :meth:`launch_contact_measure` (registered once)."""
+        key = tuple(sorted(actors))
+        if key not in self._groups:
+            if len(self._groups) >= 30:
+                raise ValueError("Simulator: at most 30 contact groups")
+            bit = 1 << len(self._groups)
+            for a in key:
+                if a not in self._actor_shapes:
+                    raise ConfigError(f"{self.task.source}: unknown actor {a!r} in a contact term")
+                for s in self._actor_shapes[a]:
+                    idx = np.arange(self.world_count) * self.shapes_per_world + s
+                    self._shape_groups[idx] |= bit
+            self._groups[key] = bit
+            self.shape_groups = wp.array(self._shape_groups, device=self.device)
+        return self._groups[key]
+
+    # ------------------------------------------------------------------------------------ state
+    @property
+    def state(self) -> newton.State:
+        """The current state (after :meth:`reset` and :meth:`launch_steps`)."""
+        return self.states[0]
+
+    def set_world_state(self, observed: WorldState) -> None:
+        """Copy an observed world state into the device arrays :meth:`reset` reads (host to device)."""
+        q = np.asarray(observed.joint_q, dtype=np.float64).reshape(-1)
+        qd = np.asarray(observed.joint_qd, dtype=np.float64).reshape(-1)
+        if q.shape != (self.coords_per_world,) or qd.shape != (self.dofs_per_world,):
+            raise ValueError(f"Simulator: the world state must have joint_q of {self.coords_per_world} and joint_qd "
+                             f"of {self.dofs_per_world} entries, got {q.shape[0]} and {qd.shape[0]}")
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
+            bad = [f"joint_q[{i}]" for i in np.flatnonzero(~np.isfinite(q))] + \
+                  [f"joint_qd[{i}]" for i in np.flatnonzero(~np.isfinite(qd))]
+            raise ValueError(f"Simulator: the observed world state holds NaN or infinite values at {', '.join(bad)}")
+        self.observed_q.assign(q.astype(np.float32))
+        self.observed_qd.assign(qd.astype(np.float32))
+
+    def reset(self) -> None:
+        """Every world to the observed state, joint and body coordinates consistent (device only)."""
+        s = self.states[0]
+        n = max(self.coords_per_world, self.dofs_per_world)
+        wp.launch(world_state.broadcast_joint_state, dim=(self.world_count, n),
+                  inputs=[self.observed_q, self.observed_qd, self.coord_offsets, self.coords_per_world,
+                          self.dofs_per_world], outputs=[s.joint_q, s.joint_qd], device=self.device)
+        newton.eval_fk(self.model, s.joint_q, s.joint_qd, s)
+
+    def apply_controls(self, controls: wp.array3d[float], step: int) -> None:
+        """Write step ``step`` of the ``(K, T, nu)`` controls into the worlds' drives."""
+        wp.launch(world_state.apply_controls, dim=(self.world_count, self._rows_dof.shape[0]),
+                  inputs=[controls, step, self._rows_dof, self._rows_mode, self._rows_map, self.dofs_per_world,
+                          self.coords_per_world, self._rows_coord],
+                  outputs=[self.control.joint_target_qd, self.control.joint_f, self.control.joint_target_q],
+                  device=self.device)
+
+    def launch_steps(self) -> None:
+        """Advance every world by one control period (``substeps`` solver steps); the result is :attr:`state`."""
+        dt = self.dt / self.substeps
+        a, b = self.states
+        for i in range(self.substeps):
+            a.clear_forces()
+            self.pipeline.collide(a, self.contacts)
+            self.solver.step(a, b, self.control, self.contacts, dt)
+            a, b = b, a
+        if self.substeps % 2 == 1:
+            self.states[0].assign(a)
+
+    def launch_contact_measure(self, group_bit: int, out: wp.array[float], *, margin: float = 0.0,
+                               stiffness: float = 1.0, fresh_distance: bool = True) -> None:
+        """Add each world's contact measure on a group (see ``kernels.contacts``) to ``out``."""
+        if fresh_distance:
+            newton.eval_rigid_contact_kinematics(self.model, self.state, self.contacts,
+                                                 out_distance=self.contact_distance)
+        wp.launch(contact_kernels.contact_penetration, dim=self.contacts.rigid_contact_max,
+                  inputs=[self.contacts.rigid_contact_count, self.contacts.rigid_contact_shape0,
+                          self.contacts.rigid_contact_shape1, self.contact_distance, self.model.shape_world,
+                          self.shape_groups, group_bit, margin, stiffness], outputs=[out], device=self.device)
+
+    def world_state(self, world: int = 0) -> WorldState:
+        """A host copy of one world's state (synchronises); consistent for every solver."""
+        s = self.state
+        if self.maximal_coordinates:
+            newton.eval_ik(self.model, s, s.joint_q, s.joint_qd)
+        q = s.joint_q.numpy().reshape(self.world_count, -1)[world].astype(np.float64)
+        qd = s.joint_qd.numpy().reshape(self.world_count, -1)[world].astype(np.float64)
+        return WorldState(q.copy(), qd.copy())
+
+    def body_poses(self, name: str) -> np.ndarray:
+        """``(K, 7)`` host copy of a body's pose in every world (position, quaternion xyzw)."""
+        b = self.body_index(name)
+        q = self.state.body_q.numpy().reshape(self.world_count, self.bodies_per_world, 7)
+        return q[:, b].astype(np.float64).copy()
+
+    # ------------------------------------------------------------------------------------ randomization
+    def randomize(self, seed: int, *, enabled: bool = True) -> dict[str, np.ndarray]:
+        """Draw each world's mass, friction and size from the actors' ``randomize`` sections (or restore).
+
+        Returns the per-world scales drawn, by ``"actor.mass"``, ``"actor.friction"``, ``"actor.size"``.
+        The model arrays are edited in place (a captured graph stays valid) and the solver notified.
+        """
+        rng = np.random.default_rng(seed)
+        K = self.world_count
+        nominal = self._nominal
+        arrays = {name: value.copy() for name, value in nominal.items()}
+        offsets = np.zeros((K, self.coords_per_world), dtype=np.float32)
+        drawn = {}
+        for actor in self.task.robots + self.task.objects:
+            r = actor.randomize
+            shapes = self._actor_shapes.get(actor.name, [])
+            bodies = self._actor_bodies.get(actor.name, [])
+            if not enabled:
+                continue
+            if r.mass > 0.0 and bodies:
+                scale = rng.uniform(1.0 - r.mass, 1.0 + r.mass, K)
+                drawn[f"{actor.name}.mass"] = scale
+                for b in bodies:
+                    idx = np.arange(K) * self.bodies_per_world + b
+                    arrays["body_mass"][idx] *= scale
+                    arrays["body_inv_mass"][idx] /= scale
+                    arrays["body_inertia"][idx] *= scale[:, None, None]
+                    arrays["body_inv_inertia"][idx] /= scale[:, None, None]
+            if r.friction > 0.0 and shapes:
+                scale = rng.uniform(1.0 - r.friction, 1.0 + r.friction, K)
+                drawn[f"{actor.name}.friction"] = scale
+                for s in shapes:
+                    arrays["shape_material_mu"][np.arange(K) * self.shapes_per_world + s] *= scale
+            if r.size_sigma > 0.0 and isinstance(actor, ObjectConfig) and shapes:
+                s = shapes[0]
+                idx = np.arange(K) * self.shapes_per_world + s
+                base = nominal["shape_scale"][idx]
+                noise = rng.normal(0.0, r.size_sigma, (K, 3))
+                if actor.shape == "box":
+                    noise *= 0.5  # sigma is on the full extent; shape_scale holds half extents
+                elif actor.shape == "sphere":
+                    noise[:, 1:] = noise[:, :1]
+                else:
+                    noise[:, 1] *= 0.5
+                    noise[:, 2] = 0.0
+                new = np.maximum(base + noise, 0.5 * base)
+                arrays["shape_scale"][idx] = new
+                ratio = (new / np.maximum(base, 1e-9)).max(axis=1)
+                arrays["shape_collision_radius"][idx] = nominal["shape_collision_radius"][idx] * ratio
+                drawn[f"{actor.name}.size"] = new
+                if bodies and not actor.fixed:
+                    # the object rests on the ground with its own half height; inertia follows the size
+                    half_height = {"box": 2, "sphere": 0, "cylinder": 1}[actor.shape]
+                    lift = new[:, half_height] - base[:, half_height]
+                    offsets[:, self.coord_index(actor.name) + 2] = lift
+                    b = bodies[0]
+                    bidx = np.arange(K) * self.bodies_per_world + b
+                    grow = (new / np.maximum(base, 1e-9)).mean(axis=1) ** 2
+                    arrays["body_inertia"][bidx] *= grow[:, None, None]
+                    arrays["body_inv_inertia"][bidx] /= grow[:, None, None]
+        for name, value in arrays.items():
+            getattr(self.model, name).assign(value)
+        self.coord_offsets.assign(offsets)
+        self.solver.notify_model_changed(newton.ModelFlags.BODY_INERTIAL_PROPERTIES | newton.ModelFlags.SHAPE_PROPERTIES)
+        return drawn

@@ -1,0 +1,256 @@
+"""Task configuration: simulation, actors, problem poses, objective, MPPI options and success, from one YAML file."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+from wmppi.actors import ObjectConfig, RobotConfig
+from wmppi.config import ConfigError, MPPIConfig
+from wmppi.schema import check, from_mapping, load_yaml
+
+__all__ = ["SimulationConfig", "PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task", "task_path",
+           "SOLVERS", "TASKS_DIR", "ROBOTS_DIR", "wrap_angle"]
+
+SOLVERS = ("semi_implicit", "xpbd", "featherstone", "mujoco")
+TASKS_DIR = Path(__file__).resolve().parent.parent / "tasks"
+ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
+try:  # installed: the task and robot folders are the packages wmppi.tasks and wmppi.robots
+    import wmppi.robots as _robots
+    import wmppi.tasks as _tasks
+
+    TASKS_DIR = Path(_tasks.__file__).resolve().parent
+    ROBOTS_DIR = Path(_robots.__file__).resolve().parent
+except ImportError:  # pragma: no cover - a source checkout without installation
+    pass
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SimulationConfig:
+    """The simulator of the rollouts and of the simulated world.
+
+    Attributes:
+        solver: one of :data:`SOLVERS`.
+        dt: the control period [s]; one control step of the horizon.
+        substeps: solver steps per control period.
+        solver_options: keyword arguments of the Newton solver's constructor.
+        contact_ke: penalty contact stiffness [N/m] (SemiImplicit, Featherstone).
+        contact_kd: penalty contact damping [N s/m].
+        contact_kf: penalty friction stiffness [N s/m].
+        contact_gap: distance at which contacts are generated [m].
+        ground_friction: friction coefficient of the ground plane.
+    """
+
+    solver: str = "semi_implicit"
+    dt: float = 0.04
+    substeps: int = 4
+    solver_options: dict[str, Any] = dataclasses.field(default_factory=dict)
+    contact_ke: float = 1.0e4
+    contact_kd: float = 100.0
+    contact_kf: float = 1000.0
+    contact_gap: float = 0.02
+    ground_friction: float = 0.5
+
+    def validate(self, source, path):
+        check(self.solver in SOLVERS, source, f"{path}.solver", f"must be one of {SOLVERS}, got {self.solver!r}")
+        check(self.dt > 0.0, source, f"{path}.dt", f"must be > 0 [s], got {self.dt}")
+        check(self.substeps >= 1, source, f"{path}.substeps", f"must be >= 1, got {self.substeps}")
+        for name in ("contact_ke", "contact_kd", "contact_kf", "contact_gap", "ground_friction"):
+            check(getattr(self, name) >= 0.0, source, f"{path}.{name}", f"must be >= 0, got {getattr(self, name)}")
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class PoseConfig:
+    """One problem configuration: planar poses ``(x [m], y [m], yaw [rad])`` of actors and of the goal.
+
+    Attributes:
+        actors: start pose of each actor placed by this pose (robots, objects, obstacles), by name.
+        goal: the goal pose.
+        goal_height: height of the goal [m] (for 3D goals).
+    """
+
+    actors: dict[str, tuple[float, float, float]]
+    goal: tuple[float, float, float]
+    goal_height: float = 0.0
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TermConfig:
+    """One weighted cost term of the objective; which fields a type needs is checked by the objective.
+
+    Attributes:
+        type: the term (see :data:`wmppi.objective.TERMS`).
+        weight: its weight.
+        actor: the actor the term is about.
+        target: the other actor (distance and alignment terms).
+        actors: the actors whose contacts are penalised.
+        yaw_symmetry: order of the rotational symmetry of the actor about Z (4 for a square box): yaw errors
+            are taken modulo ``2 pi / yaw_symmetry``.
+        margin: safety distance of the contact penalty and the joint-limit term [m or rad].
+        planar: measure distances in x-y only.
+        reference_rpy: reference orientation (roll, pitch, yaw) [rad] of the roll-pitch term.
+    """
+
+    type: str
+    weight: float = 1.0
+    actor: str | None = None
+    target: str | None = None
+    actors: tuple[str, ...] = ()
+    yaw_symmetry: int = 1
+    margin: float = 0.0
+    planar: bool = False
+    reference_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class SuccessConfig:
+    """When an episode has succeeded.
+
+    Attributes:
+        actor: the object that must reach the goal.
+        position_tolerance: distance in x-y to the goal [m].
+        yaw_tolerance: yaw error [rad]; None: not checked.
+        yaw_symmetry: as in :class:`TermConfig`.
+        forbidden_contacts: actors the robot and the object must not touch during the episode.
+        max_time: simulated time after which the episode fails [s].
+    """
+
+    actor: str
+    position_tolerance: float = 0.05
+    yaw_tolerance: float | None = None
+    yaw_symmetry: int = 1
+    forbidden_contacts: tuple[str, ...] = ()
+    max_time: float = 30.0
+
+
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TaskConfig:
+    """A whole task, as read from ``tasks/NAME.yaml``.
+
+    Attributes:
+        name: the task's name.
+        description: a sentence for humans.
+        simulation: the simulator.
+        robots: the robot (one, the controlled one).
+        objects: the objects, obstacles and the goal marker.
+        poses: the problem configurations by name.
+        default_pose: the pose used when none is named.
+        objective: the running-cost terms.
+        terminal: the terminal-cost terms.
+        discount: ``gamma`` of the running cost.
+        mppi: MPPI options (:class:`~wmppi.config.MPPIConfig` fields; ``nu``, ``noise_sigma`` and the limits come
+            from the robot's controls).
+        world_randomization: randomize the simulated world as its actors' ``randomize`` sections say.
+        success: the success criterion.
+        notes: why the defaults are what they are.
+    """
+
+    name: str
+    description: str = ""
+    simulation: SimulationConfig = SimulationConfig()
+    robots: tuple[RobotConfig, ...]
+    objects: tuple[ObjectConfig, ...] = ()
+    poses: dict[str, PoseConfig]
+    default_pose: str = "1"
+    objective: tuple[TermConfig, ...]
+    terminal: tuple[TermConfig, ...] = ()
+    discount: float = 1.0
+    mppi: dict[str, Any] = dataclasses.field(default_factory=dict)
+    world_randomization: bool = True
+    success: SuccessConfig
+    notes: str = ""
+    source: str = ""
+    folder: str = ""
+
+    def validate(self, source, path):
+        check(len(self.robots) == 1, source, "robots", f"must hold exactly one robot, got {len(self.robots)}")
+        names = [a.name for a in self.robots] + [o.name for o in self.objects]
+        check(len(set(names)) == len(names), source, "objects", f"actor names must be unique, got {names}")
+        check(self.default_pose in self.poses, source, "default_pose",
+              f"{self.default_pose!r} is not among the poses {list(self.poses)}")
+        for pose_name, pose in self.poses.items():
+            for actor in pose.actors:
+                check(actor in names, source, f"poses.{pose_name}.actors.{actor}", f"unknown actor (actors: {names})")
+        for section, terms in (("objective", self.objective), ("terminal", self.terminal)):
+            for i, term in enumerate(terms):
+                for field in ("actor", "target"):
+                    value = getattr(term, field)
+                    check(value is None or value in names, source, f"{section}[{i}].{field}",
+                          f"unknown actor {value!r} (actors: {names})")
+                for a in term.actors:
+                    check(a in names, source, f"{section}[{i}].actors", f"unknown actor {a!r} (actors: {names})")
+        check(self.success.actor in names, source, "success.actor", f"unknown actor {self.success.actor!r}")
+        for a in self.success.forbidden_contacts:
+            check(a in names, source, "success.forbidden_contacts", f"unknown actor {a!r}")
+        check(0.0 < self.discount <= 1.0, source, "discount", f"must be in (0, 1], got {self.discount}")
+        for key in ("nu", "noise_sigma", "u_min", "u_max", "gamma"):
+            check(key not in self.mppi, source, f"mppi.{key}",
+                  "comes from the robot's controls (and 'discount'), do not set it here")
+        self.mppi_config()  # validates the MPPI section
+
+    @property
+    def robot(self) -> RobotConfig:
+        """The controlled robot."""
+        return self.robots[0]
+
+    def actor(self, name: str) -> RobotConfig | ObjectConfig:
+        """The actor called ``name``."""
+        for a in self.robots + self.objects:
+            if a.name == name:
+                return a
+        raise KeyError(f"{self.source}: no actor {name!r}")
+
+    def mppi_config(self, **overrides) -> MPPIConfig:
+        """The MPPI options: the ``mppi`` section, the robot's controls, then ``overrides``."""
+        controls = self.robot.controls
+        data = dict(self.mppi)
+        data.update(nu=len(controls), noise_sigma=[c.noise_sigma for c in controls],
+                    u_min=[c.lower for c in controls], u_max=[c.upper for c in controls], gamma=self.discount)
+        data.update(overrides)
+        return MPPIConfig.from_dict(data, source=f"{self.source}: mppi")
+
+    def pose(self, name: str | None = None) -> PoseConfig:
+        """The problem configuration ``name`` (default: ``default_pose``)."""
+        name = self.default_pose if name is None else str(name)
+        if name not in self.poses:
+            raise ConfigError(f"{self.source}: no pose {name!r} (poses: {', '.join(self.poses)})")
+        return self.poses[name]
+
+    def resolve_urdf(self, urdf: str) -> Path:
+        """The URDF path: relative to the task file's folder, then to the shipped robots folder."""
+        for base in (Path(self.folder), ROBOTS_DIR):
+            p = (base / urdf).resolve()
+            if p.is_file():
+                return p
+        raise ConfigError(f"{self.source}: field 'robots.urdf': file {urdf!r} not found "
+                          f"(looked in {self.folder} and {ROBOTS_DIR})")
+
+
+def task_path(name_or_path: str | Path) -> Path:
+    """A task file: a path to a YAML file, or the name of a shipped task (``push_box``)."""
+    p = Path(name_or_path)
+    if p.suffix in (".yaml", ".yml"):
+        return p
+    shipped = TASKS_DIR / f"{name_or_path}.yaml"
+    if not shipped.is_file():
+        known = sorted(q.stem for q in TASKS_DIR.glob("*.yaml"))
+        raise ConfigError(f"unknown task {str(name_or_path)!r} (shipped tasks: {', '.join(known)})")
+    return shipped
+
+
+def load_task(name_or_path: str | Path) -> TaskConfig:
+    """Read and validate a task file; every error names the file and the field."""
+    path = task_path(name_or_path)
+    data = load_yaml(path)
+    data = dict(data, source=str(path), folder=str(path.resolve().parent))
+    task = from_mapping(TaskConfig, data, str(path))
+    for robot in task.robots:
+        task.resolve_urdf(robot.urdf)
+    return task
+
+
+def wrap_angle(angle: float) -> float:
+    """``angle`` wrapped to ``[-pi, pi)``."""
+    return (angle + math.pi) % (2.0 * math.pi) - math.pi
