@@ -101,15 +101,16 @@ class WeightedSumObjective(Objective):
         with wp.ScopedDevice(sim.device):
             self.contact_measure = wp.zeros(sim.world_count, dtype=float)
             self.control_scale = wp.ones(len(sim.task.robot.controls), dtype=float)
-            for term in self.running_terms + self.terminal_terms:
-                self._bound[id(term)] = self._resolve(sim, term)
+            for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
+                for i, term in enumerate(terms):
+                    self._bound[id(term)] = self._resolve(sim, term, f"{section}[{i}]")
 
-    def _resolve(self, sim, term: TermConfig) -> dict:
+    def _resolve(self, sim, term: TermConfig, where: str) -> dict:
         r = {}
         if term.actor is not None:
-            r["body"] = sim.body_index(term.actor)
+            r["body"] = sim.body_index(term.actor, f"{where}.actor")
         if term.target is not None:
-            r["target"] = sim.body_index(term.target)
+            r["target"] = sim.body_index(term.target, f"{where}.target")
         if term.type == "contact":
             r["group"] = sim.contact_group(term.actors)
         if term.type == "roll_pitch":

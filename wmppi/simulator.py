@@ -274,17 +274,21 @@ class Simulator:
             raise ConfigError(f"{self.task.source}: field 'simulation.solver_options': {e}") from None
 
     # ------------------------------------------------------------------------------------ names
-    def body_index(self, name: str) -> int:
-        """Index within a world of an actor's root body (``"box"``) or of a robot link (``"robot/link"``)."""
+    def body_index(self, name: str, field: str = "actor") -> int:
+        """Index within a world of an actor's root body (``"box"``) or of a robot link (``"robot/link"``).
+
+        ``field`` names the configuration field that holds ``name``, for the error.
+        """
         if "/" in name:
             actor, link = name.split("/", 1)
             if actor == self.task.robot.name and link in self._robot_links:
                 return self._robot_links[link]
-            raise ConfigError(f"{self.task.source}: no link {link!r} on {actor!r} "
+            raise ConfigError(f"{self.task.source}: field '{field}': no link {link!r} on {actor!r} "
                               f"(links: {', '.join(self._robot_links)})")
         bodies = self._actor_bodies.get(name)
         if not bodies:
-            raise ConfigError(f"{self.task.source}: actor {name!r} has no body (a fixed or unknown actor)")
+            raise ConfigError(f"{self.task.source}: field '{field}': actor {name!r} has no body "
+                              "(a fixed, goal-marker or unknown actor)")
         return bodies[0]
 
     def coord_index(self, actor: str) -> int:

@@ -177,7 +177,7 @@ class TaskConfig:
             for i, term in enumerate(terms):
                 for field in ("actor", "target"):
                     value = getattr(term, field)
-                    check(value is None or value in names, source, f"{section}[{i}].{field}",
+                    check(value is None or value.split("/")[0] in names, source, f"{section}[{i}].{field}",
                           f"unknown actor {value!r} (actors: {names})")
                 for a in term.actors:
                     check(a in names, source, f"{section}[{i}].actors", f"unknown actor {a!r} (actors: {names})")

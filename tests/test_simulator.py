@@ -1,0 +1,130 @@
+"""The simulator wrapper on push_box (CPU, small K)."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+import warp as wp
+
+from wmppi.actors import ControlConfig, DifferentialConfig, RobotConfig
+from wmppi.simulator import Simulator, WorldState
+from wmppi.task import load_task
+
+
+@pytest.fixture(scope="module")
+def task():
+    return load_task("push_box")
+
+
+def _observed(sim, *, robot_xy=(0.1, -0.05), yaw=0.3, box_xy=(0.9, 0.2), box_v=(0.05, 0.0)):
+    s = sim.initial_state.copy()
+    b = sim.coord_index("box")
+    s.joint_q[0:3] = (*robot_xy, yaw)
+    s.joint_q[b:b + 2] = box_xy
+    s.joint_qd[0:3] = (0.2, -0.1, 0.05)
+    s.joint_qd[sim.dof_index("box"):sim.dof_index("box") + 2] = box_v
+    return s
+
+
+def test_reset_puts_every_world_in_the_observed_state(task):
+    sim = Simulator(task, 5)
+    observed = _observed(sim)
+    sim.set_world_state(observed)
+    sim.reset()
+    q = sim.state.joint_q.numpy().reshape(5, -1)
+    qd = sim.state.joint_qd.numpy().reshape(5, -1)
+    np.testing.assert_allclose(q, np.tile(observed.joint_q, (5, 1)), atol=1e-6)
+    np.testing.assert_allclose(qd, np.tile(observed.joint_qd, (5, 1)), atol=1e-6)
+    # body coordinates agree: the base at (x, y, height) with the yaw, the box at its pose
+    base = sim.body_poses("robot/base")
+    box = sim.body_poses("box")
+    np.testing.assert_allclose(base[:, :3], np.tile([0.1, -0.05, 0.105], (5, 1)), atol=1e-5)
+    np.testing.assert_allclose(base[:, 3:], np.tile([0, 0, math.sin(0.15), math.cos(0.15)], (5, 1)), atol=1e-5)
+    np.testing.assert_allclose(box[:, :2], np.tile([0.9, 0.2], (5, 1)), atol=1e-5)
+    # body velocities follow the joint velocities
+    bqd = sim.state.body_qd.numpy().reshape(5, sim.bodies_per_world, 6)
+    np.testing.assert_allclose(bqd[:, sim.body_index("robot/base"), :2], np.tile([0.2, -0.1], (5, 1)), atol=1e-4)
+    # and the state read back is the state written
+    back = sim.world_state(3)
+    np.testing.assert_allclose(back.joint_q, observed.joint_q, atol=1e-5)
+
+
+def test_nan_in_the_observed_state_is_a_clear_error(task):
+    sim = Simulator(task, 2)
+    s = sim.initial_state.copy()
+    s.joint_q[4] = np.nan
+    with pytest.raises(ValueError, match=r"NaN or infinite values at joint_q\[4\]"):
+        sim.set_world_state(s)
+    with pytest.raises(ValueError, match="joint_q of"):
+        sim.set_world_state(WorldState(np.zeros(3), np.zeros(3)))
+
+
+def test_controls_drive_the_base_and_contact_appears_only_while_pushing(task):
+    sim = Simulator(task, 2)
+    s = sim.initial_state.copy()
+    s.joint_q[sim.coord_index("box"):sim.coord_index("box") + 2] = (0.45, 0.0)  # 2.5 cm in front of the base
+    sim.set_world_state(s)
+    sim.reset()
+    group = sim.contact_group(["box"])
+    controls = wp.array(np.array([[[0.4, 0.0, 0.0]], [[-0.4, 0.0, 0.0]]], dtype=np.float32), device=sim.device)
+    force = wp.zeros(2, dtype=float, device=sim.device)
+    totals = np.zeros(2)
+    for _ in range(15):
+        sim.apply_controls(controls, 0)
+        sim.launch_steps()
+        force.zero_()
+        sim.launch_contact_measure(group, force, stiffness=task.simulation.contact_ke)
+        totals += force.numpy()
+    assert totals[0] > 1.0, totals  # world 0 drives into the box: a contact force [N]
+    assert totals[1] == 0.0, totals  # world 1 backs away: none
+    base = sim.body_poses("robot/base")
+    assert base[0, 0] > 0.1 and base[1, 0] < -0.1
+    assert sim.body_poses("box")[0, 0] > 0.5  # the box was pushed
+
+
+def test_randomization_within_bounds_and_different_per_world(task):
+    sim = Simulator(task, 16)
+    drawn = sim.randomize(3)
+    m = sim.model
+    box = sim.body_index("box")
+    mass = m.body_mass.numpy().reshape(16, -1)[:, box]
+    assert np.all(mass >= 5.0 * 0.7 - 1e-4) and np.all(mass <= 5.0 * 1.3 + 1e-4)
+    assert np.unique(np.round(mass, 5)).size == 16
+    np.testing.assert_allclose(mass, 5.0 * drawn["box.mass"], rtol=1e-5)
+    inv = m.body_inv_mass.numpy().reshape(16, -1)[:, box]
+    np.testing.assert_allclose(inv * mass, 1.0, rtol=1e-5)
+    mu = m.shape_material_mu.numpy()[: 16 * sim.shapes_per_world].reshape(16, -1)
+    box_shape = sim._actor_shapes["box"][0]
+    assert np.all(mu[:, box_shape] >= 0.5 * 0.7 - 1e-6) and np.all(mu[:, box_shape] <= 0.5 * 1.3 + 1e-6)
+    assert np.unique(np.round(mu[:, box_shape], 6)).size == 16
+    size = drawn["box.size"]
+    assert np.all(np.abs(size - 0.15) < 0.15 * 0.5) and size.std() > 1e-4
+    # the randomized box rests on the ground with its own half height after a reset
+    sim.reset()
+    z = sim.body_poses("box")[:, 2]
+    np.testing.assert_allclose(z, size[:, 2], atol=1e-5)
+    # restoring gives the nominal model back
+    sim.randomize(0, enabled=False)
+    np.testing.assert_allclose(m.body_mass.numpy().reshape(16, -1)[:, box], 5.0, rtol=1e-6)
+
+
+def test_differential_drive_command_mapping(task):
+    robot = RobotConfig(name="robot", urdf="diffdrive_base.urdf", base="differential", base_height=0.14,
+                        controls=(ControlConfig(joint="v", lower=-1, upper=1),
+                                  ControlConfig(joint="omega", lower=-2, upper=2)),
+                        differential=DifferentialConfig(left_wheel="left_wheel_joint", right_wheel="right_wheel_joint",
+                                                        wheel_radius=0.08, track=0.5))
+    t = dataclasses.replace(task, robots=(robot,), objects=task.objects[:1], objective=(),
+                            poses={"1": dataclasses.replace(task.poses["1"], actors={"robot": (0, 0, 0),
+                                                                                     "box": (2, 0, 0)})})
+    sim = Simulator(t, 3)
+    v = np.array([0.4, 0.0, -0.2])
+    w = np.array([0.0, 1.0, 0.5])
+    controls = wp.array(np.stack([v, w], axis=1)[:, None, :].astype(np.float32), device=sim.device)
+    sim.apply_controls(controls, 0)
+    target = sim.control.joint_target_qd.numpy().reshape(3, -1)
+    left = sim.model.joint_qd_start.numpy()[sim._robot_joints["left_wheel_joint"]]
+    right = sim.model.joint_qd_start.numpy()[sim._robot_joints["right_wheel_joint"]]
+    np.testing.assert_allclose(target[:, left], (v - w * 0.25) / 0.08, rtol=1e-5)
+    np.testing.assert_allclose(target[:, right], (v + w * 0.25) / 0.08, rtol=1e-5)

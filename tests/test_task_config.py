@@ -1,0 +1,80 @@
+"""Task and actor configuration: every error names the file and the field."""
+
+import re
+
+import pytest
+import yaml
+
+from wmppi.config import ConfigError
+from wmppi.simulator import Simulator
+from wmppi.task import TASKS_DIR, load_task
+
+
+def _write(tmp_path, edit):
+    data = yaml.safe_load((TASKS_DIR / "push_box.yaml").read_text())
+    data["mppi"]["beta_max"] = 1.0e4  # PyYAML writes floats back in a form it reads
+    data["mppi"]["beta_min"] = 1.0e-4
+    edit(data)
+    path = tmp_path / "task.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def test_shipped_task_loads():
+    task = load_task("push_box")
+    assert task.robot.base == "omnidirectional" and len(task.robot.controls) == 3
+    c = task.mppi_config()
+    assert (c.samples, c.horizon, c.nu) == (300, 8, 3)
+    assert task.pose("2").goal[2] == 0.5
+    assert task.mppi_config(samples=64).samples == 64
+
+
+@pytest.mark.parametrize("edit, field", [
+    (lambda d: d.update(colour=1), "colour"),
+    (lambda d: d["robots"][0].update(urdf="missing.urdf"), "robots.urdf"),
+    (lambda d: d["objects"][0].update(mass="heavy"), "objects[0].mass"),
+    (lambda d: d["objects"][0].update(size=[0.3, 0.3]), "objects[0].size"),
+    (lambda d: d["robots"][0]["controls"][0].update(mode="torque"), "robots[0].controls[0].mode"),
+    (lambda d: d["robots"][0]["controls"][0].update(lower=1.0, upper=0.0), "robots[0].controls[0].lower"),
+    (lambda d: d["simulation"].update(solver="bullet"), "simulation.solver"),
+    (lambda d: d["simulation"].update(substeps=1.5), "simulation.substeps"),
+    (lambda d: d["objective"][0].update(target="tabel"), "objective[0].target"),
+    (lambda d: d["poses"]["1"]["actors"].update(ghost=[0, 0, 0]), "poses.1.actors.ghost"),
+    (lambda d: d["mppi"].update(samplez=3), "samplez"),
+    (lambda d: d["mppi"].update(nu=4), "mppi.nu"),
+    (lambda d: d["mppi"].update(horizon=0), "horizon"),
+    (lambda d: d["success"].update(actor="ball"), "success.actor"),
+    (lambda d: d.pop("success"), "success"),
+])
+def test_bad_task_names_file_and_field(tmp_path, edit, field):
+    path = _write(tmp_path, edit)
+    with pytest.raises(ConfigError) as e:
+        load_task(path)
+    message = str(e.value)
+    assert str(path) in message and f"'{field}'" in message, message
+
+
+def test_unknown_link_and_joint_names_are_named(tmp_path):
+    path = _write(tmp_path, lambda d: d["objective"][0].update(actor="robot/wheel"))
+    task = load_task(path)
+    from wmppi.planner import Planner
+
+    with pytest.raises(ConfigError, match=re.escape(str(path)) + r": field 'objective\[0\].actor': no link 'wheel'"):
+        Planner(task, samples=4, capture=False)
+    path = _write(tmp_path, lambda d: d["robots"][0]["controls"].append({"joint": "elbow"}))
+    with pytest.raises(ConfigError, match=r"'robots.controls\[3\].joint': no joint 'elbow'"):
+        Simulator(load_task(path), 1)
+
+
+def test_unknown_task_name_lists_the_shipped_ones():
+    with pytest.raises(ConfigError, match="shipped tasks: .*push_box"):
+        load_task("push_boxx")
+
+
+def test_missing_file_and_bad_yaml(tmp_path):
+    with pytest.raises(ConfigError, match="file not found"):
+        load_task(tmp_path / "none.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: [unclosed\n")
+    with pytest.raises(ConfigError, match=f"{re.escape(str(bad))}: not valid YAML"):
+        load_task(bad)
