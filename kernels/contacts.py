@@ -2,7 +2,7 @@
 
 import warp as wp
 
-__all__ = ["contact_penetration"]
+__all__ = ["contact_penetration", "contact_force_magnitude"]
 
 
 @wp.kernel
@@ -48,3 +48,41 @@ def contact_penetration(
     p = margin - distance[i]
     if p > 0.0:
         wp.atomic_add(out, w, stiffness * p)
+
+
+@wp.kernel
+def contact_force_magnitude(
+    contact_count: wp.array(dtype=int),
+    shape0: wp.array(dtype=int),
+    shape1: wp.array(dtype=int),
+    contact_f: wp.array(dtype=wp.spatial_vector),
+    shape_world: wp.array(dtype=int),
+    shape_groups: wp.array(dtype=int),
+    group_bit: int,
+    scale: float,
+    out: wp.array(dtype=float),
+):
+    """``out[w] += scale * |f_i|`` over contact rows of world ``w`` touching a shape of the group (not the ground).
+
+    ``contact_f`` is the solver's contact-force observable (``ObservableKind.CONTACT_F``, the wrench on
+    shape 0's body, force first) [N].
+    """
+    i = wp.tid()
+    if i >= contact_count[0]:
+        return
+    s0 = shape0[i]
+    s1 = shape1[i]
+    if s0 < 0 or s1 < 0:
+        return
+    g0 = shape_groups[s0]
+    g1 = shape_groups[s1]
+    if g0 == -1 or g1 == -1:
+        return
+    if ((g0 | g1) & group_bit) == 0:
+        return
+    w = shape_world[s0]
+    if w < 0:
+        w = shape_world[s1]
+    if w < 0:
+        return
+    wp.atomic_add(out, w, scale * wp.length(wp.spatial_top(contact_f[i])))

@@ -128,3 +128,26 @@ def test_differential_drive_command_mapping(task):
     right = sim.model.joint_qd_start.numpy()[sim._robot_joints["right_wheel_joint"]]
     np.testing.assert_allclose(target[:, left], (v - w * 0.25) / 0.08, rtol=1e-5)
     np.testing.assert_allclose(target[:, right], (v + w * 0.25) / 0.08, rtol=1e-5)
+
+
+def test_solver_contact_forces_while_pushing(task):
+    sim = Simulator(task, 2)  # push_box runs XPBD, which reports contact forces
+    assert sim.has_contact_forces
+    s = sim.initial_state.copy()
+    s.joint_q[sim.coord_index("box"):sim.coord_index("box") + 2] = (0.45, 0.0)
+    sim.set_world_state(s)
+    sim.reset()
+    group = sim.contact_group(["box"])
+    controls = wp.array(np.array([[[0.4, 0.0, 0.0]], [[-0.4, 0.0, 0.0]]], dtype=np.float32), device=sim.device)
+    force = wp.zeros(2, dtype=float, device=sim.device)
+    pushing = []
+    for _ in range(15):
+        sim.apply_controls(controls, 0)
+        sim.launch_steps()
+        force.zero_()
+        sim.launch_contact_force(group, force)
+        pushing.append(force.numpy().copy())
+    pushing = np.array(pushing)
+    # steady pushing of a 5 kg box with friction 0.5 on ground 0.5 needs about mu m g = 24.5 N
+    assert 10.0 < pushing[-5:, 0].mean() < 80.0, pushing[:, 0]
+    assert np.all(pushing[:, 1] == 0.0)

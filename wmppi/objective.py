@@ -30,7 +30,8 @@ TERMS = {
     "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry",
     "push_alignment": "weight * (cos(theta) + 1), theta between object->robot (target) and object->goal",
     "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
-    "contact": "weight * contact force estimate [N] on the named actors (contact_ke * penetration beyond margin)",
+    "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
+               "(XPBD, MuJoCo), plus contact_ke * penetration beyond margin (every solver)",
     "control_effort": "weight * |u_t|^2",
     "joint_limits": "weight * squared violation [rad^2] of the robot's joint limits shrunk by margin",
 }
@@ -159,6 +160,8 @@ class WeightedSumObjective(Objective):
             self.contact_measure.zero_()
             sim.launch_contact_measure(r["group"], self.contact_measure, margin=term.margin,
                                        stiffness=sim.task.simulation.contact_ke)
+            if sim.has_contact_forces:
+                sim.launch_contact_force(r["group"], self.contact_measure)
             wp.launch(k.cost_contact, dim=K, inputs=[self.contact_measure, term.weight, column, costs], device=d)
         elif t == "control_effort":
             if controls is not None:

@@ -90,6 +90,10 @@ class Simulator:
             self.control = self.model.control()
             self.pipeline = newton.CollisionPipeline(self.model)
             self.contacts = self.pipeline.contacts()
+            self.observables = None
+            if "contact_f" in getattr(self.solver, "supported_observables", ()):
+                self.observables = self.solver.observables({self.solver.ObservableKind.CONTACT_F},
+                                                           contacts=self.contacts)
             self.contact_distance = wp.zeros(self.contacts.rigid_contact_max, dtype=float)
             self.observed_q = wp.array(self.initial_state.joint_q.astype(np.float32))
             self.observed_qd = wp.array(self.initial_state.joint_qd.astype(np.float32))
@@ -360,7 +364,10 @@ class Simulator:
         for i in range(self.substeps):
             a.clear_forces()
             self.pipeline.collide(a, self.contacts)
-            self.solver.step(a, b, self.control, self.contacts, dt)
+            if self.observables is not None:
+                self.solver.step(a, b, self.control, self.contacts, dt, observables=self.observables)
+            else:
+                self.solver.step(a, b, self.control, self.contacts, dt)
             a, b = b, a
         if self.substeps % 2 == 1:
             self.states[0].assign(a)
@@ -375,6 +382,25 @@ class Simulator:
                   inputs=[self.contacts.rigid_contact_count, self.contacts.rigid_contact_shape0,
                           self.contacts.rigid_contact_shape1, self.contact_distance, self.model.shape_world,
                           self.shape_groups, group_bit, margin, stiffness], outputs=[out], device=self.device)
+
+    @property
+    def has_contact_forces(self) -> bool:
+        """Whether the solver reports contact forces (XPBD, MuJoCo); else use the penetration measure."""
+        return self.observables is not None
+
+    def launch_contact_force(self, group_bit: int, out: wp.array[float], *, scale: float = 1.0) -> None:
+        """Add each world's contact-force magnitude on a group, from the solver's observables [N], to ``out``.
+
+        The force of the last substep. Raises if the solver has no contact-force observable
+        (:attr:`has_contact_forces`).
+        """
+        if self.observables is None:
+            raise RuntimeError(f"Simulator: solver {self.solver_name} reports no contact forces; "
+                               "use launch_contact_measure")
+        wp.launch(contact_kernels.contact_force_magnitude, dim=self.contacts.rigid_contact_max,
+                  inputs=[self.contacts.rigid_contact_count, self.contacts.rigid_contact_shape0,
+                          self.contacts.rigid_contact_shape1, self.observables.contact_f, self.model.shape_world,
+                          self.shape_groups, group_bit, scale], outputs=[out], device=self.device)
 
     def world_state(self, world: int = 0) -> WorldState:
         """A host copy of one world's state (synchronises); consistent for every solver."""
