@@ -113,7 +113,7 @@ def main(argv=None):
     parser.add_argument("--no-numpy", action="store_true")
     parser.add_argument("--repeats", type=int, default=10)
     args = parser.parse_args(argv)
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     wp.init()
     device = wp.get_device(args.device)
     name = device.name if device.is_cuda else f"CPU ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)"

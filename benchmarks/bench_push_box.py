@@ -54,7 +54,7 @@ def main(argv=None):
     p.add_argument("--runs", type=int, default=3)
     p.add_argument("--max-time", type=float, default=None)
     args = p.parse_args(argv)
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     from wmppi.episode import run_episode
     from wmppi.planner import Planner
     from wmppi.task import load_task

@@ -30,7 +30,7 @@ def main(argv=None):
     p.add_argument("--pose", default="1")
     p.add_argument("--solvers", nargs="+", default=list(OPTIONS))
     args = p.parse_args(argv)
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     from wmppi.episode import run_episode
     from wmppi.task import load_task
 

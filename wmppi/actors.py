@@ -122,6 +122,8 @@ class RobotConfig:
         base_gain: velocity-drive damping of the omnidirectional base [N s/m] (yaw: times ``yaw_gain_scale``).
         yaw_gain_scale: ratio of the yaw drive's damping [N m s/rad] to ``base_gain``.
         friction: friction coefficient of the robot's collision shapes.
+        link_friction: friction coefficients of the shapes of named links, overriding ``friction`` (0 for
+            the passive casters of a differential drive, which roll freely on the real robot).
         collapse_fixed_joints: merge links joined by fixed joints.
         randomize: per-world randomization.
         color: RGB in [0, 1] for viewers.
@@ -136,6 +138,7 @@ class RobotConfig:
     base_gain: float = 3000.0
     yaw_gain_scale: float = 0.02
     friction: float = 0.5
+    link_friction: dict[str, float] = dataclasses.field(default_factory=dict)
     collapse_fixed_joints: bool = True
     randomize: RandomizeConfig = RandomizeConfig()
     color: tuple[float, float, float] = (0.2, 0.4, 0.8)

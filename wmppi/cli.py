@@ -1,9 +1,11 @@
-"""The ``wmppi`` command: ``wmppi run TASK`` runs the closed loop with a live progress line."""
+"""The ``wmppi`` command: ``wmppi run TASK`` runs the closed loop with a live progress line; ``wmppi eval TASK``
+runs many episodes per pose and writes the paper's Table I (see :mod:`wmppi.evaluation`)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 __all__ = ["main"]
 
@@ -18,14 +20,71 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     run.add_argument("--seed", type=int, default=0, help="seed of the noise and of the randomization")
     run.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
+    ev = sub.add_parser("eval", help="run N randomized episodes per pose and write results.json, table.md, TASK.png")
+    ev.add_argument("task", help="a shipped task (push_box) or a task YAML file")
+    ev.add_argument("--pose", nargs="+", action="extend", default=None, metavar="N",
+                    help="problem configurations, repeatable (default: every pose of the task)")
+    ev.add_argument("--runs", type=int, default=20, help="episodes per pose (default: 20)")
+    ev.add_argument("--device", default=None, help="cpu or cuda (default: Warp's default device)")
+    ev.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
+    ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
+    ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
+    ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
     return parser
+
+
+_EVAL_NAMES = {"runs": "--runs", "samples": "--samples", "max_time": "--max-time", "poses": "--pose"}
+
+
+def _eval(args) -> int:
+    import warp as wp
+
+    from wmppi.config import ConfigError
+    from wmppi.evaluation import check_arguments, evaluate, markdown_table, write_results
+    from wmppi.task import load_task
+
+    try:
+        task = load_task(args.task)
+        poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
+        samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
+        device = wp.get_device(args.device)
+    except (ConfigError, ValueError, RuntimeError) as e:
+        print(f"wmppi: {e}", file=sys.stderr)
+        return 2
+    out = Path(args.out) if args.out is not None else Path("out") / "eval" / task.name
+    try:  # fail before the episodes, not after them
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        print(f"wmppi: --out: cannot create {out}: {e}", file=sys.stderr)
+        return 2
+    print(f"wmppi eval {task.name} poses {', '.join(poses)}; {args.runs} run(s) each "
+          f"on {device.alias} ({device.name}), K={samples}, seeds {args.seed}..{args.seed + args.runs - 1}",
+          flush=True)
+    try:
+        result = evaluate(task, poses=args.pose, runs=args.runs, samples=args.samples, seed=args.seed,
+                          device=device, max_time=args.max_time, progress=True)
+        paths = write_results(result, out)
+    except (ConfigError, ValueError) as e:
+        print(f"\nwmppi: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"wmppi: --out: cannot write {out}: {e}", file=sys.stderr)
+        return 2
+    print(markdown_table(result), end="", flush=True)
+    print(f"wrote {paths['json']}, {paths['table']}, {paths['plot']} ({result.wall_time:.1f} s)", flush=True)
+    return 0
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "eval":
+        import warp as wp
+
+        wp.config.log_level = wp.LOG_WARNING  # Warp 1.19: no banner, no module-load lines (config.quiet is gone)
+        return _eval(args)
     import warp as wp
 
-    wp.config.quiet = True
+    wp.config.log_level = wp.LOG_WARNING
     from wmppi.config import ConfigError
     from wmppi.episode import run_episode
     from wmppi.task import load_task
@@ -47,7 +106,8 @@ def main(argv=None) -> int:
     def progress(t, dist, yaw, hz):
         if tty or t - last[0] >= 1.0 - 1e-9:
             last[0] = t
-            line = f"t={t:6.2f} s  box distance {dist:6.3f} m  yaw error {yaw:5.3f} rad  planning {hz:6.1f} Hz"
+            line = (f"t={t:6.2f} s  {task.success.actor} distance {dist:6.3f} m  yaw error {yaw:5.3f} rad  "
+                    f"planning {hz:6.1f} Hz")
             print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
 
     try:

@@ -147,8 +147,14 @@ class Simulator:
         self._actor_root_joint[robot.name] = joints0
         self._robot_joints = {b.joint_label[j].split("/")[-1]: j for j in range(joints0, b.joint_count)}
         self._robot_links = {b.body_label[i].split("/")[-1]: i for i in range(bodies0, b.body_count)}
+        for name in robot.link_friction:
+            if name not in self._robot_links:
+                raise ConfigError(f"{self.task.source}: field 'robots.link_friction.{name}': no link {name!r} in the "
+                                  f"URDF (links: {', '.join(self._robot_links)})")
+        link_of_body = {body: link for link, body in self._robot_links.items()}
         for s in range(shapes0, b.shape_count):
-            b.shape_material_mu[s] = robot.friction
+            link = link_of_body.get(b.shape_body[s])
+            b.shape_material_mu[s] = robot.link_friction.get(link, robot.friction)
             if robot.base == "omnidirectional":
                 self._ground_filtered.append(s)  # the planar joint holds the height: no rubbing on the ground
         # drive gains of URDF joints named by the controls
