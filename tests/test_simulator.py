@@ -151,3 +151,18 @@ def test_solver_contact_forces_while_pushing(task):
     # steady pushing of a 5 kg box with friction 0.5 on ground 0.5 needs about mu m g = 24.5 N
     assert 10.0 < pushing[-5:, 0].mean() < 80.0, pushing[:, 0]
     assert np.all(pushing[:, 1] == 0.0)
+
+
+def test_contact_groups_of_links_and_actors(task):
+    sim = Simulator(task, 2)
+    robot_bit = sim.contact_group(["robot"])
+    link_bit = sim.contact_group(["robot/base"])
+    assert robot_bit != link_bit
+    groups = sim.shape_groups.numpy()
+    base_shapes = [w * sim.shapes_per_world + s for w in range(2) for s in sim._actor_shapes["robot"]]
+    assert all(groups[s] & link_bit and groups[s] & robot_bit for s in base_shapes)
+    assert groups[-1] == -1  # the ground
+    from wmppi.config import ConfigError
+
+    with pytest.raises(ConfigError, match="no link 'arm'"):
+        sim.contact_group(["robot/arm"])

@@ -216,6 +216,7 @@ class Simulator:
         self.shapes_per_world = world.shape_count
         self.coords_per_world = world.joint_coord_count
         self.dofs_per_world = world.joint_dof_count
+        self._shape_body = list(world.shape_body)
         self._shape_groups = np.zeros(m.shape_count, dtype=np.int32)
         self._shape_groups[m.shape_world.numpy() < 0] = -1  # the ground
         q = np.array(world.joint_q, dtype=np.float64)
@@ -310,21 +311,30 @@ class Simulator:
         return int(self.model.joint_qd_start.numpy()[self._actor_root_joint[actor]])
 
     def contact_group(self, actors) -> int:
-        """A bit for the shapes of ``actors``, for :meth:`launch_contact_measure` (registered once)."""
+        """A bit for the shapes of ``actors`` (actor names, or robot links as ``"robot/link"``), registered once.
+
+        Used by :meth:`launch_contact_measure` and :meth:`launch_contact_force`.
+        """
         key = tuple(sorted(actors))
         if key not in self._groups:
             if len(self._groups) >= 30:
                 raise ValueError("Simulator: at most 30 contact groups")
             bit = 1 << len(self._groups)
             for a in key:
-                if a not in self._actor_shapes:
-                    raise ConfigError(f"{self.task.source}: unknown actor {a!r} in a contact term")
-                for s in self._actor_shapes[a]:
+                for s in self._shapes_of(a):
                     idx = np.arange(self.world_count) * self.shapes_per_world + s
                     self._shape_groups[idx] |= bit
             self._groups[key] = bit
             self.shape_groups = wp.array(self._shape_groups, device=self.device)
         return self._groups[key]
+
+    def _shapes_of(self, name: str) -> list[int]:
+        if "/" in name:
+            body = self.body_index(name, "actors")
+            return [s for s in self._actor_shapes[self.task.robot.name] if self._shape_body[s] == body]
+        if name not in self._actor_shapes:
+            raise ConfigError(f"{self.task.source}: unknown actor {name!r} in a contact term")
+        return self._actor_shapes[name]
 
     # ------------------------------------------------------------------------------------ state
     @property

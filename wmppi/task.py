@@ -180,7 +180,8 @@ class TaskConfig:
                     check(value is None or value.split("/")[0] in names, source, f"{section}[{i}].{field}",
                           f"unknown actor {value!r} (actors: {names})")
                 for a in term.actors:
-                    check(a in names, source, f"{section}[{i}].actors", f"unknown actor {a!r} (actors: {names})")
+                    check(a.split("/")[0] in names, source, f"{section}[{i}].actors",
+                          f"unknown actor {a!r} (actors: {names})")
         check(self.success.actor in names, source, "success.actor", f"unknown actor {self.success.actor!r}")
         for a in self.success.forbidden_contacts:
             check(a in names, source, "success.forbidden_contacts", f"unknown actor {a!r}")
