@@ -1,0 +1,88 @@
+"""Planner benchmark: the rollout alone against the whole planning iteration, per task, solver and K.
+
+    python benchmarks/bench_planner.py [--device cuda] [--tasks push_box ...] [--solvers xpbd ...]
+                                       [--samples 256 1024 4096 16384]
+
+For each case, in one process on one device: the rollout alone (reset, T steps with their substeps, costs)
+replayed from its own captured graph, and the whole iteration (sampling, rollout, weights and beta, update,
+shift) replayed from the planner's graph, each timed over back-to-back replays with one synchronisation;
+their ratio; iterations per second; and the device memory the planner holds (Warp's memory pool on a GPU).
+Prints a Markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import gc
+import os
+import platform
+import time
+
+import numpy as np
+import warp as wp
+
+
+def replay_ms(device, graph, replays):
+    wp.capture_launch(graph)
+    wp.synchronize_device(device)
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(replays):
+            wp.capture_launch(graph)
+        wp.synchronize_device(device)
+        best = min(best, (time.perf_counter() - t0) / replays)
+    return 1e3 * best
+
+
+def memory_mb(device):
+    if device.is_cuda and wp.is_mempool_enabled(device):
+        return wp.get_mempool_used_mem_current(device) / 2**20
+    return float("nan")
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", default=None)
+    p.add_argument("--tasks", nargs="+", default=["push_box"])
+    p.add_argument("--solvers", nargs="+", default=None, help="default: each task's own solver")
+    p.add_argument("--samples", type=int, nargs="+", default=[256, 1024, 4096, 16384])
+    p.add_argument("--replays", type=int, default=20)
+    args = p.parse_args(argv)
+    wp.config.log_level = wp.LOG_WARNING
+    from wmppi.planner import Planner
+    from wmppi.task import load_task
+
+    device = wp.get_device(args.device)
+    name = device.name if device.is_cuda else f"CPU {platform.machine()}, {os.cpu_count()} cores"
+    print(f"device {device.alias} ({name}), warp {wp.__version__}\n")
+    print("| task | solver | K | T | rollout alone [ms] | iteration [ms] | ratio | iterations/s | memory [MiB] |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for task_name in args.tasks:
+        base = load_task(task_name)
+        for solver in args.solvers or [base.simulation.solver]:
+            task = base
+            if solver != base.simulation.solver:
+                options = {"xpbd": {"iterations": 4}, "semi_implicit": {"joint_attach_ke": 1.0e4,
+                                                                        "joint_attach_kd": 1.0e3}}.get(solver, {})
+                task = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation, solver=solver,
+                                                                               solver_options=options))
+            for K in args.samples:
+                before = memory_mb(device)
+                planner = Planner(task, samples=K, device=device)
+                held = memory_mb(device) - before
+                m = planner.mppi
+                body = lambda: planner.rollout.rollout(m.controls, m.step_costs, m.terminal_costs)  # noqa: E731
+                with wp.ScopedCapture(device=device) as cap:
+                    body()
+                rollout = replay_ms(device, cap.graph, args.replays)
+                iteration = replay_ms(device, m._graph, args.replays)
+                print(f"| {task_name} | {solver} | {K} | {planner.config.horizon} | {rollout:.3f} | {iteration:.3f} | "
+                      f"{iteration / rollout:.3f} | {1e3 / iteration:.0f} | {held:.0f} |", flush=True)
+                del planner, cap, m, body
+                gc.collect()
+
+
+if __name__ == "__main__":
+    main()
