@@ -182,7 +182,8 @@ class TaskConfig:
                 for a in term.actors:
                     check(a.split("/")[0] in names, source, f"{section}[{i}].actors",
                           f"unknown actor {a!r} (actors: {names})")
-        check(self.success.actor in names, source, "success.actor", f"unknown actor {self.success.actor!r}")
+        check(self.success.actor.split("/")[0] in names, source, "success.actor",
+              f"unknown actor {self.success.actor!r}")
         for a in self.success.forbidden_contacts:
             check(a in names, source, "success.forbidden_contacts", f"unknown actor {a!r}")
         check(0.0 < self.discount <= 1.0, source, "discount", f"must be in (0, 1], got {self.discount}")
