@@ -6,36 +6,55 @@ Each kernel rolls out sample ``k`` over the horizon from one start state with ex
 
 import warp as wp
 
-__all__ = ["rollout_point_mass", "rollout_unicycle", "rollout_integrator"]
+__all__ = ["point_mass_states", "point_mass_costs", "rollout_unicycle", "rollout_integrator"]
 
 
 @wp.kernel
-def rollout_point_mass(
+def point_mass_states(
     controls: wp.array3d(dtype=float),
     start: wp.array(dtype=float),
+    dt: float,
+    states: wp.array2d(dtype=wp.vec4),
+):
+    """States of the planar double integrator after each step, in closed form. Launch over ``(K, T)``.
+
+    ``v += a dt; p += v dt`` gives ``v_t = v_0 + dt sum_{s<=t} a_s`` and
+    ``p_t = p_0 + dt (t + 1) v_0 + dt^2 sum_{s<=t} (t - s + 1) a_s``; ``states[k, t] = (p_t, v_t)``.
+    The sums are stored linearly (Warp's adjoint of a dynamic loop is exact only then), so the rollout has
+    exact tape gradients.
+    """
+    k, t = wp.tid()
+    dv = wp.vec2(0.0, 0.0)
+    dp = wp.vec2(0.0, 0.0)
+    for s in range(t + 1):
+        a_s = wp.vec2(controls[k, s, 0], controls[k, s, 1])
+        dv += a_s
+        dp += float(t - s + 1) * a_s
+    c = dt * float(t + 1)
+    dt2 = dt * dt
+    states[k, t] = wp.vec4(start[0] + c * start[2] + dt2 * dp[0], start[1] + c * start[3] + dt2 * dp[1],
+                           start[2] + dt * dv[0], start[3] + dt * dv[1])
+
+
+@wp.kernel
+def point_mass_costs(
+    controls: wp.array3d(dtype=float),
+    states: wp.array2d(dtype=wp.vec4),
     goal: wp.array(dtype=float),
     weights: wp.array(dtype=float),
-    dt: float,
     step_costs: wp.array2d(dtype=float),
     terminal_costs: wp.array(dtype=float),
 ):
-    """Planar double integrator. State ``(px, py, vx, vy)`` [m, m/s], control ``(ax, ay)`` [m/s^2].
-
-    ``v += a dt; p += v dt``; running cost ``w0 |p - goal|^2 + w1 |v|^2 + w2 |a|^2`` after each step,
-    terminal cost ``w3 (|p - goal|^2 + |v|^2)``; ``weights = (w0, w1, w2, w3)``.
-    """
-    k = wp.tid()
-    p = wp.vec2(start[0], start[1])
-    v = wp.vec2(start[2], start[3])
-    g = wp.vec2(goal[0], goal[1])
-    for t in range(controls.shape[1]):
-        a = wp.vec2(controls[k, t, 0], controls[k, t, 1])
-        v = v + a * dt
-        p = p + v * dt
-        e = p - g
-        step_costs[k, t] = weights[0] * wp.dot(e, e) + weights[1] * wp.dot(v, v) + weights[2] * wp.dot(a, a)
-    e = p - g
-    terminal_costs[k] = weights[3] * (wp.dot(e, e) + wp.dot(v, v))
+    """Running cost ``w0 |p - goal|^2 + w1 |v|^2 + w2 |a|^2`` of each step, terminal cost
+    ``w3 (|p - goal|^2 + |v|^2)``; ``weights = (w0, w1, w2, w3)``. Launch over ``(K, T)``."""
+    k, t = wp.tid()
+    x = states[k, t]
+    e = wp.vec2(x[0] - goal[0], x[1] - goal[1])
+    v = wp.vec2(x[2], x[3])
+    a = wp.vec2(controls[k, t, 0], controls[k, t, 1])
+    step_costs[k, t] = weights[0] * wp.dot(e, e) + weights[1] * wp.dot(v, v) + weights[2] * wp.dot(a, a)
+    if t == controls.shape[1] - 1:
+        terminal_costs[k] = weights[3] * (wp.dot(e, e) + wp.dot(v, v))
 
 
 @wp.kernel

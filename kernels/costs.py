@@ -1,5 +1,8 @@
 """Cost stage: reusable per-world cost terms, each adding ``weight * term`` to ``costs[w, column]``.
 
+Terms add with ``wp.atomic_add``, whose adjoint is exact (an in-place ``a[i] = a[i] + x`` would count the
+adjoint twice), so every term can be recorded on a ``wp.Tape`` for gradient refinement.
+
 Bodies are addressed per world: body ``b`` of world ``w`` is ``body_q[w * bodies_per_world + b]``.
 Poses are Newton's ``transformf`` (position, quaternion xyzw). ``costs`` is the ``(K, T)`` running-cost array
 (``column`` the step) or a ``(K, 1)`` view of the terminal costs.
@@ -52,7 +55,7 @@ def cost_body_distance(
         body_q[w * bodies_per_world + body_b])
     if planar != 0:
         d = wp.vec3(d[0], d[1], 0.0)
-    costs[w, column] = costs[w, column] + weight * wp.length(d)
+    wp.atomic_add(costs, w, column, weight * wp.length(d))
 
 
 @wp.kernel
@@ -71,7 +74,7 @@ def cost_goal_distance(
     d = wp.transform_get_translation(body_q[w * bodies_per_world + body]) - goal[0]
     if planar != 0:
         d = wp.vec3(d[0], d[1], 0.0)
-    costs[w, column] = costs[w, column] + weight * wp.length(d)
+    wp.atomic_add(costs, w, column, weight * wp.length(d))
 
 
 @wp.kernel
@@ -88,7 +91,7 @@ def cost_goal_yaw(
     """``weight * |wrap(yaw - goal_yaw)|`` [rad], wrapped by the body's rotational ``symmetry`` about Z."""
     w = wp.tid()
     yaw = yaw_of(wp.transform_get_rotation(body_q[w * bodies_per_world + body]))
-    costs[w, column] = costs[w, column] + weight * wp.abs(wrap_symmetric(yaw - goal_yaw[0], symmetry))
+    wp.atomic_add(costs, w, column, weight * wp.abs(wrap_symmetric(yaw - goal_yaw[0], symmetry)))
 
 
 @wp.kernel
@@ -112,7 +115,7 @@ def cost_push_alignment(
     a = wp.vec2(pr[0] - po[0], pr[1] - po[1])
     b = wp.vec2(goal[0][0] - po[0], goal[0][1] - po[1])
     c = wp.dot(a, b) / (wp.length(a) * wp.length(b) + 1.0e-6)
-    costs[w, column] = costs[w, column] + weight * (c + 1.0)
+    wp.atomic_add(costs, w, column, weight * (c + 1.0))
 
 
 @wp.kernel
@@ -130,14 +133,14 @@ def cost_roll_pitch(
     q = wp.transform_get_rotation(body_q[w * bodies_per_world + body]) * wp.quat_inverse(reference)
     roll = wp.atan2(2.0 * (q[3] * q[0] + q[1] * q[2]), 1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]))
     pitch = wp.asin(wp.clamp(2.0 * (q[3] * q[1] - q[2] * q[0]), -1.0, 1.0))
-    costs[w, column] = costs[w, column] + weight * wp.sqrt(roll * roll + pitch * pitch)
+    wp.atomic_add(costs, w, column, weight * wp.sqrt(roll * roll + pitch * pitch))
 
 
 @wp.kernel
 def cost_contact(measure: wp.array(dtype=float), weight: float, column: int, costs: wp.array2d(dtype=float)):
     """``weight * measure[w]``: a per-world contact measure (force [N] or penetration [m])."""
     w = wp.tid()
-    costs[w, column] = costs[w, column] + weight * measure[w]
+    wp.atomic_add(costs, w, column, weight * measure[w])
 
 
 @wp.kernel
@@ -155,7 +158,7 @@ def cost_control_effort(
     for c in range(controls.shape[2]):
         u = controls[w, step, c]
         acc += scale[c] * u * u
-    costs[w, column] = costs[w, column] + weight * acc
+    wp.atomic_add(costs, w, column, weight * acc)
 
 
 @wp.kernel
@@ -178,4 +181,4 @@ def cost_joint_limits(
         lo = wp.max(0.0, lower[j] + margin - q)
         hi = wp.max(0.0, q - upper[j] + margin)
         acc += lo * lo + hi * hi
-    costs[w, column] = costs[w, column] + weight * acc
+    wp.atomic_add(costs, w, column, weight * acc)

@@ -62,10 +62,25 @@ class PointMassRollout(_AnalyticRollout):
         device: the Warp device.
     """
 
-    kernel = analytic.rollout_point_mass
     state_size = 4
     goal_size = 2
     plant_step = staticmethod(reference.point_mass_step)
+    states = None
+
+    def rollout(self, controls, step_costs, terminal_costs) -> None:
+        """Two kernels over ``(K, T)``: the states in closed form, then the costs (exact tape gradients).
+
+        The ``(K, T)`` state buffer is allocated on the first call (MPPI's capture runs one eager iteration
+        first) and reused while the sizes stay the same.
+        """
+        shape = (controls.shape[0], controls.shape[1])
+        if self.states is None or self.states.shape != shape:
+            self.states = wp.zeros(shape, dtype=wp.vec4, device=self.device, requires_grad=controls.requires_grad)
+        wp.launch(analytic.point_mass_states, dim=shape, inputs=[controls, self.start, self.dt], outputs=[self.states],
+                  device=self.device)
+        wp.launch(analytic.point_mass_costs, dim=shape,
+                  inputs=[controls, self.states, self.goal, self.cost_weights],
+                  outputs=[step_costs, terminal_costs], device=self.device)
 
 
 class UnicycleRollout(_AnalyticRollout):

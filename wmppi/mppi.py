@@ -66,6 +66,8 @@ class MPPI:
         rollout: the dynamics and cost of the K samples.
         device: the Warp device of every array (default: Warp's current device).
         initial_plan: ``(T, nu)`` start of the mean plan [control units]; zeros by default.
+        refiner: refines ``U*`` in place after the weighted update, before the shift: an object with
+            ``refine(mppi)`` that only launches device work (e.g. :class:`wmppi.refine.TapeRefiner`).
     """
 
     def __init__(
@@ -75,6 +77,7 @@ class MPPI:
         *,
         device: wp.context.Device | str | None = None,
         initial_plan: np.ndarray | None = None,
+        refiner=None,
     ):
         if not isinstance(config, MPPIConfig):
             raise TypeError(f"MPPI: config must be an MPPIConfig, got {type(config).__name__}")
@@ -83,6 +86,7 @@ class MPPI:
                             f"got {type(rollout).__name__}")
         self.config = config
         self.rollout = rollout
+        self.refiner = refiner
         self.device = wp.get_device(device)
         c = config
         K, T, nu = c.samples, c.horizon, c.nu
@@ -176,6 +180,8 @@ class MPPI:
         wp.launch_tiled(update.weighted_mean, dim=[T * nu],
                         inputs=[self.controls, self.weights, self.counts, self.plan, cov, self.plan_star,
                                 self.variance], block_dim=self._block, device=d)
+        if self.refiner is not None:
+            self.refiner.refine(self)
         wp.launch(update.shift_plan, dim=(T, nu),
                   inputs=[self.plan_star, self.counts, cov, self.variance, c.covariance_rate, c.sigma_min,
                           self.sigma, self.plan, self.command, self.iteration], device=d)

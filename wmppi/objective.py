@@ -100,7 +100,9 @@ class WeightedSumObjective(Objective):
         super().bind(sim)
         self._bound = {}
         with wp.ScopedDevice(sim.device):
-            self.contact_measure = wp.zeros(sim.world_count, dtype=float)
+            # one row per step when the rollout is recorded on a tape (rows must not be reused), else one
+            self.contact_measure = wp.zeros((sim.recording_horizon + 1, sim.world_count), dtype=float,
+                                            requires_grad=sim.recording)
             self.control_scale = wp.ones(len(sim.task.robot.controls), dtype=float)
             for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
                 for i, term in enumerate(terms):
@@ -157,12 +159,13 @@ class WeightedSumObjective(Objective):
             wp.launch(k.cost_roll_pitch, dim=K, inputs=[s.body_q, nb, r["body"], r["reference"], term.weight, column,
                                                         costs], device=d)
         elif t == "contact":
-            self.contact_measure.zero_()
-            sim.launch_contact_measure(r["group"], self.contact_measure, margin=term.margin,
-                                       stiffness=sim.task.simulation.contact_ke)
+            row = self.contact_measure[min(step if controls is not None else sim.recording_horizon,
+                                           self.contact_measure.shape[0] - 1)]
+            row.zero_()
+            sim.launch_contact_measure(r["group"], row, margin=term.margin, stiffness=sim.task.simulation.contact_ke)
             if sim.has_contact_forces:
-                sim.launch_contact_force(r["group"], self.contact_measure)
-            wp.launch(k.cost_contact, dim=K, inputs=[self.contact_measure, term.weight, column, costs], device=d)
+                sim.launch_contact_force(r["group"], row)
+            wp.launch(k.cost_contact, dim=K, inputs=[row, term.weight, column, costs], device=d)
         elif t == "control_effort":
             if controls is not None:
                 wp.launch(k.cost_control_effort, dim=K, inputs=[controls, step, self.control_scale, term.weight,

@@ -31,12 +31,14 @@ class Planner:
         objective: a custom objective (default: the task's weighted sum).
         capture: capture the iteration in a graph.
         trace_body: record the path of this body in every rollout (see :meth:`best_trace`).
+        refine: gradient-refinement options overriding the task's ``refine`` section
+            (:class:`~wmppi.refine.RefineConfig` fields, e.g. ``{"steps": 2}``); ``steps: 0`` is plain MPPI.
         mppi_overrides: further :class:`~wmppi.config.MPPIConfig` fields.
     """
 
     def __init__(self, task: TaskConfig, *, pose: str | None = None, samples: int | None = None, seed: int = 0,
                  device=None, randomize: bool = True, objective: Objective | None = None, capture: bool = True,
-                 trace_body: str | None = None, **mppi_overrides):
+                 trace_body: str | None = None, refine: dict | None = None, **mppi_overrides):
         overrides = dict(mppi_overrides, seed=seed)
         if samples is not None:
             overrides["samples"] = samples
@@ -50,13 +52,26 @@ class Planner:
         self.rollout = SimulatorRollout(self.sim, self.objective, trace_body=trace_body, horizon=self.config.horizon)
         p = self.sim.pose
         self.objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
-        self.mppi = MPPI(self.config, self.rollout, device=self.device)
+        self.refine_config = task.refine_config(**(refine or {}))
+        self.refiner = None
+        if self.refine_config.steps > 0:
+            from wmppi.refine import TapeRefiner
+
+            self.refiner = TapeRefiner(task, self.refine_config, horizon=self.config.horizon, gamma=self.config.gamma,
+                                       pose=pose, device=self.device)
+        self.mppi = MPPI(self.config, self.rollout, device=self.device, refiner=self.refiner)
         if capture:
             self.mppi.capture()
 
     def set_goal(self, position, yaw: float = 0.0) -> None:
         """Move the goal (no recapture): position ``(x, y, z)`` [m], yaw [rad]."""
         self.objective.set_goal(position, yaw)
+        if self.refiner is not None:
+            self.refiner.objective.set_goal(position, yaw)
+
+    def refine_diagnostics(self):
+        """What the gradient refinement did in the last iteration (None when it is off)."""
+        return None if self.refiner is None else self.refiner.diagnostics()
 
     def compute_action(self, world_state: WorldState) -> np.ndarray:
         """One planning iteration from the observed state; returns ``u0*`` (``(nu,)``, within the limits).
@@ -65,6 +80,8 @@ class Planner:
             ValueError: the observed state has the wrong size or holds NaN or infinite values.
         """
         self.sim.set_world_state(world_state)
+        if self.refiner is not None:
+            self.refiner.set_world_state(world_state)
         self.mppi.step()
         command = self.mppi.command_numpy()
         if not np.all(np.isfinite(command)):  # cannot happen by construction; never let a NaN out

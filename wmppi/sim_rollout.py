@@ -42,7 +42,7 @@ class SimulatorRollout:
         terminal_costs.zero_()
         for t in range(controls.shape[1]):
             sim.apply_controls(controls, t)
-            sim.launch_steps()
+            sim.launch_steps(t)
             self.objective.running(sim, controls, t, step_costs)
             if self.trace is not None:
                 wp.launch(world_state.record_position, dim=sim.world_count,

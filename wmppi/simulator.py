@@ -88,6 +88,9 @@ class Simulator:
             self.solver = self._make_solver()
             self.states = [self.model.state(), self.model.state()]
             self.control = self.model.control()
+            self._current = self.states[0]
+            self.recording = False
+            self.recording_horizon = 0
             self.pipeline = newton.CollisionPipeline(self.model)
             self.contacts = self.pipeline.contacts()
             self.observables = None
@@ -340,7 +343,24 @@ class Simulator:
     @property
     def state(self) -> newton.State:
         """The current state (after :meth:`reset` and :meth:`launch_steps`)."""
-        return self.states[0]
+        return self._current
+
+    def enable_recording(self, horizon: int) -> None:
+        """Give every substep of a ``horizon``-step rollout its own state, contacts, control and contact distance.
+
+        For rollouts recorded on a ``wp.Tape``: a recorded kernel's inputs must not be overwritten before the
+        backward pass. Needs a model built with ``requires_grad=True``. Memory grows with ``horizon * substeps``.
+        """
+        n = horizon * self.substeps
+        with wp.ScopedDevice(self.device):
+            self.trajectory = [self.model.state(requires_grad=True) for _ in range(n + 1)]
+            self.trajectory_contacts = [self.pipeline.contacts() for _ in range(n)]
+            self.step_controls = [self.model.control(requires_grad=True) for _ in range(horizon)]
+            self.step_distance = [wp.zeros(self.contacts.rigid_contact_max, dtype=float, requires_grad=True)
+                                  for _ in range(horizon)]
+        self.recording = True
+        self.recording_horizon = horizon
+        self._current = self.trajectory[0]
 
     def set_world_state(self, observed: WorldState) -> None:
         """Copy an observed world state into the device arrays :meth:`reset` reads (host to device)."""
@@ -358,7 +378,8 @@ class Simulator:
 
     def reset(self) -> None:
         """Every world to the observed state, joint and body coordinates consistent (device only)."""
-        s = self.states[0]
+        s = self.trajectory[0] if self.recording else self.states[0]
+        self._current = s
         n = max(self.coords_per_world, self.dofs_per_world)
         wp.launch(world_state.broadcast_joint_state, dim=(self.world_count, n),
                   inputs=[self.observed_q, self.observed_qd, self.coord_offsets, self.coords_per_world,
@@ -367,15 +388,31 @@ class Simulator:
 
     def apply_controls(self, controls: wp.array3d[float], step: int) -> None:
         """Write step ``step`` of the ``(K, T, nu)`` controls into the worlds' drives."""
+        if self.recording:
+            self.control = self.step_controls[step]
         wp.launch(world_state.apply_controls, dim=(self.world_count, self._rows_dof.shape[0]),
                   inputs=[controls, step, self._rows_dof, self._rows_mode, self._rows_map, self.dofs_per_world,
                           self.coords_per_world, self._rows_coord],
                   outputs=[self.control.joint_target_qd, self.control.joint_f, self.control.joint_target_q],
                   device=self.device)
 
-    def launch_steps(self) -> None:
-        """Advance every world by one control period (``substeps`` solver steps); the result is :attr:`state`."""
+    def launch_steps(self, step: int = 0) -> None:
+        """Advance every world by one control period (``substeps`` solver steps); the result is :attr:`state`.
+
+        ``step`` is the control step of the horizon, used when recording (:meth:`enable_recording`).
+        """
         dt = self.dt / self.substeps
+        if self.recording:
+            for i in range(self.substeps):
+                j = step * self.substeps + i
+                a, b = self.trajectory[j], self.trajectory[j + 1]
+                self.contacts = self.trajectory_contacts[j]
+                a.clear_forces()
+                self.pipeline.collide(a, self.contacts)
+                self.solver.step(a, b, self.control, self.contacts, dt)
+            self._current = self.trajectory[(step + 1) * self.substeps]
+            self.contact_distance = self.step_distance[step]
+            return
         a, b = self.states
         for i in range(self.substeps):
             a.clear_forces()
@@ -387,6 +424,7 @@ class Simulator:
             a, b = b, a
         if self.substeps % 2 == 1:
             self.states[0].assign(a)
+        self._current = self.states[0]
 
     def launch_contact_measure(self, group_bit: int, out: wp.array[float], *, margin: float = 0.0,
                                stiffness: float = 1.0, fresh_distance: bool = True) -> None:

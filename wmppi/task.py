@@ -142,6 +142,7 @@ class TaskConfig:
         discount: ``gamma`` of the running cost.
         mppi: MPPI options (:class:`~wmppi.config.MPPIConfig` fields; ``nu``, ``noise_sigma`` and the limits come
             from the robot's controls).
+        refine: gradient refinement options (:class:`~wmppi.refine.RefineConfig` fields); off by default.
         world_randomization: randomize the simulated world as its actors' ``randomize`` sections say.
         success: the success criterion.
         notes: why the defaults are what they are.
@@ -158,6 +159,7 @@ class TaskConfig:
     terminal: tuple[TermConfig, ...] = ()
     discount: float = 1.0
     mppi: dict[str, Any] = dataclasses.field(default_factory=dict)
+    refine: dict[str, Any] = dataclasses.field(default_factory=dict)
     world_randomization: bool = True
     success: SuccessConfig
     notes: str = ""
@@ -191,6 +193,7 @@ class TaskConfig:
             check(key not in self.mppi, source, f"mppi.{key}",
                   "comes from the robot's controls (and 'discount'), do not set it here")
         self.mppi_config()  # validates the MPPI section
+        self.refine_config()
 
     @property
     def robot(self) -> RobotConfig:
@@ -212,6 +215,12 @@ class TaskConfig:
                     u_min=[c.lower for c in controls], u_max=[c.upper for c in controls], gamma=self.discount)
         data.update(overrides)
         return MPPIConfig.from_dict(data, source=f"{self.source}: mppi")
+
+    def refine_config(self, **overrides):
+        """The gradient-refinement options: the ``refine`` section, then ``overrides``."""
+        from wmppi.refine import RefineConfig
+
+        return from_mapping(RefineConfig, dict(self.refine, **overrides), self.source, "refine")
 
     def pose(self, name: str | None = None) -> PoseConfig:
         """The problem configuration ``name`` (default: ``default_pose``)."""
