@@ -1,0 +1,57 @@
+"""Start-up time: from process start to the first action of push_box, with a warm and a cold kernel cache.
+
+    python benchmarks/bench_startup.py [--device cuda] [--samples 300]
+
+Runs a fresh Python process that builds the planner and the world and computes one action, and times it
+from the outside (interpreter start included). The cold run points Warp at an empty kernel cache.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+CHILD = """
+import warp as wp
+wp.config.log_level = wp.LOG_WARNING
+if {cache!r}:
+    wp.config.kernel_cache_dir = {cache!r}
+from wmppi.planner import Planner
+from wmppi.task import load_task
+from wmppi.world import SimulatedWorld
+task = load_task("push_box")
+planner = Planner(task, samples={samples}, device={device!r})
+world = SimulatedWorld(task, device={device!r})
+u = planner.compute_action(world.observe())
+print("first action", u)
+"""
+
+
+def run(device, samples, cache):
+    code = CHILD.format(device=device, samples=samples, cache=cache)
+    t0 = time.perf_counter()
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    elapsed = time.perf_counter() - t0
+    assert "first action" in out.stdout, out.stdout + out.stderr
+    return elapsed
+
+
+def main(argv=None):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--device", default=None)
+    p.add_argument("--samples", type=int, default=300)
+    args = p.parse_args(argv)
+    with tempfile.TemporaryDirectory() as cold:
+        cold_s = run(args.device, args.samples, os.path.join(cold, "cache"))
+    run(args.device, args.samples, "")  # fill the default cache
+    warm_s = min(run(args.device, args.samples, "") for _ in range(2))
+    print(f"push_box, K={args.samples}, device {args.device or 'default'}: first action after "
+          f"{warm_s:.2f} s with a warm kernel cache, {cold_s:.2f} s with a cold one")
+
+
+if __name__ == "__main__":
+    main()
