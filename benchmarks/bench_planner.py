@@ -37,8 +37,11 @@ def replay_ms(device, graph, replays):
 
 
 def memory_mb(device):
-    if device.is_cuda and wp.is_mempool_enabled(device):
-        return wp.get_mempool_used_mem_current(device) / 2**20
+    try:
+        if device.is_cuda and wp.is_mempool_enabled(device):
+            return wp.get_mempool_used_mem_current(device) / 2**20
+    except AttributeError:  # an older Warp without the pool query
+        pass
     return float("nan")
 
 
