@@ -6,7 +6,7 @@ per-world block of size ``n`` is ``w * n + i``.
 
 import warp as wp
 
-__all__ = ["broadcast_joint_state", "apply_controls", "record_position", "CONTROL_VELOCITY", "CONTROL_EFFORT", "CONTROL_POSITION"]
+__all__ = ["broadcast_joint_state", "apply_controls", "record_position", "compensate_gravity", "CONTROL_VELOCITY", "CONTROL_EFFORT", "CONTROL_POSITION"]
 
 CONTROL_VELOCITY = 0
 CONTROL_EFFORT = 1
@@ -79,3 +79,18 @@ def record_position(
     """``trace[w, step]`` = position of ``body`` in world ``w`` [m]."""
     w = wp.tid()
     trace[w, step] = wp.transform_get_translation(body_q[w * bodies_per_world + body])
+
+
+@wp.kernel
+def compensate_gravity(
+    bodies: wp.array(dtype=int),
+    bodies_per_world: int,
+    body_mass: wp.array(dtype=float),
+    gravity: wp.vec3,
+    body_f: wp.array(dtype=wp.spatial_vector),
+):
+    """``body_f += (-m g, 0)`` on the listed bodies of every world: their weight cancelled. Launch over (K, bodies)."""
+    w, j = wp.tid()
+    b = w * bodies_per_world + bodies[j]
+    f = body_f[b]
+    body_f[b] = wp.spatial_vector(wp.spatial_top(f) - body_mass[b] * gravity, wp.spatial_bottom(f))

@@ -11,7 +11,7 @@ TASKS = sorted(p.stem for p in TASKS_DIR.glob("*.yaml"))
 
 
 def test_the_paper_tasks_ship():
-    assert {"push_box", "push_sphere", "push_box_diffdrive"} <= set(TASKS)
+    assert {"push_box", "push_sphere", "push_box_diffdrive", "pick"} <= set(TASKS)
 
 
 @pytest.mark.parametrize("name", TASKS)

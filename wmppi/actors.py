@@ -125,6 +125,9 @@ class RobotConfig:
         link_friction: friction coefficients of the shapes of named links, overriding ``friction`` (0 for
             the passive casters of a differential drive, which roll freely on the real robot).
         collapse_fixed_joints: merge links joined by fixed joints.
+        initial_joints: start positions of URDF joints by name [rad or m] (others start at 0).
+        gravity_compensation: cancel gravity on the robot's bodies (an arm's controller does; XPBD's soft
+            drives would otherwise let the arm sag).
         randomize: per-world randomization.
         color: RGB in [0, 1] for viewers.
     """
@@ -140,6 +143,8 @@ class RobotConfig:
     friction: float = 0.5
     link_friction: dict[str, float] = dataclasses.field(default_factory=dict)
     collapse_fixed_joints: bool = True
+    initial_joints: dict[str, float] = dataclasses.field(default_factory=dict)
+    gravity_compensation: bool = False
     randomize: RandomizeConfig = RandomizeConfig()
     color: tuple[float, float, float] = (0.2, 0.4, 0.8)
 

@@ -186,9 +186,11 @@ class Simulator:
         cfg.mu = obj.friction
         hx, hy, hz = obj.half_extents
         x, y, yaw = self.pose.actors.get(obj.name, (0.0, 0.0, 0.0))
+        z = self.pose.heights.get(obj.name, 0.0) + hz
         if obj.goal_marker:
             x, y, yaw = self.pose.goal
-        rest = wp.transform((x, y, hz), _quat_yaw(yaw))
+            z = max(self.pose.goal_height, hz)
+        rest = wp.transform((x, y, z), _quat_yaw(yaw))
         if obj.fixed or obj.goal_marker:
             body, xform = -1, rest
             if obj.goal_marker:
@@ -225,6 +227,9 @@ class Simulator:
         q = np.array(world.joint_q, dtype=np.float64)
         qd = np.zeros(self.dofs_per_world)
         robot = self.task.robot
+        for i, (name, value) in enumerate(robot.initial_joints.items()):
+            jj = self._joint_index(name, f"robots.initial_joints.{name}")
+            q[world.joint_q_start[jj]] = value
         x, y, yaw = self.pose.actors.get(robot.name, (0.0, 0.0, 0.0))
         j = self._actor_root_joint[robot.name]
         q0 = world.joint_q_start[j]
@@ -274,6 +279,10 @@ class Simulator:
             self._rows_coord = wp.array(np.array(rows_coord, dtype=np.int32))
             self._rows_mode = wp.array(np.array(rows_mode, dtype=np.int32))
             self._rows_map = wp.array(np.array(rows, dtype=np.float32).reshape(len(rows), nu))
+            self._compensated = None
+            if robot.gravity_compensation:
+                self._compensated = wp.array(np.array(self._actor_bodies[robot.name], dtype=np.int32))
+                self._gravity = wp.vec3(*np.asarray(self.model.gravity.numpy()).reshape(-1, 3)[0])
         self.control_map = np.array(rows).reshape(len(rows), nu)
 
     def _make_solver(self):
@@ -408,6 +417,7 @@ class Simulator:
                 a, b = self.trajectory[j], self.trajectory[j + 1]
                 self.contacts = self.trajectory_contacts[j]
                 a.clear_forces()
+                self._compensate_gravity(a)
                 self.pipeline.collide(a, self.contacts)
                 self.solver.step(a, b, self.control, self.contacts, dt)
             self._current = self.trajectory[(step + 1) * self.substeps]
@@ -416,6 +426,7 @@ class Simulator:
         a, b = self.states
         for i in range(self.substeps):
             a.clear_forces()
+            self._compensate_gravity(a)
             self.pipeline.collide(a, self.contacts)
             if self.observables is not None:
                 self.solver.step(a, b, self.control, self.contacts, dt, observables=self.observables)
@@ -425,6 +436,12 @@ class Simulator:
         if self.substeps % 2 == 1:
             self.states[0].assign(a)
         self._current = self.states[0]
+
+    def _compensate_gravity(self, state) -> None:
+        if self._compensated is not None:
+            wp.launch(world_state.compensate_gravity, dim=(self.world_count, self._compensated.shape[0]),
+                      inputs=[self._compensated, self.bodies_per_world, self.model.body_mass, self._gravity],
+                      outputs=[state.body_f], device=self.device)
 
     def launch_contact_measure(self, group_bit: int, out: wp.array[float], *, margin: float = 0.0,
                                stiffness: float = 1.0, fresh_distance: bool = True) -> None:

@@ -69,11 +69,14 @@ class PoseConfig:
         actors: start pose of each actor placed by this pose (robots, objects, obstacles), by name.
         goal: the goal pose.
         goal_height: height of the goal [m] (for 3D goals).
+        heights: height of an object's bottom above the ground at the start [m], by name (0: on the ground;
+            for an object on a table, the table's height).
     """
 
     actors: dict[str, tuple[float, float, float]]
     goal: tuple[float, float, float]
     goal_height: float = 0.0
+    heights: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -175,6 +178,9 @@ class TaskConfig:
         for pose_name, pose in self.poses.items():
             for actor in pose.actors:
                 check(actor in names, source, f"poses.{pose_name}.actors.{actor}", f"unknown actor (actors: {names})")
+            for actor, h in pose.heights.items():
+                check(actor in names, source, f"poses.{pose_name}.heights.{actor}", f"unknown actor (actors: {names})")
+                check(h >= 0.0, source, f"poses.{pose_name}.heights.{actor}", f"must be >= 0 [m], got {h}")
         for section, terms in (("objective", self.objective), ("terminal", self.terminal)):
             for i, term in enumerate(terms):
                 for field in ("actor", "target"):

@@ -1,0 +1,87 @@
+# pick: a 12-DOF mobile manipulator moves a cube from a table to an [x, y, z] goal (the seed paper's Fig. 6).
+name: pick
+description: An omnidirectional base with a Panda-like arm and a two-finger gripper moves a 5 cm cube from a table to a goal in the air.
+notes: >
+  All 12 DOF (base x, y, yaw; 7 arm joints; 2 fingers) are sampled at once as velocity commands; there are no
+  scripted approach or grasp phases and no attachment: the cube is held by contact and friction alone.
+  Cost (paper eq. for C_pick): omega_t |p_EE - p_O| + omega_Op |p_G - p_O| + omega_ee |(roll, pitch)| of the
+  gripper against pointing down + C_coll on the table, with a joint-limit term that keeps joint 4 away from
+  -pi (XPBD wraps joint angles at +-pi). XPBD needs gravity compensation on the arm (its drives are soft) and
+  the uncollapsed grasp frame for the end-effector point. Success: the cube's centre within 5 cm of the goal.
+  Status: builds and plans; closed-loop grasping is not yet tuned (see benchmarks/RESULTS.md).
+simulation:
+  solver: xpbd
+  dt: 0.04
+  substeps: 4
+  solver_options: {iterations: 4}
+  contact_ke: 5000.0
+  contact_kd: 30.0
+  contact_kf: 100.0
+  contact_gap: 0.01
+  ground_friction: 0.5
+robots:
+  - name: robot
+    urdf: mobile_manipulator.urdf
+    base: omnidirectional
+    base_height: 0.155
+    base_gain: 5000.0
+    yaw_gain_scale: 0.05
+    friction: 1.0
+    collapse_fixed_joints: false
+    gravity_compensation: true
+    initial_joints: {panda_joint2: -0.785, panda_joint4: -2.356, panda_joint6: 1.571, panda_joint7: 0.785,
+                     panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}
+    controls:
+      - {joint: base_x, mode: velocity, lower: -0.3, upper: 0.3, noise_sigma: 0.15}
+      - {joint: base_y, mode: velocity, lower: -0.3, upper: 0.3, noise_sigma: 0.15}
+      - {joint: base_yaw, mode: velocity, lower: -0.5, upper: 0.5, noise_sigma: 0.2}
+      - {joint: panda_joint1, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
+      - {joint: panda_joint2, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
+      - {joint: panda_joint3, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
+      - {joint: panda_joint4, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
+      - {joint: panda_joint5, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
+      - {joint: panda_joint6, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
+      - {joint: panda_joint7, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
+      - {joint: panda_finger_joint1, mode: velocity, lower: -0.05, upper: 0.05, noise_sigma: 0.03, gain: 100.0}
+      - {joint: panda_finger_joint2, mode: velocity, lower: -0.05, upper: 0.05, noise_sigma: 0.03, gain: 100.0}
+objects:
+  - name: cube
+    shape: box
+    size: [0.05, 0.05, 0.05]
+    mass: 0.1
+    friction: 1.0
+    color: [0.9, 0.2, 0.2]
+    randomize: {mass: 0.3, friction: 0.3, size_sigma: 0.001}
+  - {name: table, shape: box, size: [0.6, 0.8, 0.4], fixed: true, friction: 0.5, color: [0.6, 0.45, 0.3]}
+  - {name: goal, shape: sphere, size: [0.02], goal_marker: true, color: [0.2, 0.8, 0.2]}
+poses:
+  "1":
+    actors:
+      robot: [0.0, 0.0, 0.0]
+      table: [1.0, 0.0, 0.0]
+      cube: [0.8, 0.0, 0.0]
+    heights: {cube: 0.4}
+    goal: [0.6, 0.3, 0.0]
+    goal_height: 0.7
+default_pose: "1"
+objective:
+  - {type: body_distance, actor: robot/panda_grasp, target: cube, weight: 8.0}       # omega_t
+  - {type: goal_distance, actor: cube, weight: 2.0}                                  # omega_Op
+  - {type: roll_pitch, actor: robot/panda_grasp, reference_rpy: [3.14159265, 0.0, 0.0], weight: 1.0}  # omega_ee
+  - {type: contact, actors: [table], weight: 0.1}                                    # omega_c
+  - {type: joint_limits, margin: 0.1, weight: 10.0}
+discount: 1.0
+mppi:
+  samples: 500
+  horizon: 6
+  n_knots: 3
+  spline_degree: 2
+  eta_lower: 5.0
+  eta_upper: 10.0
+  beta: 0.1
+  beta_min: 1.0e-5
+  beta_max: 1.0e4
+success:
+  actor: cube
+  position_tolerance: 0.05
+  max_time: 30.0
