@@ -166,3 +166,21 @@ def test_contact_groups_of_links_and_actors(task):
 
     with pytest.raises(ConfigError, match="no link 'arm'"):
         sim.contact_group(["robot/arm"])
+
+
+def test_gravity_compensation_holds_the_arm():
+    task = load_task("pick")
+    sag = {}
+    for compensate in (True, False):
+        robot = dataclasses.replace(task.robot, gravity_compensation=compensate)
+        from wmppi.world import SimulatedWorld
+
+        world = SimulatedWorld(dataclasses.replace(task, robots=(robot,)), randomize=False)
+        q0 = world.observe().joint_q.copy()
+        for _ in range(25):
+            world.apply(np.zeros(len(robot.controls)))
+            world.advance()
+        q = world.observe().joint_q
+        assert np.all(np.isfinite(q))
+        sag[compensate] = np.abs(q[3:10] - q0[3:10]).max()  # the 7 arm joints
+    assert sag[True] < 0.01 and sag[False] > 3 * sag[True], sag
