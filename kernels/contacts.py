@@ -2,7 +2,36 @@
 
 import warp as wp
 
-__all__ = ["contact_penetration", "contact_force_magnitude"]
+__all__ = ["contact_penetration", "contact_force_magnitude", "group_contact_world"]
+
+
+@wp.func
+def group_contact_world(
+    row: int,
+    contact_count: wp.array(dtype=int),
+    shape0: wp.array(dtype=int),
+    shape1: wp.array(dtype=int),
+    shape_world: wp.array(dtype=int),
+    shape_groups: wp.array(dtype=int),
+    group_bit: int,
+) -> int:
+    """The world of contact row ``row`` if it is live, touches a shape of the group and not the ground; else -1."""
+    if row >= contact_count[0]:
+        return -1
+    s0 = shape0[row]
+    s1 = shape1[row]
+    if s0 < 0 or s1 < 0:
+        return -1
+    g0 = shape_groups[s0]
+    g1 = shape_groups[s1]
+    if g0 == -1 or g1 == -1:
+        return -1
+    if ((g0 | g1) & group_bit) == 0:
+        return -1
+    w = shape_world[s0]
+    if w < 0:
+        w = shape_world[s1]
+    return w
 
 
 @wp.kernel
@@ -28,21 +57,7 @@ def contact_penetration(
     rows (positive gap beyond ``margin``) add nothing, so it is zero when the shapes are apart.
     """
     i = wp.tid()
-    if i >= contact_count[0]:
-        return
-    s0 = shape0[i]
-    s1 = shape1[i]
-    if s0 < 0 or s1 < 0:
-        return
-    g0 = shape_groups[s0]
-    g1 = shape_groups[s1]
-    if g0 == -1 or g1 == -1:
-        return
-    if ((g0 | g1) & group_bit) == 0:
-        return
-    w = shape_world[s0]
-    if w < 0:
-        w = shape_world[s1]
+    w = group_contact_world(i, contact_count, shape0, shape1, shape_world, shape_groups, group_bit)
     if w < 0:
         return
     p = margin - distance[i]
@@ -68,21 +83,7 @@ def contact_force_magnitude(
     shape 0's body, force first) [N].
     """
     i = wp.tid()
-    if i >= contact_count[0]:
-        return
-    s0 = shape0[i]
-    s1 = shape1[i]
-    if s0 < 0 or s1 < 0:
-        return
-    g0 = shape_groups[s0]
-    g1 = shape_groups[s1]
-    if g0 == -1 or g1 == -1:
-        return
-    if ((g0 | g1) & group_bit) == 0:
-        return
-    w = shape_world[s0]
-    if w < 0:
-        w = shape_world[s1]
+    w = group_contact_world(i, contact_count, shape0, shape1, shape_world, shape_groups, group_bit)
     if w < 0:
         return
     wp.atomic_add(out, w, scale * wp.length(wp.spatial_top(contact_f[i])))

@@ -12,6 +12,7 @@ recorded in the planner's graph). A custom objective is a subclass with these tw
 
 from __future__ import annotations
 
+import abc
 import math
 
 import newton
@@ -37,7 +38,7 @@ TERMS = {
 }
 
 
-class Objective:
+class Objective(abc.ABC):
     """Base class: running and terminal costs per world, from the simulator (see the module docstring)."""
 
     def bind(self, sim) -> None:
@@ -55,9 +56,9 @@ class Objective:
         self.goal_position.assign(np.array([p], dtype=np.float32))
         self.goal_yaw.assign(np.array([yaw], dtype=np.float32))
 
+    @abc.abstractmethod
     def running(self, sim, controls: wp.array3d[float], step: int, costs: wp.array2d[float]) -> None:
         """Add ``c_t`` of every world, after the simulator stepped with ``controls[:, step]``, to ``costs[:, step]``."""
-        raise NotImplementedError
 
     def terminal(self, sim, costs: wp.array2d[float]) -> None:
         """Add ``c_T`` of every world to ``costs[:, 0]`` (a ``(K, 1)`` view); no terminal cost by default."""
