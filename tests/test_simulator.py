@@ -184,3 +184,26 @@ def test_gravity_compensation_holds_the_arm():
         assert np.all(np.isfinite(q))
         sag[compensate] = np.abs(q[3:10] - q0[3:10]).max()  # the 7 arm joints
     assert sag[True] < 0.01 and sag[False] > 3 * sag[True], sag
+
+
+@pytest.mark.parametrize("solver", ["semi_implicit", "featherstone", "mujoco"])
+def test_every_solver_drives_the_base_and_pushes(task, solver):
+    if solver == "mujoco":
+        pytest.importorskip("mujoco_warp", reason="SolverMuJoCo needs the mujoco extra")
+    options = {"semi_implicit": {"joint_attach_ke": 1.0e4, "joint_attach_kd": 1.0e3}}.get(solver, {})
+    t = dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, solver=solver,
+                                                                 solver_options=options))
+    sim = Simulator(t, 2)
+    s = sim.initial_state.copy()
+    s.joint_q[sim.coord_index("box"):sim.coord_index("box") + 2] = (0.45, 0.0)
+    sim.set_world_state(s)
+    sim.reset()
+    controls = wp.array(np.array([[[0.3, 0.0, 0.0]], [[0.0, 0.0, 0.0]]], dtype=np.float32), device=sim.device)
+    for _ in range(25):  # 1 s
+        sim.apply_controls(controls, 0)
+        sim.launch_steps()
+    base = sim.body_poses("robot/base")
+    box = sim.body_poses("box")
+    assert np.all(np.isfinite(base)) and np.all(np.isfinite(box))
+    assert 0.15 < base[0, 0] < 0.4 and abs(base[1, 0]) < 0.02  # driven at 0.3 m/s; world 1 holds still
+    assert box[0, 0] > 0.5 and abs(box[1, 0] - 0.45) < 0.01  # world 0 pushed the box, world 1 left it
