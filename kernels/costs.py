@@ -133,7 +133,7 @@ def cost_roll_pitch(
     q = wp.transform_get_rotation(body_q[w * bodies_per_world + body]) * wp.quat_inverse(reference)
     roll = wp.atan2(2.0 * (q[3] * q[0] + q[1] * q[2]), 1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]))
     pitch = wp.asin(wp.clamp(2.0 * (q[3] * q[1] - q[2] * q[0]), -1.0, 1.0))
-    wp.atomic_add(costs, w, column, weight * wp.sqrt(roll * roll + pitch * pitch))
+    wp.atomic_add(costs, w, column, weight * wp.length(wp.vec2(roll, pitch)))
 
 
 @wp.kernel

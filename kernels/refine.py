@@ -3,7 +3,7 @@
 import warp as wp
 
 __all__ = ["discounted_total", "select_best", "load_plans", "gradient_norms", "gradient_step", "accept_better",
-           "store_best_plan"]
+           "count_accepted", "store_best_plan"]
 
 
 @wp.kernel
@@ -102,7 +102,10 @@ def accept_better(
     plans: wp.array3d(dtype=float),
     accepted: wp.array(dtype=int),
 ):
-    """Where ``trial_cost[m] < cost[m]`` (finite): ``plans[m] = trial[m]``, ``cost[m] = trial_cost[m]``, count it."""
+    """Where ``trial_cost[m] < cost[m]`` (finite): ``plans[m] = trial[m]``, ``cost[m] = trial_cost[m]``, flag it.
+
+    ``accepted[m]`` becomes 1 (one flag per plan, however many line-search trials improve it).
+    """
     m = wp.tid()
     c = trial_cost[m]
     if wp.isfinite(c) and c < cost[m]:
@@ -110,7 +113,15 @@ def accept_better(
             for i in range(plans.shape[2]):
                 plans[m, t, i] = trial[m, t, i]
         cost[m] = c
-        wp.atomic_add(accepted, 0, 1)
+        accepted[m] = 1
+
+
+@wp.kernel
+def count_accepted(flags: wp.array(dtype=int), total: wp.array(dtype=int)):
+    """``total[0] += flags[m]``, then clear the flag: accepted gradient steps, once per plan and step."""
+    m = wp.tid()
+    wp.atomic_add(total, 0, flags[m])
+    flags[m] = 0
 
 
 @wp.kernel

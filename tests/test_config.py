@@ -34,7 +34,11 @@ def test_reserved_slots_do_not_overlap():
         (dict(nu=2, u_min=(0.0, 2.0), u_max=(1.0, 1.0)), "u_min"),
         (dict(eta_lower=10.0, eta_upper=5.0), "eta_lower"),
         (dict(eta_lower=-1.0), "eta_lower"),
-        (dict(eta_lower=0.5, eta_upper=0.0), "eta_upper"),
+        (dict(eta_lower=0.5), "eta_lower"),
+        (dict(samples=8, eta_lower=8.0, eta_upper=10.0), "eta_lower"),
+        (dict(nu=2, u_max=(1e39, 1.0)), "u_max"),
+        (dict(beta_max=1e40), "beta_max"),
+        (dict(eta_lower=1.0, eta_upper=0.0), "eta_upper"),
         (dict(horizon=8, n_knots=9), "n_knots"),
         (dict(n_knots=1, spline_degree=1), "n_knots"),
         (dict(n_knots=3, spline_degree=3), "spline_degree"),
@@ -66,3 +70,10 @@ def test_from_dict_error_names_source_and_field():
 def test_gaussian_noise_needs_no_knots():
     c = MPPIConfig(horizon=1, noise="gaussian", n_knots=4)
     assert not c.uses_spline
+
+
+def test_strings_and_bools_are_not_numbers():
+    with pytest.raises(ConfigError, match="'u_min'"):
+        MPPIConfig.from_dict({"nu": 2, "u_min": "01"})
+    with pytest.raises(ConfigError, match="'noise_sigma'"):
+        MPPIConfig.from_dict({"nu": 2, "noise_sigma": [True, 1.0]})

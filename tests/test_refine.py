@@ -119,3 +119,63 @@ def test_bad_refine_options_name_the_field(task):
         task.refine_config(steps=-1)
     with pytest.raises(ConfigError, match=r"'refine.lr'"):
         task.refine_config(lr=0.1)
+
+
+ARM_URDF = """<?xml version="1.0"?>
+<robot name="planar_arm">
+  <link name="base"><inertial><mass value="5"/><inertia ixx="0.05" iyy="0.05" izz="0.05" ixy="0" ixz="0" iyz="0"/>
+    </inertial></link>
+  <link name="upper"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="0.002" iyy="0.015" izz="0.015" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="fore"><inertial><origin xyz="0.15 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.001" iyy="0.004" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial></link>
+  <link name="tip"><inertial><mass value="0.05"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/>
+    </inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="50" velocity="2"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.4 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="30" velocity="2"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="fore"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+
+ARM_TASK = """
+name: reach
+simulation: {solver: featherstone, dt: 0.04, substeps: 4}
+robots:
+  - name: arm
+    urdf: planar_arm.urdf
+    base: fixed
+    collapse_fixed_joints: false
+    initial_joints: {elbow: 0.8}
+    controls:
+      - {joint: shoulder, mode: velocity, lower: -1.5, upper: 1.5, gain: 5.0}
+      - {joint: elbow, mode: velocity, lower: -1.5, upper: 1.5, gain: 2.0}
+objects:
+  - {name: target, shape: sphere, size: [0.03], goal_marker: true}
+poses:
+  "1": {actors: {arm: [0, 0, 0]}, goal: [0.2, 0.45, 0.0], goal_height: 0.1}
+objective:
+  - {type: goal_distance, actor: arm/tip, weight: 1.0}
+mppi: {samples: 16, horizon: 6, n_knots: 3}
+success: {actor: arm/tip, position_tolerance: 0.03}
+"""
+
+
+def test_featherstone_gradient_with_a_changing_mass_matrix(tmp_path):
+    # a two-link arm: its mass matrix changes with the elbow angle at every substep, so a solver that shared
+    # its factorisation across the recorded steps would give wrong gradients
+    (tmp_path / "planar_arm.urdf").write_text(ARM_URDF)
+    (tmp_path / "reach.yaml").write_text(ARM_TASK)
+    task = load_task(tmp_path / "reach.yaml")
+    refiner = TapeRefiner(task, RefineConfig(steps=1, solver="featherstone"), horizon=6)
+    plan = np.tile([0.8, -1.2], (6, 1))
+    cost, grad = refiner.gradient(plan)
+    eps = 1e-2
+    for step, i in [(0, 0), (0, 1), (2, 1), (4, 0)]:
+        a, b = plan.copy(), plan.copy()
+        a[step, i] += eps
+        b[step, i] -= eps
+        fd = (refiner.plan_cost(a) - refiner.plan_cost(b)) / (2 * eps)
+        assert abs(fd) > 1e-3
+        assert grad[step, i] == pytest.approx(fd, rel=0.1), (step, i, grad[step, i], fd)

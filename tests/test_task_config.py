@@ -45,6 +45,9 @@ def test_shipped_task_loads():
     (lambda d: d["mppi"].update(horizon=0), "horizon"),
     (lambda d: d["success"].update(actor="ball"), "success.actor"),
     (lambda d: d.pop("success"), "success"),
+    (lambda d: d["success"].update(yaw_symmetry=0), "success.yaw_symmetry"),
+    (lambda d: d["success"].update(max_time=0.0), "success.max_time"),
+    (lambda d: d["mppi"].update(samples=4), "eta_lower"),
 ])
 def test_bad_task_names_file_and_field(tmp_path, edit, field):
     path = _write(tmp_path, edit)
@@ -60,7 +63,7 @@ def test_unknown_link_and_joint_names_are_named(tmp_path):
     from wmppi.planner import Planner
 
     with pytest.raises(ConfigError, match=re.escape(str(path)) + r": field 'objective\[0\].actor': no link 'wheel'"):
-        Planner(task, samples=4, capture=False)
+        Planner(task, samples=8, capture=False)
     path = _write(tmp_path, lambda d: d["robots"][0]["controls"].append({"joint": "elbow"}))
     with pytest.raises(ConfigError, match=r"'robots.controls\[3\].joint': no joint 'elbow'"):
         Simulator(load_task(path), 1)

@@ -7,7 +7,10 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["MPPIConfig", "ConfigError", "NOISE_KINDS", "BETA_RULES"]
+__all__ = ["MPPIConfig", "ConfigError", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32"]
+
+FLOAT32_MAX = 3.4028234663852886e38
+"""Values are stored in float32 on the device: larger magnitudes would become infinite there."""
 
 NOISE_KINDS = ("halton_shifted", "halton_fixed", "gaussian")
 """``halton_shifted``: Halton-spline noise with a new random Cranley-Patterson shift every iteration
@@ -126,8 +129,9 @@ class MPPIConfig:
         for name in ("gamma", "beta", "eta_lower", "eta_upper", "beta_step", "beta_min", "beta_max",
                      "covariance_rate", "sigma_min"):
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-                fail(name, f"must be a finite number, got {value!r}")
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or abs(value) > FLOAT32_MAX:
+                fail(name, f"must be a finite float32 number, got {value!r}")
         if self.samples < 1:
             fail("samples", f"must be >= 1, got {self.samples}")
         if self.horizon < 1:
@@ -138,8 +142,8 @@ class MPPIConfig:
             value = getattr(self, name)
             if len(value) != self.nu:
                 fail(name, f"must have nu={self.nu} entries, got {len(value)}")
-            if not all(math.isfinite(v) for v in value):
-                fail(name, f"must be finite, got {list(value)}")
+            if not all(math.isfinite(v) and abs(v) <= FLOAT32_MAX for v in value):
+                fail(name, f"must be finite float32 values, got {list(value)}")
         if any(s < 0.0 for s in self.noise_sigma):
             fail("noise_sigma", f"must be >= 0, got {list(self.noise_sigma)}")
         for i, (lo, hi) in enumerate(zip(self.u_min, self.u_max)):
@@ -160,8 +164,8 @@ class MPPIConfig:
             fail("gamma", f"must be in (0, 1], got {self.gamma}")
         if self.beta_rule not in BETA_RULES:
             fail("beta_rule", f"must be one of {BETA_RULES}, got {self.beta_rule!r}")
-        if self.eta_lower <= 0.0:
-            fail("eta_lower", f"must be > 0, got {self.eta_lower}")
+        if self.eta_lower < 1.0:
+            fail("eta_lower", f"must be >= 1 (eta is at least 1 by construction), got {self.eta_lower}")
         if self.eta_upper <= 0.0:
             fail("eta_upper", f"must be > 0, got {self.eta_upper}")
         if self.eta_lower >= self.eta_upper:
@@ -183,6 +187,9 @@ class MPPIConfig:
         if self.reserved_slots >= self.samples:
             fail("samples", f"must be > the {self.reserved_slots} reserved slots (sample_mean, sample_zero), "
                             f"got {self.samples}")
+        if self.eta_lower >= self.samples and self.samples > 1:
+            fail("eta_lower", f"must be < samples={self.samples} (eta is at most the number of samples), "
+                              f"got {self.eta_lower}")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "MPPIConfig") -> MPPIConfig:
@@ -211,18 +218,27 @@ class MPPIConfig:
         return dataclasses.replace(self, **changes)
 
 
+def finite32(values) -> "np.ndarray":
+    """Elementwise: finite and within float32's range (what survives the copy to the device)."""
+    import numpy as np
+
+    v = np.asarray(values, dtype=np.float64)
+    return np.isfinite(v) & (np.abs(v) <= FLOAT32_MAX)
+
+
 def _sequence(value, name) -> Sequence[float]:
-    if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
-        try:
-            value = list(value)
-        except TypeError:
-            raise ConfigError(f"field '{name}': must be a list of numbers, got {value!r}") from None
+    if isinstance(value, (str, bytes, bool)):
+        raise ConfigError(f"field '{name}': must be a list of numbers, got {value!r}")
+    try:
+        items = list(value)
+    except TypeError:
+        raise ConfigError(f"field '{name}': must be a list of numbers, got {value!r}") from None
     out = []
-    for v in value:
-        if isinstance(v, bool) or not isinstance(v, (int, float)):
-            try:
-                v = float(v)
-            except (TypeError, ValueError):
-                raise ConfigError(f"field '{name}': must be a list of numbers, got {list(value)!r}") from None
-        out.append(float(v))
+    for v in items:
+        if isinstance(v, (bool, str, bytes)):
+            raise ConfigError(f"field '{name}': must be a list of numbers, got {items!r}")
+        try:
+            out.append(float(v))
+        except (TypeError, ValueError):
+            raise ConfigError(f"field '{name}': must be a list of numbers, got {items!r}") from None
     return out

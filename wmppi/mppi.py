@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 import warp as wp
 
-from wmppi.config import MPPIConfig
+from wmppi.config import MPPIConfig, finite32
 from wmppi.halton import first_primes
 from wmppi.kernels import sampling, update, weighting
 from wmppi.rollout import Rollout
@@ -84,6 +84,10 @@ class MPPI:
         if not callable(getattr(rollout, "rollout", None)):
             raise TypeError(f"MPPI: rollout must have a rollout(controls, step_costs, terminal_costs) method, "
                             f"got {type(rollout).__name__}")
+        if refiner is not None and not callable(getattr(refiner, "refine", None)):
+            raise TypeError(f"MPPI: refiner must have a refine(mppi) method, got {type(refiner).__name__}")
+        if refiner is not None and getattr(refiner, "horizon", config.horizon) != config.horizon:
+            raise ValueError(f"MPPI: the refiner's horizon {refiner.horizon} is not the config's {config.horizon}")
         self.config = config
         self.rollout = rollout
         self.refiner = refiner
@@ -148,8 +152,8 @@ class MPPI:
         plan = np.asarray(plan, dtype=np.float64)
         if plan.shape != (c.horizon, c.nu):
             raise ValueError(f"MPPI: {name} must have shape (horizon, nu)=({c.horizon}, {c.nu}), got {plan.shape}")
-        if not np.all(np.isfinite(plan)):
-            raise ValueError(f"MPPI: {name} holds NaN or infinite values")
+        if not np.all(finite32(plan)):
+            raise ValueError(f"MPPI: {name} holds NaN, infinite or out-of-float32-range values")
         return plan.astype(np.float32)
 
     # ----------------------------------------------------------------------------------------------

@@ -19,7 +19,7 @@ import newton
 import numpy as np
 import warp as wp
 
-from wmppi.config import ConfigError
+from wmppi.config import ConfigError, finite32
 from wmppi.kernels import costs as k
 from wmppi.task import TaskConfig, TermConfig
 
@@ -51,7 +51,7 @@ class Objective(abc.ABC):
     def set_goal(self, position, yaw: float = 0.0) -> None:
         """The goal pose: position ``(x, y, z)`` [m] and yaw [rad] (copied into device arrays)."""
         p = np.asarray(position, dtype=np.float64).reshape(-1)
-        if p.shape != (3,) or not np.all(np.isfinite(p)) or not math.isfinite(yaw):
+        if p.shape != (3,) or not np.all(finite32(p)) or not finite32(yaw):
             raise ValueError(f"Objective.set_goal: position must be 3 finite numbers and yaw finite, got {p}, {yaw}")
         self.goal_position.assign(np.array([p], dtype=np.float32))
         self.goal_yaw.assign(np.array([yaw], dtype=np.float32))
@@ -101,9 +101,13 @@ class WeightedSumObjective(Objective):
         super().bind(sim)
         self._bound = {}
         with wp.ScopedDevice(sim.device):
-            # one row per step when the rollout is recorded on a tape (rows must not be reused), else one
-            self.contact_measure = wp.zeros((sim.recording_horizon + 1, sim.world_count), dtype=float,
-                                            requires_grad=sim.recording)
+            # a row per contact term, and per step when the rollout is recorded on a tape (a recorded row must
+            # not be reused: its gradient would collect every use)
+            contact_terms = [t for t in self.running_terms + self.terminal_terms if t.type == "contact"]
+            self._contact_slot = {id(t): i for i, t in enumerate(contact_terms)}
+            self._steps_per_term = sim.recording_horizon + 1
+            self.contact_measure = wp.zeros((max(1, len(contact_terms)) * self._steps_per_term, sim.world_count),
+                                            dtype=float, requires_grad=sim.recording)
             self.control_scale = wp.ones(len(sim.task.robot.controls), dtype=float)
             for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
                 for i, term in enumerate(terms):
@@ -160,8 +164,8 @@ class WeightedSumObjective(Objective):
             wp.launch(k.cost_roll_pitch, dim=K, inputs=[s.body_q, nb, r["body"], r["reference"], term.weight, column,
                                                         costs], device=d)
         elif t == "contact":
-            row = self.contact_measure[min(step if controls is not None else sim.recording_horizon,
-                                           self.contact_measure.shape[0] - 1)]
+            within = min(step if controls is not None else sim.recording_horizon, self._steps_per_term - 1)
+            row = self.contact_measure[self._contact_slot[id(term)] * self._steps_per_term + within]
             row.zero_()
             sim.launch_contact_measure(r["group"], row, margin=term.margin, stiffness=sim.task.simulation.contact_ke)
             if sim.has_contact_forces:

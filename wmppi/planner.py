@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import warp as wp
 
@@ -49,6 +51,8 @@ class Planner:
         if randomize:
             self.sim.randomize(seed)
         self.objective = objective if objective is not None else WeightedSumObjective.from_task(task)
+        # the refinement worlds minimise the same objective: a copy made before the planner's binds it
+        refine_objective = copy.deepcopy(self.objective) if objective is not None else None
         self.rollout = SimulatorRollout(self.sim, self.objective, trace_body=trace_body, horizon=self.config.horizon)
         p = self.sim.pose
         self.objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
@@ -58,7 +62,7 @@ class Planner:
             from wmppi.refine import TapeRefiner
 
             self.refiner = TapeRefiner(task, self.refine_config, horizon=self.config.horizon, gamma=self.config.gamma,
-                                       pose=pose, device=self.device)
+                                       pose=pose, device=self.device, objective=refine_objective)
         self.mppi = MPPI(self.config, self.rollout, device=self.device, refiner=self.refiner)
         if capture:
             self.mppi.capture()

@@ -11,6 +11,7 @@ MPPI is unchanged, bit for bit.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 import warp as wp
@@ -47,7 +48,7 @@ class RefineConfig:
     line_search: int = 2
     grad_clip: float = 10.0
     solver: str = "featherstone"
-    solver_options: dict = dataclasses.field(default_factory=dict)
+    solver_options: dict[str, Any] = dataclasses.field(default_factory=dict)
     plans: str = "mean"
     best_count: int = 4
 
@@ -91,10 +92,12 @@ class TapeRefiner:
         gamma: the discount of the running cost.
         pose: the problem configuration.
         device: the Warp device.
+        objective: an unbound objective for the refinement worlds (default: the task's weighted sum); it must
+            be the one MPPI minimises (the planner passes a copy of its own).
     """
 
     def __init__(self, task: TaskConfig, config: RefineConfig, *, horizon: int, gamma: float = 1.0,
-                 pose: str | None = None, device=None):
+                 pose: str | None = None, device=None, objective=None):
         if config.steps < 1:
             raise ConfigError("TapeRefiner: refine.steps must be >= 1 (0 means: build no refiner)")
         self.config = config
@@ -105,7 +108,7 @@ class TapeRefiner:
         self.task = dataclasses.replace(task, simulation=sim_config)
         self.sim = Simulator(self.task, plans, pose=pose, device=device, requires_grad=True)
         self.sim.enable_recording(horizon)
-        self.objective = WeightedSumObjective.from_task(self.task)
+        self.objective = objective if objective is not None else WeightedSumObjective.from_task(self.task)
         self.objective.bind(self.sim)
         p = self.sim.pose
         self.objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
@@ -122,6 +125,8 @@ class TapeRefiner:
             self.norms = wp.zeros(plans, dtype=float)
             self.best = wp.zeros(plans, dtype=int)
             self.accepted = wp.zeros(1, dtype=int)
+            self.accepted_flags = wp.zeros(plans, dtype=int)
+            self.seed_gradient = wp.ones(plans, dtype=float)  # d(sum of costs)/d(cost of each plan)
         self.tape = wp.Tape()
 
     @property
@@ -161,7 +166,7 @@ class TapeRefiner:
         self.tape.reset()
         with self.tape:
             self._forward(self.plans)
-        self.tape.backward(grads={self.total: wp.ones_like(self.total)})
+        self.tape.backward(grads={self.total: self.seed_gradient})
         return float(self.total.numpy()[0]), self.plans.grad.numpy()[0].copy()
 
     def refine(self, mppi) -> None:
@@ -179,7 +184,7 @@ class TapeRefiner:
             self.plans.grad.zero_()
             with self.tape:
                 self._forward(self.plans)
-            self.tape.backward(grads={self.total: wp.ones_like(self.total)})
+            self.tape.backward(grads={self.total: self.seed_gradient})
             wp.copy(self.cost, self.total)
             if step == 0:
                 wp.copy(self.cost_start, self.total, count=1)
@@ -192,7 +197,8 @@ class TapeRefiner:
                                   mppi.u_min, mppi.u_max, self.trial], device=d)
                 self._forward(self.trial)
                 wp.launch(rk.accept_better, dim=M, inputs=[self.total, self.trial, self.cost, self.plans,
-                                                           self.accepted], device=d)
+                                                           self.accepted_flags], device=d)
+            wp.launch(rk.count_accepted, dim=M, inputs=[self.accepted_flags, self.accepted], device=d)
         wp.launch(rk.store_best_plan, dim=(T, nu), inputs=[self.plans, self.cost, mppi.plan_star], device=d)
 
     def diagnostics(self) -> RefineDiagnostics:

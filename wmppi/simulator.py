@@ -16,7 +16,7 @@ import numpy as np
 import warp as wp
 
 from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS, ObjectConfig, RobotConfig
-from wmppi.config import ConfigError
+from wmppi.config import ConfigError, finite32
 from wmppi.kernels import contacts as contact_kernels
 from wmppi.kernels import world_state
 from wmppi.task import PoseConfig, TaskConfig
@@ -224,6 +224,7 @@ class Simulator:
         self._shape_body = list(world.shape_body)
         self._shape_groups = np.zeros(m.shape_count, dtype=np.int32)
         self._shape_groups[m.shape_world.numpy() < 0] = -1  # the ground
+        self.shape_groups = wp.array(self._shape_groups, device=self.device)
         q = np.array(world.joint_q, dtype=np.float64)
         qd = np.zeros(self.dofs_per_world)
         robot = self.task.robot
@@ -337,7 +338,7 @@ class Simulator:
                     idx = np.arange(self.world_count) * self.shapes_per_world + s
                     self._shape_groups[idx] |= bit
             self._groups[key] = bit
-            self.shape_groups = wp.array(self._shape_groups, device=self.device)
+            self.shape_groups.assign(self._shape_groups)  # same array: graphs captured earlier see the group
         return self._groups[key]
 
     def _shapes_of(self, name: str) -> list[int]:
@@ -355,13 +356,16 @@ class Simulator:
         return self._current
 
     def enable_recording(self, horizon: int) -> None:
-        """Give every substep of a ``horizon``-step rollout its own state, contacts, control and contact distance.
+        """Give every substep of a ``horizon``-step rollout its own solver, state, contacts, control and distances.
 
         For rollouts recorded on a ``wp.Tape``: a recorded kernel's inputs must not be overwritten before the
         backward pass. Needs a model built with ``requires_grad=True``. Memory grows with ``horizon * substeps``.
         """
         n = horizon * self.substeps
         with wp.ScopedDevice(self.device):
+            # a solver per substep: Featherstone keeps its mass matrix and factorisation in solver members that
+            # each step overwrites, which the backward pass of earlier steps would then read
+            self.step_solvers = [self._make_solver() for _ in range(n)]
             self.trajectory = [self.model.state(requires_grad=True) for _ in range(n + 1)]
             self.trajectory_contacts = [self.pipeline.contacts() for _ in range(n)]
             self.step_controls = [self.model.control(requires_grad=True) for _ in range(horizon)]
@@ -378,9 +382,9 @@ class Simulator:
         if q.shape != (self.coords_per_world,) or qd.shape != (self.dofs_per_world,):
             raise ValueError(f"Simulator: the world state must have joint_q of {self.coords_per_world} and joint_qd "
                              f"of {self.dofs_per_world} entries, got {q.shape[0]} and {qd.shape[0]}")
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qd))):
-            bad = [f"joint_q[{i}]" for i in np.flatnonzero(~np.isfinite(q))] + \
-                  [f"joint_qd[{i}]" for i in np.flatnonzero(~np.isfinite(qd))]
+        if not (np.all(finite32(q)) and np.all(finite32(qd))):
+            bad = [f"joint_q[{i}]" for i in np.flatnonzero(~finite32(q))] + \
+                  [f"joint_qd[{i}]" for i in np.flatnonzero(~finite32(qd))]
             raise ValueError(f"Simulator: the observed world state holds NaN or infinite values at {', '.join(bad)}")
         self.observed_q.assign(q.astype(np.float32))
         self.observed_qd.assign(qd.astype(np.float32))
@@ -419,7 +423,7 @@ class Simulator:
                 a.clear_forces()
                 self._compensate_gravity(a)
                 self.pipeline.collide(a, self.contacts)
-                self.solver.step(a, b, self.control, self.contacts, dt)
+                self.step_solvers[j].step(a, b, self.control, self.contacts, dt)
             self._current = self.trajectory[(step + 1) * self.substeps]
             self.contact_distance = self.step_distance[step]
             return

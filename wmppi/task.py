@@ -127,6 +127,14 @@ class SuccessConfig:
     forbidden_contacts: tuple[str, ...] = ()
     max_time: float = 30.0
 
+    def validate(self, source, path):
+        check(self.position_tolerance > 0.0, source, f"{path}.position_tolerance",
+              f"must be > 0 [m], got {self.position_tolerance}")
+        check(self.yaw_tolerance is None or self.yaw_tolerance > 0.0, source, f"{path}.yaw_tolerance",
+              f"must be > 0 [rad], got {self.yaw_tolerance}")
+        check(self.yaw_symmetry >= 1, source, f"{path}.yaw_symmetry", f"must be >= 1, got {self.yaw_symmetry}")
+        check(self.max_time > 0.0, source, f"{path}.max_time", f"must be > 0 [s], got {self.max_time}")
+
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class TaskConfig:
