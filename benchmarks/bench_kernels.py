@@ -61,9 +61,9 @@ def bench_case(device, K, T, nu, *, repeats, with_torch, with_numpy):
     stages = {
         "sample": lambda: (
             wp.launch(sampling.sample_halton_knots, dim=m.knots.shape,
-                      inputs=[c.seed, m.iteration, 1, m.primes, c.reserved_slots, m.shift, m.knots], device=device),
+                      inputs=[c.seed, m.iteration, 1, m.primes, c.reserved_slots, 0, m.shift, m.knots], device=device),
             wp.launch(sampling.sample_spline, dim=(K, T, nu),
-                      inputs=[m.plan, m.sigma, m.basis, m.knots, m.u_min, m.u_max, c.mean_slot, c.zero_slot,
+                      inputs=[m.plan, m.sigma, m.basis, m.knots, m.u_min, m.u_max, c.mean_slot, c.zero_slot, 0,
                               m.controls], device=device)),
         "rollout": lambda: rollout.rollout(m.controls, m.step_costs, m.terminal_costs),
         "weights": lambda: wp.launch_tiled(

@@ -2,7 +2,9 @@
 
 Conventions: controls are ``(K, T, nu)`` arrays, the plan is ``(T, nu)``; the Halton dimension of knot ``j``
 of control ``i`` is ``d = j * nu + i``; non-reserved sample ``k`` takes Halton point index
-``k - reserved + 1`` (index 0 would be the origin).
+``k - reserved + 1`` (index 0 would be the origin). Sample indices are global: a shard that holds samples
+``first_sample, first_sample + 1, ...`` of a larger set passes ``first_sample`` and draws exactly the noise the
+whole set would give those samples.
 """
 
 import warp as wp
@@ -62,6 +64,7 @@ def sample_halton_knots(
     shifted: int,
     primes: wp.array(dtype=int),
     reserved: int,
+    first_sample: int,
     shift: wp.array(dtype=float),
     knots: wp.array2d(dtype=float),
 ):
@@ -76,9 +79,10 @@ def sample_halton_knots(
         offset = wp.randf(wp.rand_init(iteration_seed(seed, iteration[0]), d))
     if k == 0:
         shift[d] = offset
-    if k < reserved:
+    g = k + first_sample
+    if g < reserved:
         return
-    u = radical_inverse(k - reserved + 1, primes[d]) + offset
+    u = radical_inverse(g - reserved + 1, primes[d]) + offset
     knots[k, d] = inverse_normal(u - wp.floor(u))
 
 
@@ -92,6 +96,7 @@ def sample_spline(
     u_max: wp.array(dtype=float),
     mean_slot: int,
     zero_slot: int,
+    first_sample: int,
     controls: wp.array3d(dtype=float),
 ):
     """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * sum_j basis[t, j] * knots[k, j * nu + i])``.
@@ -102,11 +107,12 @@ def sample_spline(
     k, t, i = wp.tid()
     lower = u_min[i]
     upper = u_max[i]
-    if k == zero_slot:
+    g = k + first_sample
+    if g == zero_slot:
         controls[k, t, i] = clamp_control(0.0, lower, upper)
         return
     value = plan[t, i]
-    if k != mean_slot:
+    if g != mean_slot:
         nu = plan.shape[1]
         noise = float(0.0)
         for j in range(basis.shape[1]):
@@ -125,18 +131,20 @@ def sample_gaussian(
     u_max: wp.array(dtype=float),
     mean_slot: int,
     zero_slot: int,
+    first_sample: int,
     controls: wp.array3d(dtype=float),
 ):
     """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * n)`` with ``n`` standard normal per entry."""
     k, t, i = wp.tid()
     lower = u_min[i]
     upper = u_max[i]
-    if k == zero_slot:
+    g = k + first_sample
+    if g == zero_slot:
         controls[k, t, i] = clamp_control(0.0, lower, upper)
         return
     value = plan[t, i]
-    if k != mean_slot:
-        entry = (k * plan.shape[0] + t) * plan.shape[1] + i
+    if g != mean_slot:
+        entry = (g * plan.shape[0] + t) * plan.shape[1] + i
         state = wp.rand_init(iteration_seed(seed, iteration[0]), entry)
         value += sigma[i] * wp.randn(state)
     controls[k, t, i] = clamp_control(value, lower, upper)

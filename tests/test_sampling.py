@@ -86,7 +86,7 @@ def _halton_samples(device, K, T, nu, n_knots, degree, mean_slot, zero_slot, rng
     knots = wp.zeros((K, n_knots * nu), dtype=float, device=device)
     shift_out = wp.zeros(n_knots * nu, dtype=float, device=device)
     wp.launch(sampling.sample_halton_knots, dim=knots.shape,
-              inputs=[0, wp.zeros(1, dtype=int, device=device), 0, wp.array(primes, device=device), reserved,
+              inputs=[0, wp.zeros(1, dtype=int, device=device), 0, wp.array(primes, device=device), reserved, 0,
                       shift_out, knots], device=device)
     unshifted = ref.halton_points(np.maximum(np.arange(K) - reserved + 1, 0), primes)
     z = knots.numpy()[reserved:]
@@ -95,7 +95,7 @@ def _halton_samples(device, K, T, nu, n_knots, degree, mean_slot, zero_slot, rng
     z = ref.normal_quantile(np.mod(unshifted + shift, 1.0))
     wp.launch(sampling.sample_spline, dim=(K, T, nu),
               inputs=[f32(plan), f32(sigma), f32(spline_basis(T, n_knots, degree)), f32(z), f32(u_min), f32(u_max),
-                      mean_slot, zero_slot, out], device=device)
+                      mean_slot, zero_slot, 0, out], device=device)
     expected = ref.sample_controls(plan, sigma, u_min, u_max, samples=K, shift=shift, n_knots=n_knots,
                                    degree=degree, primes=primes, mean_slot=mean_slot, zero_slot=zero_slot)
     return out.numpy(), expected, plan, u_min, u_max
@@ -129,16 +129,16 @@ def test_shift_is_uniform_changes_per_iteration_and_is_applied(device):
     shift = wp.zeros(D, dtype=float, device=device)
     knots = wp.zeros((K, D), dtype=float, device=device)
     it = wp.zeros(1, dtype=int, device=device)
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, 0, shift, knots], device=device)
     a = shift.numpy().copy()
     assert 0.0 <= a.min() and a.max() < 1.0 and abs(a.mean() - 0.5) < 0.02
     h = ref.halton_points([1, 2], first_primes(D))
     np.testing.assert_allclose(knots.numpy()[1:], ref.normal_quantile(np.mod(h + a, 1.0)), rtol=1e-3, atol=1e-3)
     assert np.all(knots.numpy()[0] == 0.0)  # the reserved row is untouched
     it.fill_(1)
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, 0, shift, knots], device=device)
     assert not np.allclose(a, shift.numpy())
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 0, primes, 1, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 0, primes, 1, 0, shift, knots], device=device)
     assert np.all(shift.numpy() == 0.0)
 
 
@@ -152,7 +152,7 @@ def test_gaussian_samples(device, K, T, nu):
     wp.launch(sampling.sample_gaussian, dim=(K, T, nu),
               inputs=[wp.array(plan, device=device), wp.array(sigma, device=device), 3,
                       wp.zeros(1, dtype=int, device=device), wp.array(-big.numpy(), device=device), big,
-                      mean_slot, -1, out], device=device)
+                      mean_slot, -1, 0, out], device=device)
     u = out.numpy()
     assert np.all(np.isfinite(u))
     if K > 1:

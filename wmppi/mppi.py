@@ -25,7 +25,7 @@ from wmppi.kernels import sampling, update, weighting
 from wmppi.rollout import Rollout
 from wmppi.spline import spline_basis
 
-__all__ = ["MPPI", "MPPIDiagnostics"]
+__all__ = ["MPPI", "MPPIDiagnostics", "launch_sampling"]
 
 REDUCTION_BLOCK = 256
 """Threads of the block that reduces over the K samples on a GPU (the CPU runs one thread per block)."""
@@ -91,6 +91,7 @@ class MPPI:
         self.config = config
         self.rollout = rollout
         self.refiner = refiner
+        self.first_sample = 0  # global index of sample 0 (a shard of a larger sample set sets it)
         self.device = wp.get_device(device)
         c = config
         K, T, nu = c.samples, c.horizon, c.nu
@@ -162,17 +163,7 @@ class MPPI:
         c = self.config
         K, T, nu = c.samples, c.horizon, c.nu
         d = self.device
-        if c.uses_spline:
-            wp.launch(sampling.sample_halton_knots, dim=self.knots.shape,
-                      inputs=[c.seed, self.iteration, int(c.noise == "halton_shifted"), self.primes,
-                              c.reserved_slots, self.shift, self.knots], device=d)
-            wp.launch(sampling.sample_spline, dim=(K, T, nu),
-                      inputs=[self.plan, self.sigma, self.basis, self.knots, self.u_min, self.u_max,
-                              c.mean_slot, c.zero_slot, self.controls], device=d)
-        else:
-            wp.launch(sampling.sample_gaussian, dim=(K, T, nu),
-                      inputs=[self.plan, self.sigma, c.seed, self.iteration, self.u_min, self.u_max,
-                              c.mean_slot, c.zero_slot, self.controls], device=d)
+        launch_sampling(c, self, d)
         self.rollout.rollout(self.controls, self.step_costs, self.terminal_costs)
         rule = weighting.BETA_BISECTION if c.beta_rule == "bisection" else weighting.BETA_MULTIPLICATIVE
         wp.launch_tiled(weighting.compute_weights, dim=[1],
@@ -251,3 +242,24 @@ class MPPI:
             eta_in_band=not bool(n[weighting.COUNT_BAND_MISSED]),
             iteration=int(self.iteration.numpy()[0]),
         )
+
+
+def launch_sampling(c: MPPIConfig, arrays, device) -> None:
+    """Launch the sampling of ``arrays.controls`` (``c.samples`` or a shard of them) around ``arrays.plan``.
+
+    ``arrays`` holds ``plan, sigma, u_min, u_max, iteration, shift, knots, primes, basis, controls`` and
+    ``first_sample``, the global index of its sample 0 (the reserved slots are global indices).
+    """
+    a = arrays
+    K, T, nu = a.controls.shape
+    if c.uses_spline:
+        wp.launch(sampling.sample_halton_knots, dim=a.knots.shape,
+                  inputs=[c.seed, a.iteration, int(c.noise == "halton_shifted"), a.primes, c.reserved_slots,
+                          a.first_sample, a.shift, a.knots], device=device)
+        wp.launch(sampling.sample_spline, dim=(K, T, nu),
+                  inputs=[a.plan, a.sigma, a.basis, a.knots, a.u_min, a.u_max, c.mean_slot, c.zero_slot,
+                          a.first_sample, a.controls], device=device)
+    else:
+        wp.launch(sampling.sample_gaussian, dim=(K, T, nu),
+                  inputs=[a.plan, a.sigma, c.seed, a.iteration, a.u_min, a.u_max, c.mean_slot, c.zero_slot,
+                          a.first_sample, a.controls], device=device)

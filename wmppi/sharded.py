@@ -1,0 +1,181 @@
+"""MPPI with its K samples sharded over several Warp devices (GPUs of one host, or CPU shards).
+
+Device ``g`` holds samples ``[first_g, first_g + K_g)`` of the global set and its own rollout (its own model
+replica). It draws exactly the noise the single-device MPPI would give those samples (one shared seed, global
+sample indices), rolls them out, and reduces them to a few numbers: its minimum cost, its eta at a given
+beta, its weighted sum of controls. Those are added on the host, so the weights are the global ones -
+the same minimum, eta and beta as one device with all K samples - and the plan does not depend on the
+number of devices (up to float32 rounding of sums in another order). No trajectory leaves its device.
+
+Each iteration synchronises with the host at its reductions (a few per iteration, one per bisection step),
+so it is not one captured graph; each shard's sampling and rollout, the bulk of the work, runs on its device
+concurrently with the others.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import warp as wp
+
+from wmppi.config import MPPIConfig
+from wmppi.halton import first_primes
+from wmppi.kernels import shard as sk
+from wmppi.mppi import REDUCTION_BLOCK, MPPIDiagnostics, launch_sampling
+from wmppi.rollout import Rollout
+from wmppi.spline import spline_basis
+
+__all__ = ["ShardedMPPI", "shard_sizes"]
+
+
+def shard_sizes(samples: int, shards: int) -> list[int]:
+    """Samples per shard: as equal as possible, the first shards one larger."""
+    if not 1 <= shards <= samples:
+        raise ValueError(f"shard_sizes: need 1 <= shards <= samples, got {shards} shards for {samples} samples")
+    return [samples // shards + (1 if g < samples % shards else 0) for g in range(shards)]
+
+
+class _Shard:
+    """The device arrays of one shard (the names :func:`wmppi.mppi.launch_sampling` expects)."""
+
+    def __init__(self, c: MPPIConfig, device, first: int, size: int, rollout: Rollout):
+        self.device = wp.get_device(device)
+        self.first_sample = first
+        self.rollout = rollout
+        T, nu = c.horizon, c.nu
+        dims = c.n_knots * nu if c.uses_spline else 1
+        with wp.ScopedDevice(self.device):
+            self.controls = wp.zeros((size, T, nu), dtype=float)
+            self.step_costs = wp.zeros((size, T), dtype=float)
+            self.terminal_costs = wp.zeros(size, dtype=float)
+            self.costs = wp.zeros(size, dtype=float)
+            self.weights = wp.zeros(size, dtype=float)
+            self.plan = wp.zeros((T, nu), dtype=float)
+            self.sigma = wp.array(np.asarray(c.noise_sigma, dtype=np.float32))
+            self.u_min = wp.array(np.asarray(c.u_min, dtype=np.float32))
+            self.u_max = wp.array(np.asarray(c.u_max, dtype=np.float32))
+            self.iteration = wp.zeros(1, dtype=int)
+            self.shift = wp.zeros(dims, dtype=float)
+            self.knots = wp.zeros((size, dims) if c.uses_spline else (1, 1), dtype=float)
+            self.primes = wp.array(first_primes(dims))
+            basis = spline_basis(T, c.n_knots, c.spline_degree) if c.uses_spline else np.ones((T, 1))
+            self.basis = wp.array(basis.astype(np.float32))
+            self.partial = wp.zeros(4, dtype=float)
+            self.eta = wp.zeros(1, dtype=float)
+            self.sums = wp.zeros((T, nu), dtype=float)
+        self.block = REDUCTION_BLOCK if self.device.is_cuda else 1
+
+
+class ShardedMPPI:
+    """MPPI over ``len(devices)`` shards; the same options, plan and diagnostics as :class:`wmppi.mppi.MPPI`.
+
+    Args:
+        config: the options; ``samples`` is the global K.
+        rollouts: one rollout per shard, on its device, for ``shard_sizes(K, G)[g]`` samples.
+        devices: the Warp devices of the shards (a device may appear more than once).
+        initial_plan: ``(T, nu)`` start of the mean plan.
+    """
+
+    def __init__(self, config: MPPIConfig, rollouts: Sequence[Rollout], devices: Sequence, *,
+                 initial_plan: np.ndarray | None = None):
+        if len(rollouts) != len(devices) or not devices:
+            raise ValueError(f"ShardedMPPI: need one rollout per device, got {len(rollouts)} and {len(devices)}")
+        if config.covariance_update:
+            raise ValueError("ShardedMPPI: field 'covariance_update' is not supported with sharding")
+        self.config = config
+        sizes = shard_sizes(config.samples, len(devices))
+        firsts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
+        self.shards = [_Shard(config, d, int(f), n, r) for d, f, n, r in zip(devices, firsts, sizes, rollouts)]
+        self.plan = np.zeros((config.horizon, config.nu))
+        if initial_plan is not None:
+            plan = np.asarray(initial_plan, dtype=np.float64)
+            if plan.shape != self.plan.shape or not np.all(np.isfinite(plan)):
+                raise ValueError(f"ShardedMPPI: initial_plan must be finite with shape {self.plan.shape}")
+            self.plan = np.clip(plan, config.u_min, config.u_max)
+        self.plan_star = self.plan.copy()
+        self.command = np.zeros(config.nu)
+        self.beta = float(config.beta)
+        self.iteration = 0
+        self._diagnostics = None
+        self._broadcast_plan()
+
+    @property
+    def shard_sizes(self) -> list[int]:
+        return [s.costs.shape[0] for s in self.shards]
+
+    def _broadcast_plan(self):
+        for s in self.shards:
+            s.plan.assign(self.plan.astype(np.float32))
+            s.iteration.assign(np.array([self.iteration], dtype=np.int32))
+
+    def _eta(self, min_cost: float, beta: float) -> float:
+        for s in self.shards:
+            wp.launch_tiled(sk.shard_eta, dim=[1], inputs=[s.costs, min_cost, beta, s.eta], block_dim=s.block,
+                            device=s.device)
+        return float(sum(float(s.eta.numpy()[0]) for s in self.shards))
+
+    def step(self) -> np.ndarray:
+        """One iteration over every shard; returns ``u0*`` (host array, ``(nu,)``)."""
+        c = self.config
+        for s in self.shards:  # sampling and rollouts, concurrently across devices
+            launch_sampling(c, s, s.device)
+            s.rollout.rollout(s.controls, s.step_costs, s.terminal_costs)
+            wp.launch_tiled(sk.shard_costs, dim=[1],
+                            inputs=[s.step_costs, s.terminal_costs, c.gamma, s.first_sample, s.costs, s.partial],
+                            block_dim=s.block, device=s.device)
+        partials = np.array([s.partial.numpy() for s in self.shards], dtype=np.float64)
+        good = partials[:, 2].sum()
+        if good == 0:  # every sample bad: keep the previous plan, shifted
+            self.plan_star = self.plan.copy()
+            diag = dict(eta=0.0, beta=self.beta, min_cost=math.inf, mean_cost=math.inf, best_index=-1,
+                        bad_samples=c.samples, all_bad=True, eta_in_band=False)
+        else:
+            min_cost = float(partials[:, 0].min())
+            best = int(partials[np.argmin(partials[:, 0]), 3])
+            beta = self.beta
+            eta = self._eta(min_cost, beta)
+            in_band = c.eta_lower <= eta <= c.eta_upper
+            if c.beta_rule == "bisection" and not in_band:
+                lo, hi = math.log(c.beta_min), math.log(c.beta_max)
+                for _ in range(c.bisection_steps):
+                    mid = 0.5 * (lo + hi)
+                    beta = math.exp(mid)
+                    eta = self._eta(min_cost, beta)
+                    if eta > c.eta_upper:
+                        hi = mid
+                    elif eta < c.eta_lower:
+                        lo = mid
+                    else:
+                        break
+                in_band = c.eta_lower <= eta <= c.eta_upper
+            for s in self.shards:
+                wp.launch_tiled(sk.shard_weighted_sum, dim=[c.horizon * c.nu],
+                                inputs=[s.controls, s.costs, min_cost, beta, 1.0 / eta, s.weights, s.sums],
+                                block_dim=s.block, device=s.device)
+            self.plan_star = sum(s.sums.numpy().astype(np.float64) for s in self.shards)
+            next_beta = beta
+            if c.beta_rule == "multiplicative":
+                if eta > c.eta_upper:
+                    next_beta = beta * (1.0 - c.beta_step)
+                elif eta < c.eta_lower:
+                    next_beta = beta * (1.0 + c.beta_step)
+                next_beta = min(max(next_beta, c.beta_min), c.beta_max)
+            self.beta = next_beta
+            diag = dict(eta=eta, beta=beta, min_cost=min_cost, mean_cost=float(partials[:, 1].sum() / good),
+                        best_index=best, bad_samples=int(c.samples - good), all_bad=False, eta_in_band=in_band)
+        self.command = self.plan_star[0].copy()
+        self.plan = np.concatenate([self.plan_star[1:], self.plan_star[-1:]], axis=0)
+        self.iteration += 1
+        self._diagnostics = MPPIDiagnostics(iteration=self.iteration, **diag)
+        self._broadcast_plan()
+        return self.command
+
+    def diagnostics(self) -> MPPIDiagnostics | None:
+        """The diagnostics of the last iteration."""
+        return self._diagnostics
+
+    def weights(self) -> np.ndarray:
+        """The global weights of the last iteration, ``(K,)`` (gathers from every shard)."""
+        return np.concatenate([s.weights.numpy() for s in self.shards])
