@@ -26,6 +26,8 @@ def test_sharded_plan_equals_single_device_plan(shards, changes):
     sizes = shard_sizes(config.samples, shards)
     sharded = ShardedMPPI(config, [PointMassRollout(device="cpu", **PM) for _ in sizes], ["cpu"] * shards)
     assert sharded.shard_sizes == sizes
+    if shards == 2:
+        sharded.capture()  # the shards' graphs replay the same work
     for _ in range(4):
         single.step()
         u = sharded.step()
@@ -58,6 +60,7 @@ def test_sharded_newton_rollouts_match_single_device():
 
     single = MPPI(config, rollout(24), device="cpu")
     sharded = ShardedMPPI(config, [rollout(n) for n in shard_sizes(24, 2)], ["cpu", "cpu"])
+    sharded.capture()
     for _ in range(2):
         single.step()
         sharded.step()

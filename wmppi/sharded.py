@@ -66,6 +66,7 @@ class _Shard:
             self.eta = wp.zeros(1, dtype=float)
             self.sums = wp.zeros((T, nu), dtype=float)
         self.block = REDUCTION_BLOCK if self.device.is_cuda else 1
+        self.graph = None
 
 
 class ShardedMPPI:
@@ -116,15 +117,35 @@ class ShardedMPPI:
                             device=s.device)
         return float(sum(float(s.eta.numpy()[0]) for s in self.shards))
 
+    def _launch_shard(self, s: _Shard) -> None:
+        c = self.config
+        launch_sampling(c, s, s.device)
+        s.rollout.rollout(s.controls, s.step_costs, s.terminal_costs)
+        wp.launch_tiled(sk.shard_costs, dim=[1],
+                        inputs=[s.step_costs, s.terminal_costs, c.gamma, s.first_sample, s.costs, s.partial],
+                        block_dim=s.block, device=s.device)
+
+    def capture(self) -> None:
+        """Record each shard's sampling, rollout and cost reduction in a graph on its device (replayed by :meth:`step`).
+
+        Runs them once eagerly first (module loading); the plan and iteration are restored, so no result changes.
+        """
+        for s in self.shards:
+            self._launch_shard(s)
+        self._broadcast_plan()
+        for s in self.shards:
+            with wp.ScopedCapture(device=s.device) as capture:
+                self._launch_shard(s)
+            s.graph = capture.graph
+
     def step(self) -> np.ndarray:
         """One iteration over every shard; returns ``u0*`` (host array, ``(nu,)``)."""
         c = self.config
-        for s in self.shards:  # sampling and rollouts, concurrently across devices
-            launch_sampling(c, s, s.device)
-            s.rollout.rollout(s.controls, s.step_costs, s.terminal_costs)
-            wp.launch_tiled(sk.shard_costs, dim=[1],
-                            inputs=[s.step_costs, s.terminal_costs, c.gamma, s.first_sample, s.costs, s.partial],
-                            block_dim=s.block, device=s.device)
+        for s in self.shards:  # sampling, rollouts and cost reductions, concurrently across devices
+            if s.graph is not None:
+                wp.capture_launch(s.graph)
+            else:
+                self._launch_shard(s)
         partials = np.array([s.partial.numpy() for s in self.shards], dtype=np.float64)
         good = partials[:, 2].sum()
         if good == 0:  # every sample bad: keep the previous plan, shifted
