@@ -6,6 +6,8 @@ one tiled block (deterministic); the host adds the few partial numbers of all sh
 
 import warp as wp
 
+from wmppi.kernels.weighting import discounted_cost
+
 __all__ = ["shard_costs", "shard_eta", "shard_weighted_sum"]
 
 
@@ -27,12 +29,7 @@ def shard_costs(
     local_good = float(0.0)
     k = lane
     while k < n:
-        cost = float(0.0)
-        discount = float(1.0)
-        for t in range(step_costs.shape[1]):
-            cost += discount * step_costs[k, t]
-            discount *= gamma
-        cost += terminal_costs[k]
+        cost = discounted_cost(step_costs, terminal_costs, k, gamma)
         if wp.isfinite(cost):
             local_min = wp.min(local_min, cost)
             local_sum += cost

@@ -7,7 +7,7 @@ leave the device. Samples whose cost is NaN or infinite get zero weight and are 
 
 import warp as wp
 
-__all__ = ["compute_weights", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA", "STAT_MIN_COST",
+__all__ = ["compute_weights", "discounted_cost", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA", "STAT_MIN_COST",
            "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED"]
 
 BETA_BISECTION = 0
@@ -16,6 +16,18 @@ BETA_MULTIPLICATIVE = 1
 # layout of the ``stats`` (float) and ``counts`` (int) diagnostics arrays
 STAT_ETA, STAT_BETA, STAT_MIN_COST, STAT_MEAN_COST = 0, 1, 2, 3
 COUNT_BEST, COUNT_BAD, COUNT_ALL_BAD, COUNT_BAND_MISSED = 0, 1, 2, 3
+
+
+@wp.func
+def discounted_cost(step_costs: wp.array2d(dtype=float), terminal_costs: wp.array(dtype=float), k: int,
+                    gamma: float) -> float:
+    """``sum_t gamma^t step_costs[k, t] + terminal_costs[k]``."""
+    cost = float(0.0)
+    discount = float(1.0)
+    for t in range(step_costs.shape[1]):
+        cost += discount * step_costs[k, t]
+        discount *= gamma
+    return cost + terminal_costs[k]
 
 
 @wp.kernel
@@ -48,19 +60,13 @@ def compute_weights(
     _, lane = wp.tid()
     stride = wp.block_dim()
     sample_count = costs.shape[0]
-    horizon = step_costs.shape[1]
 
     local_min = float(wp.inf)
     local_sum = float(0.0)
     local_bad = int(0)
     k = lane
     while k < sample_count:
-        cost = float(0.0)
-        discount = float(1.0)
-        for t in range(horizon):
-            cost += discount * step_costs[k, t]
-            discount *= gamma
-        cost += terminal_costs[k]
+        cost = discounted_cost(step_costs, terminal_costs, k, gamma)
         if wp.isfinite(cost):
             local_min = wp.min(local_min, cost)
             local_sum += cost
