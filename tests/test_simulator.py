@@ -207,3 +207,14 @@ def test_every_solver_drives_the_base_and_pushes(task, solver):
     assert np.all(np.isfinite(base)) and np.all(np.isfinite(box))
     assert 0.15 < base[0, 0] < 0.4 and abs(base[1, 0]) < 0.02  # driven at 0.3 m/s; world 1 holds still
     assert box[0, 0] > 0.5 and abs(box[1, 0] - 0.45) < 0.01  # world 0 pushed the box, world 1 left it
+
+
+def test_per_world_views_share_the_state(task):
+    sim = Simulator(task, 3)
+    sim.reset()
+    v = sim.views()
+    assert v["body_q"].shape == (3, sim.bodies_per_world) and v["joint_qd"].shape == (3, sim.dofs_per_world)
+    box = sim.body_index("box")
+    np.testing.assert_allclose(v["body_q"].numpy()[:, box], sim.body_poses("box"), atol=1e-7)
+    v["joint_q"].fill_(0.25)  # a view, not a copy
+    assert np.all(sim.state.joint_q.numpy() == 0.25)

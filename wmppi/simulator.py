@@ -486,6 +486,19 @@ class Simulator:
         qd = s.joint_qd.numpy().reshape(self.world_count, -1)[world].astype(np.float64)
         return WorldState(q.copy(), qd.copy())
 
+    def views(self) -> dict[str, wp.array]:
+        """Per-world device views (no copy) of the current state, the first axis the world:
+
+        ``body_q`` ``(K, bodies_per_world)`` transforms, ``body_qd`` ``(K, bodies_per_world)`` spatial
+        velocities, ``joint_q`` ``(K, coords_per_world)``, ``joint_qd`` ``(K, dofs_per_world)``. Index with
+        :meth:`body_index`, :meth:`coord_index` and :meth:`dof_index`; a view follows the state it was taken from.
+        """
+        s, K = self.state, self.world_count
+        return {"body_q": s.body_q.reshape((K, self.bodies_per_world)),
+                "body_qd": s.body_qd.reshape((K, self.bodies_per_world)),
+                "joint_q": s.joint_q.reshape((K, self.coords_per_world)),
+                "joint_qd": s.joint_qd.reshape((K, self.dofs_per_world))}
+
     def body_poses(self, name: str) -> np.ndarray:
         """``(K, 7)`` host copy of a body's pose in every world (position, quaternion xyzw)."""
         b = self.body_index(name)
