@@ -19,6 +19,7 @@ OPTIONS = {
     "semi_implicit": {"joint_attach_ke": 1.0e4, "joint_attach_kd": 1.0e3},
     "xpbd": {"iterations": 4},
     "featherstone": {},
+    "mujoco": {},
 }
 
 

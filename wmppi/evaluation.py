@@ -72,6 +72,14 @@ class EpisodeRecord:
     costs: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0), repr=False)
     etas: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0), repr=False)
 
+    @classmethod
+    def from_result(cls, pose: str, seed: int, result) -> EpisodeRecord:
+        """The record of one :func:`~wmppi.episode.run_episode` result (an ``EpisodeResult``), with pose and seed."""
+        from wmppi.episode import EpisodeResult
+
+        values = {f.name: getattr(result, f.name) for f in dataclasses.fields(EpisodeResult)}
+        return cls(pose=pose, seed=seed, **values)
+
     def to_dict(self) -> dict[str, Any]:
         """The JSON record: the scalar fields, non-finite numbers as None."""
         return {name: _jsonable(getattr(self, name)) for name in _RECORD_FIELDS}
@@ -376,13 +384,7 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
                     bar.start(f"pose {pose} run {i + 1}/{runs} seed {s}")
                 r = run_episode(task, pose=pose, samples=k, seed=s, device=dev, max_time=limit,
                                 progress=bar.update if bar is not None else None)
-                record = EpisodeRecord(
-                    pose=pose, seed=s, success=bool(r.success),
-                    time_to_goal=None if r.time_to_goal is None else float(r.time_to_goal), steps=int(r.steps),
-                    plan_time_mean=float(r.plan_time_mean), final_distance=float(r.final_distance),
-                    final_yaw_error=float(r.final_yaw_error), touched_forbidden=bool(r.touched_forbidden),
-                    real_time_factor=float(r.real_time_factor), path=np.asarray(r.path, dtype=np.float64),
-                    costs=np.asarray(r.costs, dtype=np.float64), etas=np.asarray(r.etas, dtype=np.float64))
+                record = EpisodeRecord.from_result(pose, s, r)
                 episodes.append(record)
                 if bar is not None:
                     bar.finish(record)
