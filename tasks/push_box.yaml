@@ -4,7 +4,8 @@ description: An omnidirectional base pushes a 0.3 m box to a goal pose without t
 notes: >
   Solver chosen by measurement (benchmarks/compare_solvers.py, table in benchmarks/RESULTS.md): closed loop on
   pose 1, K=64, 2 runs on the 2-core CPU. XPBD (4 iterations, 4 substeps of 10 ms) succeeded 2/2 in 11.0 s
-  mean at 16.7 ms per planning step; SemiImplicit succeeded 1/2 (20.2 s) at 4.7 ms; Featherstone 0/2 at 9.7 ms.
+  mean at 16.7 ms per planning step; SemiImplicit succeeded 1/2 (20.2 s) at 4.7 ms; Featherstone 0/2 at 9.7 ms;
+  MuJoCo-Warp 1/2 (10.6 s) at 66 ms.
   The penalty solvers need soft contacts (ke 5e3) to stay stable at 10 ms substeps with a 5 kg box, so the box
   sinks 4 mm and the SemiImplicit base sags 3 cm on its penalty joint; XPBD holds both within 2 mm and tracks
   the velocity command within 2%. XPBD wins on success; on the GPU its rollout is ~2x SemiImplicit's, well
