@@ -4,6 +4,8 @@ description: A differential-drive base (Boxer-like) pushes a 0.3 m box to a goal
 notes: >
   The box, obstacles, poses, solver and contact settings of push_box; the robot is commanded by (v, omega),
   turned into wheel speeds from wheel radius and track. Weights, T = 12 and K = 400 are the paper's.
+  Known limitation (benchmarks/RESULTS.md): under XPBD a wheel joint stalls when its angle reaches pi, so the
+  base cannot yet push the box reliably; the task builds and plans but does not succeed.
 simulation:
   solver: xpbd
   dt: 0.04
