@@ -19,7 +19,6 @@ import os
 import platform
 import time
 
-import numpy as np
 import warp as wp
 
 
@@ -83,7 +82,7 @@ def main(argv=None):
                 iteration = replay_ms(device, m._graph, args.replays)
                 print(f"| {task_name} | {solver} | {K} | {planner.config.horizon} | {rollout:.3f} | {iteration:.3f} | "
                       f"{iteration / rollout:.3f} | {1e3 / iteration:.0f} | {held:.0f} |", flush=True)
-                del planner, cap, m, body
+                planner = cap = None  # free the worlds before the next K
                 gc.collect()
 
 

@@ -17,19 +17,12 @@ import warp as wp
 
 
 def build(task, config, devices):
-    from wmppi.objective import WeightedSumObjective
     from wmppi.sharded import ShardedMPPI, shard_sizes
-    from wmppi.sim_rollout import SimulatorRollout
-    from wmppi.simulator import Simulator
+    from wmppi.sim_rollout import task_rollout
 
-    rollouts = []
-    for g, (device, size) in enumerate(zip(devices, shard_sizes(config.samples, len(devices)))):
-        sim = Simulator(task, size, device=device)
-        sim.randomize(1000 + g)
-        objective = WeightedSumObjective.from_task(task)
-        rollouts.append(SimulatorRollout(sim, objective, horizon=config.horizon))
-        p = sim.pose
-        objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
+    sizes = shard_sizes(config.samples, len(devices))
+    rollouts = [task_rollout(task, size, horizon=config.horizon, device=device, randomize_seed=1000 + g)
+                for g, (device, size) in enumerate(zip(devices, sizes, strict=True))]
     mppi = ShardedMPPI(config, rollouts, devices)
     mppi.capture()
     return mppi

@@ -52,7 +52,7 @@ class TorchMPPI:
 
     def iterate(self):
         c = self.config
-        K, T, nu = c.samples, c.horizon, c.nu
+        nu = c.nu
         shift = torch.rand(self.halton.shape[1], device=self.device, generator=self.generator)
         u = torch.frac(self.halton + shift).clamp(1e-7, 1 - 1e-7)
         z = math.sqrt(2.0) * torch.erfinv(2.0 * u - 1.0)

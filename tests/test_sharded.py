@@ -42,21 +42,14 @@ def test_sharded_plan_equals_single_device_plan(shards, changes):
 
 
 def test_sharded_newton_rollouts_match_single_device():
-    from wmppi.objective import WeightedSumObjective
-    from wmppi.sim_rollout import SimulatorRollout
-    from wmppi.simulator import Simulator
+    from wmppi.sim_rollout import task_rollout
     from wmppi.task import load_task
 
     task = load_task("push_box")
     config = task.mppi_config(samples=24)
 
-    def rollout(k):
-        sim = Simulator(task, k, device="cpu")  # not randomized: world k is the same model in both set-ups
-        objective = WeightedSumObjective.from_task(task)
-        r = SimulatorRollout(sim, objective, horizon=config.horizon)
-        p = sim.pose
-        objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
-        return r
+    def rollout(k):  # not randomized: world k is the same model in both set-ups
+        return task_rollout(task, k, horizon=config.horizon, device="cpu")
 
     single = MPPI(config, rollout(24), device="cpu")
     sharded = ShardedMPPI(config, [rollout(n) for n in shard_sizes(24, 2)], ["cpu", "cpu"])

@@ -158,7 +158,7 @@ class RobotConfig:
             check(sorted(names) == sorted(DIFFERENTIAL_COMMANDS), source, f"{path}.controls",
                   f"a differential base is commanded by {DIFFERENTIAL_COMMANDS}, got {names}")
         else:
-            check(self.differential is None, source, f"{path}.differential", f"only for a differential base")
+            check(self.differential is None, source, f"{path}.differential", "only for a differential base")
         for i, c in enumerate(self.controls):
             if c.joint in OMNI_DOFS:
                 check(self.base == "omnidirectional", source, f"{path}.controls[{i}].joint",

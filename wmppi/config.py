@@ -146,7 +146,7 @@ class MPPIConfig:
                 fail(name, f"must be finite float32 values, got {list(value)}")
         if any(s < 0.0 for s in self.noise_sigma):
             fail("noise_sigma", f"must be >= 0, got {list(self.noise_sigma)}")
-        for i, (lo, hi) in enumerate(zip(self.u_min, self.u_max)):
+        for i, (lo, hi) in enumerate(zip(self.u_min, self.u_max, strict=True)):
             if lo > hi:
                 fail("u_min", f"u_min[{i}]={lo} is greater than u_max[{i}]={hi}")
         if self.noise not in NOISE_KINDS:
@@ -218,8 +218,8 @@ class MPPIConfig:
         return dataclasses.replace(self, **changes)
 
 
-def finite32(values) -> "np.ndarray":
-    """Elementwise: finite and within float32's range (what survives the copy to the device)."""
+def finite32(values):
+    """Elementwise (a NumPy bool array): finite and within float32's range (what survives the copy to the device)."""
     import numpy as np
 
     v = np.asarray(values, dtype=np.float64)

@@ -161,7 +161,7 @@ class MPPI:
     def launch_iteration(self) -> None:
         """Launch one whole iteration eagerly (the body that :meth:`capture` records)."""
         c = self.config
-        K, T, nu = c.samples, c.horizon, c.nu
+        T, nu = c.horizon, c.nu
         d = self.device
         launch_sampling(c, self, d)
         self.rollout.rollout(self.controls, self.step_costs, self.terminal_costs)

@@ -13,7 +13,6 @@ recorded in the planner's graph). A custom objective is a subclass with these tw
 from __future__ import annotations
 
 import abc
-import math
 
 import newton
 import numpy as np
@@ -42,11 +41,16 @@ class Objective(abc.ABC):
     """Base class: running and terminal costs per world, from the simulator (see the module docstring)."""
 
     def bind(self, sim) -> None:
-        """Resolve names to indices and allocate device arrays, once, before any rollout."""
+        """Resolve names to indices and allocate device arrays, once, before any rollout.
+
+        The goal starts as the goal of the simulator's pose (:meth:`set_goal` moves it).
+        """
         self.sim = sim
         with wp.ScopedDevice(sim.device):
             self.goal_position = wp.zeros(1, dtype=wp.vec3)
             self.goal_yaw = wp.zeros(1, dtype=float)
+        p = sim.pose
+        self.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
 
     def set_goal(self, position, yaw: float = 0.0) -> None:
         """The goal pose: position ``(x, y, z)`` [m] and yaw [rad] (copied into device arrays)."""
@@ -60,7 +64,7 @@ class Objective(abc.ABC):
     def running(self, sim, controls: wp.array3d[float], step: int, costs: wp.array2d[float]) -> None:
         """Add ``c_t`` of every world, after the simulator stepped with ``controls[:, step]``, to ``costs[:, step]``."""
 
-    def terminal(self, sim, costs: wp.array2d[float]) -> None:
+    def terminal(self, sim, costs: wp.array2d[float]) -> None:  # noqa: B027 - optional hook, no terminal cost
         """Add ``c_T`` of every world to ``costs[:, 0]`` (a ``(K, 1)`` view); no terminal cost by default."""
 
 

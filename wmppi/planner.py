@@ -8,9 +8,9 @@ import numpy as np
 import warp as wp
 
 from wmppi.mppi import MPPI, MPPIDiagnostics
-from wmppi.objective import Objective, WeightedSumObjective
-from wmppi.sim_rollout import SimulatorRollout
-from wmppi.simulator import Simulator, WorldState
+from wmppi.objective import Objective
+from wmppi.sim_rollout import task_rollout
+from wmppi.simulator import WorldState
 from wmppi.task import TaskConfig
 
 __all__ = ["Planner"]
@@ -47,15 +47,13 @@ class Planner:
         self.task = task
         self.config = task.mppi_config(**overrides)
         self.device = wp.get_device(device)
-        self.sim = Simulator(task, self.config.samples, pose=pose, device=self.device)
-        if randomize:
-            self.sim.randomize(seed)
-        self.objective = objective if objective is not None else WeightedSumObjective.from_task(task)
         # the refinement worlds minimise the same objective: a copy made before the planner's binds it
-        refine_objective = copy.deepcopy(self.objective) if objective is not None else None
-        self.rollout = SimulatorRollout(self.sim, self.objective, trace_body=trace_body, horizon=self.config.horizon)
-        p = self.sim.pose
-        self.objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
+        refine_objective = copy.deepcopy(objective) if objective is not None else None
+        self.rollout = task_rollout(task, self.config.samples, horizon=self.config.horizon, pose=pose,
+                                    device=self.device, objective=objective,
+                                    randomize_seed=seed if randomize else None, trace_body=trace_body)
+        self.sim = self.rollout.sim
+        self.objective = self.rollout.objective
         self.refine_config = task.refine_config(**(refine or {}))
         self.refiner = None
         if self.refine_config.steps > 0:

@@ -110,8 +110,6 @@ class TapeRefiner:
         self.sim.enable_recording(horizon)
         self.objective = objective if objective is not None else WeightedSumObjective.from_task(self.task)
         self.objective.bind(self.sim)
-        p = self.sim.pose
-        self.objective.set_goal((p.goal[0], p.goal[1], p.goal_height), p.goal[2])
         nu = len(task.robot.controls)
         with wp.ScopedDevice(self.sim.device):
             self.plans = wp.zeros((plans, horizon, nu), dtype=float, requires_grad=True)

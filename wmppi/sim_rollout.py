@@ -5,10 +5,11 @@ from __future__ import annotations
 import warp as wp
 
 from wmppi.kernels import world_state
-from wmppi.objective import Objective
+from wmppi.objective import Objective, WeightedSumObjective
 from wmppi.simulator import Simulator
+from wmppi.task import TaskConfig
 
-__all__ = ["SimulatorRollout"]
+__all__ = ["SimulatorRollout", "task_rollout"]
 
 
 class SimulatorRollout:
@@ -49,3 +50,15 @@ class SimulatorRollout:
                           inputs=[sim.state.body_q, sim.bodies_per_world, self._trace_index, t, self.trace],
                           device=sim.device)
         self.objective.terminal(sim, terminal_costs.reshape((sim.world_count, 1)))
+
+
+def task_rollout(task: TaskConfig, world_count: int, *, horizon: int, pose: str | None = None, device=None,
+                 objective: Objective | None = None, randomize_seed: int | None = None,
+                 trace_body: str | None = None) -> SimulatorRollout:
+    """The rollout of a task: ``world_count`` worlds, randomized with ``randomize_seed`` (None: not randomized),
+    and the task's weighted-sum objective unless ``objective`` is given."""
+    sim = Simulator(task, world_count, pose=pose, device=device)
+    if randomize_seed is not None:
+        sim.randomize(randomize_seed)
+    objective = objective if objective is not None else WeightedSumObjective.from_task(task)
+    return SimulatorRollout(sim, objective, trace_body=trace_body, horizon=horizon)

@@ -228,7 +228,7 @@ class Simulator:
         q = np.array(world.joint_q, dtype=np.float64)
         qd = np.zeros(self.dofs_per_world)
         robot = self.task.robot
-        for i, (name, value) in enumerate(robot.initial_joints.items()):
+        for name, value in robot.initial_joints.items():
             jj = self._joint_index(name, f"robots.initial_joints.{name}")
             q[world.joint_q_start[jj]] = value
         x, y, yaw = self.pose.actors.get(robot.name, (0.0, 0.0, 0.0))
@@ -428,7 +428,7 @@ class Simulator:
             self.contact_distance = self.step_distance[step]
             return
         a, b = self.states
-        for i in range(self.substeps):
+        for _ in range(self.substeps):
             a.clear_forces()
             self._compensate_gravity(a)
             self.pipeline.collide(a, self.contacts)

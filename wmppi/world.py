@@ -71,7 +71,8 @@ class SimulatedWorld:
         if capture:
             self._step()  # load modules
             self.sim.reset()
-            self.forbidden is not None and self.forbidden.zero_()
+            if self.forbidden is not None:
+                self.forbidden.zero_()
             with wp.ScopedCapture(device=self.sim.device) as cap:
                 self._step()
             self._graph = cap.graph
