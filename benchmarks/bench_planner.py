@@ -2,12 +2,15 @@
 
     python benchmarks/bench_planner.py [--device cuda] [--tasks push_box ...] [--solvers xpbd ...]
                                        [--samples 256 1024 4096 16384]
+                                       [--variants default "iter2:solver_options.iterations=2,collide=step"]
 
 For each case, in one process on one device: the rollout alone (reset, T steps with their substeps, costs)
 replayed from its own captured graph, and the whole iteration (sampling, rollout, weights and beta, update,
 shift) replayed from the planner's graph, each timed over back-to-back replays with one synchronisation;
 their ratio; iterations per second; and the device memory the planner holds (Warp's memory pool on a GPU).
-Prints a Markdown table.
+Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation`` fields (``collide``,
+``substeps``, ``contacts_per_world``, ``solver_options.KEY``; values in YAML) on top of each task's file;
+``default`` is the task as it is.
 """
 
 from __future__ import annotations
@@ -35,6 +38,35 @@ def replay_ms(device, graph, replays):
     return 1e3 * best
 
 
+def parse_variant(text):
+    """``NAME:FIELD=VALUE,...`` -> (name, {field: value}); ``default`` -> ("default", {})."""
+    import yaml
+
+    name, _, body = text.partition(":")
+    fields = {}
+    for item in filter(None, body.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep:
+            raise SystemExit(f"bench_planner: --variants {text!r}: {item!r} is not FIELD=VALUE")
+        fields[key.strip()] = yaml.safe_load(value)
+    return name, fields
+
+
+def with_simulation(task, fields):
+    """The task with its ``simulation`` section's fields replaced (``solver_options.KEY`` sets one option)."""
+    sim = task.simulation
+    options = dict(sim.solver_options)
+    plain = {}
+    for key, value in fields.items():
+        if key.startswith("solver_options."):
+            options[key.split(".", 1)[1]] = value
+        else:
+            plain[key] = value
+    sim = dataclasses.replace(sim, solver_options=options, **plain)
+    sim.validate(task.source, "simulation")
+    return dataclasses.replace(task, simulation=sim)
+
+
 def memory_mb(device):
     try:
         if device.is_cuda and wp.is_mempool_enabled(device):
@@ -51,6 +83,7 @@ def main(argv=None):
     p.add_argument("--solvers", nargs="+", default=None, help="default: each task's own solver")
     p.add_argument("--samples", type=int, nargs="+", default=[256, 1024, 4096, 16384])
     p.add_argument("--replays", type=int, default=20)
+    p.add_argument("--variants", nargs="+", default=["default"], help="NAME:FIELD=VALUE,... (see above)")
     args = p.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.planner import Planner
@@ -59,8 +92,10 @@ def main(argv=None):
     device = wp.get_device(args.device)
     name = device.name if device.is_cuda else f"CPU {platform.machine()}, {os.cpu_count()} cores"
     print(f"device {device.alias} ({name}), warp {wp.__version__}\n")
-    print("| task | solver | K | T | rollout alone [ms] | iteration [ms] | ratio | iterations/s | memory [MiB] |")
-    print("|---|---|---|---|---|---|---|---|---|")
+    variants = [parse_variant(v) for v in args.variants]
+    print("| task | solver | variant | K | T | rollout alone [ms] | iteration [ms] | ratio | iterations/s | "
+          "memory [MiB] |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for task_name in args.tasks:
         base = load_task(task_name)
         for solver in args.solvers or [base.simulation.solver]:
@@ -70,9 +105,9 @@ def main(argv=None):
                                                                         "joint_attach_kd": 1.0e3}}.get(solver, {})
                 task = dataclasses.replace(base, simulation=dataclasses.replace(base.simulation, solver=solver,
                                                                                solver_options=options))
-            for K in args.samples:
+            for (variant, fields), K in ((v, K) for v in variants for K in args.samples):
                 before = memory_mb(device)
-                planner = Planner(task, samples=K, device=device)
+                planner = Planner(with_simulation(task, fields), samples=K, device=device)
                 held = memory_mb(device) - before
                 m = planner.mppi
                 body = lambda: planner.rollout.rollout(m.controls, m.step_costs, m.terminal_costs)  # noqa: E731
@@ -80,7 +115,7 @@ def main(argv=None):
                     body()
                 rollout = replay_ms(device, cap.graph, args.replays)
                 iteration = replay_ms(device, m._graph, args.replays)
-                print(f"| {task_name} | {solver} | {K} | {planner.config.horizon} | {rollout:.3f} | {iteration:.3f} | "
+                print(f"| {task_name} | {solver} | {variant} | {K} | {planner.config.horizon} | {rollout:.3f} | {iteration:.3f} | "
                       f"{iteration / rollout:.3f} | {1e3 / iteration:.0f} | {held:.0f} |", flush=True)
                 planner = cap = None  # free the worlds before the next K
                 gc.collect()

@@ -91,7 +91,8 @@ class Simulator:
             self._current = self.states[0]
             self.recording = False
             self.recording_horizon = 0
-            self.pipeline = newton.CollisionPipeline(self.model)
+            capacity = None if sim.contacts_per_world is None else sim.contacts_per_world * world_count
+            self.pipeline = newton.CollisionPipeline(self.model, rigid_contact_max=capacity)
             self.contacts = self.pipeline.contacts()
             self.observables = None
             if "contact_f" in getattr(self.solver, "supported_observables", ()):
@@ -415,24 +416,27 @@ class Simulator:
         ``step`` is the control step of the horizon, used when recording (:meth:`enable_recording`).
         """
         dt = self.dt / self.substeps
+        every_substep = self.task.simulation.collide == "substep"
         if self.recording:
             for i in range(self.substeps):
                 j = step * self.substeps + i
                 a, b = self.trajectory[j], self.trajectory[j + 1]
-                self.contacts = self.trajectory_contacts[j]
                 a.clear_forces()
                 self._compensate_gravity(a)
-                self.pipeline.collide(a, self.contacts)
+                if every_substep or i == 0:
+                    self.contacts = self.trajectory_contacts[j]
+                    self.pipeline.collide(a, self.contacts)
                 self.step_solvers[j].step(a, b, self.control, self.contacts, dt)
             self._current = self.trajectory[(step + 1) * self.substeps]
             self.contact_distance = self.step_distance[step]
             return
         a, b = self.states
-        for _ in range(self.substeps):
+        for i in range(self.substeps):
             a.clear_forces()
             self._compensate_gravity(a)
-            self.pipeline.collide(a, self.contacts)
-            if self.observables is not None:
+            if every_substep or i == 0:
+                self.pipeline.collide(a, self.contacts)
+            if self.observables is not None and i == self.substeps - 1:  # the contact cost reads the last substep
                 self.solver.step(a, b, self.control, self.contacts, dt, observables=self.observables)
             else:
                 self.solver.step(a, b, self.control, self.contacts, dt)

@@ -41,6 +41,11 @@ class SimulationConfig:
         contact_kf: penalty friction stiffness [N s/m].
         contact_gap: distance at which contacts are generated [m].
         ground_friction: friction coefficient of the ground plane.
+        collide: when contacts are found: ``"substep"`` (before every solver step) or ``"step"`` (once per
+            control period; the substeps reuse the contacts, whose points move with their bodies).
+        contacts_per_world: capacity of the contact buffer per world (None: Newton's estimate from the shape
+            pairs). Every contact kernel runs over the whole buffer, so a tight size saves time at large K;
+            contacts beyond it are dropped.
     """
 
     solver: str = "semi_implicit"
@@ -52,6 +57,8 @@ class SimulationConfig:
     contact_kf: float = 1000.0
     contact_gap: float = 0.02
     ground_friction: float = 0.5
+    collide: str = "substep"
+    contacts_per_world: int | None = None
 
     def validate(self, source, path):
         check(self.solver in SOLVERS, source, f"{path}.solver", f"must be one of {SOLVERS}, got {self.solver!r}")
@@ -59,6 +66,10 @@ class SimulationConfig:
         check(self.substeps >= 1, source, f"{path}.substeps", f"must be >= 1, got {self.substeps}")
         for name in ("contact_ke", "contact_kd", "contact_kf", "contact_gap", "ground_friction"):
             check(getattr(self, name) >= 0.0, source, f"{path}.{name}", f"must be >= 0, got {getattr(self, name)}")
+        check(self.collide in ("substep", "step"), source, f"{path}.collide",
+              f"must be 'substep' or 'step', got {self.collide!r}")
+        check(self.contacts_per_world is None or self.contacts_per_world >= 1, source, f"{path}.contacts_per_world",
+              f"must be >= 1, got {self.contacts_per_world}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
