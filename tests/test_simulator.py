@@ -218,3 +218,35 @@ def test_per_world_views_share_the_state(task):
     np.testing.assert_allclose(v["body_q"].numpy()[:, box], sim.body_poses("box"), atol=1e-7)
     v["joint_q"].fill_(0.25)  # a view, not a copy
     assert np.all(sim.state.joint_q.numpy() == 0.25)
+
+
+def test_contacts_once_per_step_push_like_every_substep(task):
+    """collide: step reuses a step's contacts over its substeps: the push and the resting box agree within mm."""
+    def push(collide_mode):
+        t = dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, collide=collide_mode))
+        sim = Simulator(t, 2)
+        s = sim.initial_state.copy()
+        s.joint_q[sim.coord_index("box"):sim.coord_index("box") + 2] = (0.45, 0.0)
+        sim.set_world_state(s)
+        sim.reset()
+        collide, calls = sim.pipeline.collide, []
+        sim.pipeline.collide = lambda *a, **k: (calls.append(1), collide(*a, **k))
+        controls = wp.array(np.array([[[0.3, 0.0, 0.0]], [[0.0, 0.0, 0.0]]], dtype=np.float32), device=sim.device)
+        for _ in range(25):  # 1 s
+            sim.apply_controls(controls, 0)
+            sim.launch_steps()
+        assert len(calls) == 25 * (sim.substeps if collide_mode == "substep" else 1)
+        return sim.body_poses("box")
+
+    every_substep, once = push("substep"), push("step")
+    assert np.all(np.isfinite(once))
+    assert once[0, 0] > 0.5  # pushed
+    assert abs(once[1, 2] - every_substep[1, 2]) < 2e-3  # the resting box neither sinks nor floats
+    np.testing.assert_allclose(once[:, :3], every_substep[:, :3], atol=0.02)
+
+
+def test_contact_buffer_capacity_per_world(task):
+    t = dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, contacts_per_world=12))
+    sim = Simulator(t, 3)
+    assert sim.contacts.rigid_contact_max == 36
+    assert sim.contact_distance.shape == (36,)
