@@ -1,4 +1,7 @@
-"""Cost stage: reusable per-world cost terms, each adding ``weight * term`` to ``costs[w, column]``.
+"""Cost stage: per-world cost terms, each adding ``weight * term`` to ``costs[w, column]``.
+
+The pose terms of an objective run in one launch per step (:func:`cost_pose_terms`), each contact term in one
+launch over the contact rows (:func:`cost_contact`).
 
 Terms add with ``wp.atomic_add``, whose adjoint is exact (an in-place ``a[i] = a[i] + x`` would count the
 adjoint twice), so every term can be recorded on a ``wp.Tape`` for gradient refinement.
@@ -10,14 +13,17 @@ Poses are Newton's ``transformf`` (position, quaternion xyzw). ``costs`` is the 
 
 import warp as wp
 
+from wmppi.kernels.contacts import group_contact_world
+
 __all__ = [
     "yaw_of",
     "wrap_symmetric",
-    "cost_body_distance",
-    "cost_goal_distance",
-    "cost_goal_yaw",
-    "cost_push_alignment",
-    "cost_roll_pitch",
+    "BODY_DISTANCE",
+    "GOAL_DISTANCE",
+    "GOAL_YAW",
+    "PUSH_ALIGNMENT",
+    "ROLL_PITCH",
+    "cost_pose_terms",
     "cost_contact",
     "cost_control_effort",
     "cost_joint_limits",
@@ -38,109 +44,121 @@ def wrap_symmetric(angle: float, symmetry: int) -> float:
     return a - period * wp.floor(a / period) - 0.5 * period
 
 
-@wp.kernel
-def cost_body_distance(
-    body_q: wp.array(dtype=wp.transform),
-    bodies_per_world: int,
-    body_a: int,
-    body_b: int,
-    planar: int,
-    weight: float,
-    column: int,
-    costs: wp.array2d(dtype=float),
-):
-    """``weight * |p_a - p_b|`` [m]: the distance between two bodies (in x-y when ``planar``)."""
-    w = wp.tid()
-    d = wp.transform_get_translation(body_q[w * bodies_per_world + body_a]) - wp.transform_get_translation(
-        body_q[w * bodies_per_world + body_b])
+# pose term kinds of :func:`cost_pose_terms` (a row of its ``terms`` table: kind, body, target, option)
+BODY_DISTANCE = wp.constant(0)
+GOAL_DISTANCE = wp.constant(1)
+GOAL_YAW = wp.constant(2)
+PUSH_ALIGNMENT = wp.constant(3)
+ROLL_PITCH = wp.constant(4)
+
+
+@wp.func
+def planar_length(d: wp.vec3, planar: int) -> float:
+    """``|d|``, or ``|(d_x, d_y)|`` when ``planar``."""
     if planar != 0:
-        d = wp.vec3(d[0], d[1], 0.0)
-    wp.atomic_add(costs, w, column, weight * wp.length(d))
+        return wp.length(wp.vec2(d[0], d[1]))
+    return wp.length(d)
 
 
-@wp.kernel
-def cost_goal_distance(
-    body_q: wp.array(dtype=wp.transform),
-    bodies_per_world: int,
-    body: int,
-    goal: wp.array(dtype=wp.vec3),
-    planar: int,
-    weight: float,
-    column: int,
-    costs: wp.array2d(dtype=float),
-):
-    """``weight * |p - goal|`` [m] (in x-y when ``planar``); ``goal[0]`` is the goal position."""
-    w = wp.tid()
-    d = wp.transform_get_translation(body_q[w * bodies_per_world + body]) - goal[0]
-    if planar != 0:
-        d = wp.vec3(d[0], d[1], 0.0)
-    wp.atomic_add(costs, w, column, weight * wp.length(d))
-
-
-@wp.kernel
-def cost_goal_yaw(
-    body_q: wp.array(dtype=wp.transform),
-    bodies_per_world: int,
-    body: int,
-    goal_yaw: wp.array(dtype=float),
-    symmetry: int,
-    weight: float,
-    column: int,
-    costs: wp.array2d(dtype=float),
-):
-    """``weight * |wrap(yaw - goal_yaw)|`` [rad], wrapped by the body's rotational ``symmetry`` about Z."""
-    w = wp.tid()
-    yaw = yaw_of(wp.transform_get_rotation(body_q[w * bodies_per_world + body]))
-    wp.atomic_add(costs, w, column, weight * wp.abs(wrap_symmetric(yaw - goal_yaw[0], symmetry)))
-
-
-@wp.kernel
-def cost_push_alignment(
-    body_q: wp.array(dtype=wp.transform),
-    bodies_per_world: int,
-    robot: int,
-    body: int,
-    goal: wp.array(dtype=wp.vec3),
-    weight: float,
-    column: int,
-    costs: wp.array2d(dtype=float),
-):
-    """``weight * (cos(theta) + 1)``, theta the x-y angle between object->robot and object->goal (eq. 1).
+@wp.func
+def push_alignment(p_object: wp.vec3, p_robot: wp.vec3, goal: wp.vec3) -> float:
+    """``cos(theta) + 1``, theta the x-y angle between object->robot and object->goal (the seed's eq. 1).
 
     Zero when the robot is right behind the object, on the far side from the goal.
     """
-    w = wp.tid()
-    po = wp.transform_get_translation(body_q[w * bodies_per_world + body])
-    pr = wp.transform_get_translation(body_q[w * bodies_per_world + robot])
-    a = wp.vec2(pr[0] - po[0], pr[1] - po[1])
-    b = wp.vec2(goal[0][0] - po[0], goal[0][1] - po[1])
-    c = wp.dot(a, b) / (wp.length(a) * wp.length(b) + 1.0e-6)
-    wp.atomic_add(costs, w, column, weight * (c + 1.0))
+    a = wp.vec2(p_robot[0] - p_object[0], p_robot[1] - p_object[1])
+    b = wp.vec2(goal[0] - p_object[0], goal[1] - p_object[1])
+    return wp.dot(a, b) / (wp.length(a) * wp.length(b) + 1.0e-6) + 1.0
+
+
+@wp.func
+def roll_pitch(q_body: wp.quat, reference: wp.quat) -> float:
+    """``|(roll, pitch)|`` [rad] of ``q_body`` relative to ``reference`` (body frame)."""
+    q = q_body * wp.quat_inverse(reference)
+    roll = wp.atan2(2.0 * (q[3] * q[0] + q[1] * q[2]), 1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]))
+    pitch = wp.asin(wp.clamp(2.0 * (q[3] * q[1] - q[2] * q[0]), -1.0, 1.0))
+    return wp.length(wp.vec2(roll, pitch))
+
+
+@wp.func
+def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: int, reference: wp.quat,
+              goal: wp.vec3, goal_yaw: float) -> float:
+    """One unweighted pose term (see :func:`cost_pose_terms`)."""
+    p = wp.transform_get_translation(x_body)
+    if kind == BODY_DISTANCE:
+        return planar_length(p - wp.transform_get_translation(x_target), option)
+    if kind == GOAL_DISTANCE:
+        return planar_length(p - goal, option)
+    if kind == GOAL_YAW:
+        return wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - goal_yaw, option))
+    if kind == PUSH_ALIGNMENT:
+        return push_alignment(p, wp.transform_get_translation(x_target), goal)
+    return roll_pitch(wp.transform_get_rotation(x_body), reference)
 
 
 @wp.kernel
-def cost_roll_pitch(
+def cost_pose_terms(
     body_q: wp.array(dtype=wp.transform),
     bodies_per_world: int,
-    body: int,
-    reference: wp.quat,
+    terms: wp.array(dtype=wp.vec4i),
+    weights: wp.array(dtype=float),
+    references: wp.array(dtype=wp.quat),
+    goal: wp.array(dtype=wp.vec3),
+    goal_yaw: wp.array(dtype=float),
+    column: int,
+    costs: wp.array2d(dtype=float),
+):
+    """Every pose term of an objective in one launch: ``costs[w, column] += sum_i weights[i] * term_i``.
+
+    Row ``i`` of ``terms`` is (kind, body, target, option), bodies indexed within a world:
+
+    - ``BODY_DISTANCE``: ``|p_body - p_target|`` [m], in x-y when ``option`` is 1;
+    - ``GOAL_DISTANCE``: ``|p_body - goal|`` [m], in x-y when ``option`` is 1;
+    - ``GOAL_YAW``: ``|yaw_body - goal_yaw|`` [rad], wrapped by the body's rotational symmetry ``option``;
+    - ``PUSH_ALIGNMENT``: ``cos(theta) + 1`` with theta between object (body) -> robot (target) and
+      object -> goal, in x-y;
+    - ``ROLL_PITCH``: ``|(roll, pitch)|`` [rad] of the body relative to ``references[i]``.
+
+    ``goal[0]`` and ``goal_yaw[0]`` are the goal position [m] and yaw [rad].
+    """
+    w = wp.tid()
+    first = w * bodies_per_world
+    for i in range(terms.shape[0]):
+        t = terms[i]
+        c = pose_term(t[0], body_q[first + t[1]], body_q[first + t[2]], t[3], references[i], goal[0], goal_yaw[0])
+        wp.atomic_add(costs, w, column, weights[i] * c)
+
+
+@wp.kernel
+def cost_contact(
+    contact_count: wp.array(dtype=int),
+    shape0: wp.array(dtype=int),
+    shape1: wp.array(dtype=int),
+    distance: wp.array(dtype=float),
+    contact_f: wp.array(dtype=wp.spatial_vector),
+    shape_world: wp.array(dtype=int),
+    shape_groups: wp.array(dtype=int),
+    group_bit: int,
+    margin: float,
+    stiffness: float,
     weight: float,
     column: int,
     costs: wp.array2d(dtype=float),
 ):
-    """``weight * |(roll, pitch)|`` [rad] of the body's rotation relative to ``reference`` (body frame)."""
-    w = wp.tid()
-    q = wp.transform_get_rotation(body_q[w * bodies_per_world + body]) * wp.quat_inverse(reference)
-    roll = wp.atan2(2.0 * (q[3] * q[0] + q[1] * q[2]), 1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]))
-    pitch = wp.asin(wp.clamp(2.0 * (q[3] * q[1] - q[2] * q[0]), -1.0, 1.0))
-    wp.atomic_add(costs, w, column, weight * wp.length(wp.vec2(roll, pitch)))
+    """``weight * (|f_i| + stiffness * max(0, margin - d_i))`` of every contact row touching the group [N].
 
-
-@wp.kernel
-def cost_contact(measure: wp.array(dtype=float), weight: float, column: int, costs: wp.array2d(dtype=float)):
-    """``weight * measure[w]``: a per-world contact measure (force [N] or penetration [m])."""
-    w = wp.tid()
-    wp.atomic_add(costs, w, column, weight * measure[w])
+    One thread per contact row; rows of the ground and of other shapes add nothing (see
+    ``contacts.group_contact_world``). ``contact_f`` is the solver's contact-force observable, or an empty
+    array for a solver without one; ``distance`` the rows' signed gaps (``newton.eval_rigid_contact_kinematics``).
+    """
+    i = wp.tid()
+    w = group_contact_world(i, contact_count, shape0, shape1, shape_world, shape_groups, group_bit)
+    if w < 0:
+        return
+    value = stiffness * wp.max(0.0, margin - distance[i])
+    if contact_f.shape[0] > 0:
+        value += wp.length(wp.spatial_top(contact_f[i]))
+    wp.atomic_add(costs, w, column, weight * value)
 
 
 @wp.kernel

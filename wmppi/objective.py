@@ -37,6 +37,10 @@ TERMS = {
 }
 
 
+_POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANCE, "goal_yaw": k.GOAL_YAW,
+               "push_alignment": k.PUSH_ALIGNMENT, "roll_pitch": k.ROLL_PITCH}
+
+
 class Objective(abc.ABC):
     """Base class: running and terminal costs per world, from the simulator (see the module docstring)."""
 
@@ -104,18 +108,32 @@ class WeightedSumObjective(Objective):
     def bind(self, sim) -> None:
         super().bind(sim)
         self._bound = {}
+        self._pose_tables = {}
         with wp.ScopedDevice(sim.device):
-            # a row per contact term, and per step when the rollout is recorded on a tape (a recorded row must
-            # not be reused: its gradient would collect every use)
-            contact_terms = [t for t in self.running_terms + self.terminal_terms if t.type == "contact"]
-            self._contact_slot = {id(t): i for i, t in enumerate(contact_terms)}
-            self._steps_per_term = sim.recording_horizon + 1
-            self.contact_measure = wp.zeros((max(1, len(contact_terms)) * self._steps_per_term, sim.world_count),
-                                            dtype=float, requires_grad=sim.recording)
             self.control_scale = wp.ones(len(sim.task.robot.controls), dtype=float)
+            self._no_force = wp.empty(0, dtype=wp.spatial_vector)
             for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
                 for i, term in enumerate(terms):
                     self._bound[id(term)] = self._resolve(sim, term, f"{section}[{i}]")
+                self._pose_tables[section] = self._pose_table(terms)
+
+    def _pose_table(self, terms):
+        """The pose terms of a section as the (terms, weights, references) arrays of ``cost_pose_terms``."""
+        rows, weights, references = [], [], []
+        for term in terms:
+            kind = _POSE_KINDS.get(term.type)
+            if kind is None:
+                continue
+            r = self._bound[id(term)]
+            option = term.yaw_symmetry if term.type == "goal_yaw" else int(term.planar)
+            # push_alignment's body is the object (the term's actor) and its target the robot
+            rows.append((kind, r["body"], r.get("target", r["body"]), option))
+            weights.append(term.weight)
+            references.append(r.get("reference", wp.quat_identity()))
+        if not rows:
+            return None
+        return (wp.array(np.array(rows, dtype=np.int32), dtype=wp.vec4i), wp.array(np.array(weights, dtype=np.float32)),
+                wp.array(np.array(references, dtype=np.float32).reshape(-1, 4), dtype=wp.quat))
 
     def _resolve(self, sim, term: TermConfig, where: str) -> dict:
         r = {}
@@ -149,32 +167,17 @@ class WeightedSumObjective(Objective):
 
     def _launch(self, sim, term, controls, step, column, costs):
         r = self._bound[id(term)]
-        K, nb, s = sim.world_count, sim.bodies_per_world, sim.state
+        K, s = sim.world_count, sim.state
         d = sim.device
         t = term.type
-        if t == "body_distance":
-            wp.launch(k.cost_body_distance, dim=K, inputs=[s.body_q, nb, r["body"], r["target"], int(term.planar),
-                                                           term.weight, column, costs], device=d)
-        elif t == "goal_distance":
-            wp.launch(k.cost_goal_distance, dim=K, inputs=[s.body_q, nb, r["body"], self.goal_position,
-                                                           int(term.planar), term.weight, column, costs], device=d)
-        elif t == "goal_yaw":
-            wp.launch(k.cost_goal_yaw, dim=K, inputs=[s.body_q, nb, r["body"], self.goal_yaw, term.yaw_symmetry,
-                                                      term.weight, column, costs], device=d)
-        elif t == "push_alignment":
-            wp.launch(k.cost_push_alignment, dim=K, inputs=[s.body_q, nb, r["target"], r["body"], self.goal_position,
-                                                            term.weight, column, costs], device=d)
-        elif t == "roll_pitch":
-            wp.launch(k.cost_roll_pitch, dim=K, inputs=[s.body_q, nb, r["body"], r["reference"], term.weight, column,
-                                                        costs], device=d)
-        elif t == "contact":
-            within = min(step if controls is not None else sim.recording_horizon, self._steps_per_term - 1)
-            row = self.contact_measure[self._contact_slot[id(term)] * self._steps_per_term + within]
-            row.zero_()
-            sim.launch_contact_measure(r["group"], row, margin=term.margin, stiffness=sim.task.simulation.contact_ke)
-            if sim.has_contact_forces:
-                sim.launch_contact_force(r["group"], row)
-            wp.launch(k.cost_contact, dim=K, inputs=[row, term.weight, column, costs], device=d)
+        if t == "contact":
+            c = sim.contacts
+            newton.eval_rigid_contact_kinematics(sim.model, s, c, out_distance=sim.contact_distance)
+            force = sim.observables.contact_f if sim.has_contact_forces else self._no_force
+            wp.launch(k.cost_contact, dim=c.rigid_contact_max,
+                      inputs=[c.rigid_contact_count, c.rigid_contact_shape0, c.rigid_contact_shape1,
+                              sim.contact_distance, force, sim.model.shape_world, sim.shape_groups, r["group"],
+                              term.margin, sim.task.simulation.contact_ke, term.weight, column, costs], device=d)
         elif t == "control_effort":
             if controls is not None:
                 wp.launch(k.cost_control_effort, dim=K, inputs=[controls, step, self.control_scale, term.weight,
@@ -186,10 +189,18 @@ class WeightedSumObjective(Objective):
                                                           r["upper"], term.margin, term.weight, column, costs],
                       device=d)
 
+    def _launch_section(self, sim, section, terms, controls, step, column, costs):
+        table = self._pose_tables[section]
+        if table is not None:
+            wp.launch(k.cost_pose_terms, dim=sim.world_count,
+                      inputs=[sim.state.body_q, sim.bodies_per_world, *table, self.goal_position, self.goal_yaw,
+                              column, costs], device=sim.device)
+        for term in terms:
+            if term.type not in _POSE_KINDS:
+                self._launch(sim, term, controls, step, column, costs)
+
     def running(self, sim, controls, step, costs):
-        for term in self.running_terms:
-            self._launch(sim, term, controls, step, step, costs)
+        self._launch_section(sim, "objective", self.running_terms, controls, step, step, costs)
 
     def terminal(self, sim, costs):
-        for term in self.terminal_terms:
-            self._launch(sim, term, None, 0, 0, costs)
+        self._launch_section(sim, "terminal", self.terminal_terms, None, 0, 0, costs)

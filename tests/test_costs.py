@@ -1,0 +1,103 @@
+"""The cost kernels against NumPy on random poses and synthetic contact rows (CPU)."""
+
+import numpy as np
+import warp as wp
+
+from wmppi.kernels import costs as k
+
+
+def _quat_xyzw(rng, n):
+    q = rng.normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1, keepdims=True)
+
+
+def _rotate(q, v):
+    x, y, z, w = q
+    u = np.array([x, y, z])
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def _quat_mul(a, b):  # xyzw
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array([aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz])
+
+
+def _yaw(q):
+    x, y, z, w = q
+    return np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def _wrap(a, symmetry):
+    period = 2 * np.pi / symmetry
+    return (a + period / 2) % period - period / 2
+
+
+def _reference_terms(p, q, row, reference, goal, goal_yaw):
+    kind, body, target, option = row
+    pb, pt = p[body], p[target]
+    if kind == k.BODY_DISTANCE:
+        d = pb - pt
+        return np.linalg.norm(d[:2] if option else d)
+    if kind == k.GOAL_DISTANCE:
+        d = pb - goal
+        return np.linalg.norm(d[:2] if option else d)
+    if kind == k.GOAL_YAW:
+        return abs(_wrap(_yaw(q[body]) - goal_yaw, option))
+    if kind == k.PUSH_ALIGNMENT:
+        a, b = (pt - pb)[:2], (goal - pb)[:2]
+        return a @ b / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-6) + 1.0
+    inv = reference * np.array([-1, -1, -1, 1])
+    x, y, z, w = _quat_mul(q[body], inv)
+    roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = np.arcsin(np.clip(2 * (w * y - z * x), -1, 1))
+    return np.hypot(roll, pitch)
+
+
+def test_pose_terms_match_numpy():
+    rng = np.random.default_rng(3)
+    K, nb, T, column = 7, 3, 4, 2
+    p = rng.uniform(-1, 1, size=(K, nb, 3))
+    q = _quat_xyzw(rng, K * nb).reshape(K, nb, 4)
+    rows = np.array([(k.BODY_DISTANCE, 0, 1, 1), (k.BODY_DISTANCE, 2, 0, 0), (k.GOAL_DISTANCE, 1, 1, 0),
+                     (k.GOAL_DISTANCE, 2, 2, 1), (k.GOAL_YAW, 1, 1, 4), (k.GOAL_YAW, 0, 0, 1),
+                     (k.PUSH_ALIGNMENT, 1, 0, 0), (k.ROLL_PITCH, 2, 2, 0)], dtype=np.int32)
+    weights = rng.uniform(0.1, 3.0, size=len(rows)).astype(np.float32)
+    references = np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))
+    references[-1] = [1.0, 0.0, 0.0, 0.0]  # gripper pointing down: a half turn about x
+    goal, goal_yaw = np.array([0.4, -0.3, 0.2]), 0.7
+    costs = wp.full((K, T), 0.5, dtype=float)
+    wp.launch(k.cost_pose_terms, dim=K, inputs=[
+        wp.array(np.concatenate([p, q], axis=2).reshape(-1, 7).astype(np.float32), dtype=wp.transform), nb,
+        wp.array(rows, dtype=wp.vec4i), wp.array(weights), wp.array(references.astype(np.float32), dtype=wp.quat),
+        wp.array(goal[None].astype(np.float32), dtype=wp.vec3), wp.array([goal_yaw], dtype=float), column, costs])
+    expected = np.full((K, T), 0.5)
+    for w in range(K):
+        expected[w, column] += sum(weights[i] * _reference_terms(p[w], q[w], rows[i], references[i], goal, goal_yaw)
+                                   for i in range(len(rows)))
+    np.testing.assert_allclose(costs.numpy(), expected, rtol=2e-5, atol=2e-5)
+
+
+def test_contact_cost_adds_force_and_penetration_of_the_group_only():
+    # rows: world 0 shape 0 (group) vs shape 1; world 1 shape 2 (group) vs ground; world 1 shape 3 (other) vs 2;
+    # world 0 shape 1 vs shape 0 beyond the live count
+    shape0 = np.array([0, 2, 3, 1], dtype=np.int32)
+    shape1 = np.array([1, -1, 2, 0], dtype=np.int32)
+    shape1[1] = 4  # the ground shape
+    shape_world = np.array([0, 0, 1, 1, -1], dtype=np.int32)
+    groups = np.array([1, 0, 1, 0, -1], dtype=np.int32)  # shapes 0 and 2 in group bit 1; shape 4 the ground
+    distance = np.array([-0.01, -0.02, 0.005, -0.5], dtype=np.float32)
+    force = np.zeros((4, 6), dtype=np.float32)
+    force[:, :3] = [[3.0, 4.0, 0.0], [9.0, 0.0, 0.0], [0.0, 2.0, 0.0], [100.0, 0.0, 0.0]]
+    K, margin, stiffness, weight = 2, 0.002, 1000.0, 0.5
+    for with_force in (True, False):
+        costs = wp.zeros((K, 1), dtype=float)
+        f = wp.array(force, dtype=wp.spatial_vector) if with_force else wp.empty(0, dtype=wp.spatial_vector)
+        wp.launch(k.cost_contact, dim=4, inputs=[wp.array([3], dtype=int), wp.array(shape0), wp.array(shape1),
+                                                 wp.array(distance), f, wp.array(shape_world), wp.array(groups), 1,
+                                                 margin, stiffness, weight, 0, costs])
+        # world 0: row 0 (|f| 5, penetration 12 mm); world 1: row 2 (|f| 2, a 5 mm gap); ground and dead rows: none
+        expected = weight * np.array([(5.0 if with_force else 0.0) + stiffness * 0.012,
+                                      (2.0 if with_force else 0.0)])
+        np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-5)
