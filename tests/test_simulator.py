@@ -218,3 +218,23 @@ def test_per_world_views_share_the_state(task):
     np.testing.assert_allclose(v["body_q"].numpy()[:, box], sim.body_poses("box"), atol=1e-7)
     v["joint_q"].fill_(0.25)  # a view, not a copy
     assert np.all(sim.state.joint_q.numpy() == 0.25)
+
+
+def test_control_modes_set_the_dof_target_modes():
+    """MuJoCo installs the actuator of a DOF's target mode: velocity controls need VELOCITY, position POSITION."""
+    import newton
+
+    task = load_task("pick")
+    controls = list(task.robot.controls)
+    j1, j2 = (next(i for i, c in enumerate(controls) if c.joint == name) for name in ("panda_joint1", "panda_joint2"))
+    controls[j1] = dataclasses.replace(controls[j1], mode="position", damping=5.0)
+    controls[j2] = dataclasses.replace(controls[j2], mode="effort")
+    sim = Simulator(dataclasses.replace(task, robots=(dataclasses.replace(task.robot, controls=tuple(controls)),)), 1)
+    mode = sim.model.joint_target_mode.numpy()
+    dof = {name: sim.model.joint_qd_start.numpy()[j] for name, j in sim._robot_joints.items()}
+    assert mode[dof["panda_joint1"]] == newton.JointTargetMode.POSITION
+    assert mode[dof["panda_joint2"]] == newton.JointTargetMode.EFFORT
+    assert mode[dof["panda_joint3"]] == newton.JointTargetMode.VELOCITY
+    assert mode[dof["panda_finger_joint1"]] == newton.JointTargetMode.VELOCITY
+    assert np.all(mode[sim.dof_index("robot"):sim.dof_index("robot") + 3] == newton.JointTargetMode.VELOCITY)
+

@@ -30,6 +30,9 @@ _SOLVERS = {
     "mujoco": "SolverMuJoCo",
 }
 _MAXIMAL = ("semi_implicit", "xpbd")  # solvers that read body_q and leave joint_q stale
+# a control's mode -> the DOF's target mode (which actuator MuJoCo installs; the other solvers use the gains)
+_TARGET_MODES = {"velocity": newton.JointTargetMode.VELOCITY, "position": newton.JointTargetMode.POSITION,
+                 "effort": newton.JointTargetMode.EFFORT}
 
 
 @dataclasses.dataclass
@@ -168,12 +171,15 @@ class Simulator:
             dof = b.joint_qd_start[j]
             b.joint_target_ke[dof] = c.gain if c.mode == "position" else 0.0
             b.joint_target_kd[dof] = c.gain if c.mode == "velocity" else (c.damping if c.mode == "position" else 0.0)
+            # the actuator MuJoCo installs (XPBD, Featherstone, SemiImplicit read only the gains)
+            b.joint_target_mode[dof] = int(_TARGET_MODES[c.mode])
         if robot.differential is not None:
             d = robot.differential
             for name, field in ((d.left_wheel, "left_wheel"), (d.right_wheel, "right_wheel")):
                 j = self._joint_index(name, f"robots.differential.{field}")
                 b.joint_target_ke[b.joint_qd_start[j]] = 0.0
                 b.joint_target_kd[b.joint_qd_start[j]] = d.gain
+                b.joint_target_mode[b.joint_qd_start[j]] = int(newton.JointTargetMode.VELOCITY)
 
     def _joint_index(self, name: str, field: str) -> int:
         if name not in self._robot_joints:
