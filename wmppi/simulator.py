@@ -46,6 +46,33 @@ class WorldState:
         return WorldState(self.joint_q.copy(), self.joint_qd.copy())
 
 
+def _align_axis_with_x(b: newton.ModelBuilder, joint: int) -> None:
+    """Turn a revolute joint's frames so that its axis is the joint frame's X; the same joint physically.
+
+    XPBD measures a revolute joint's angle by a swing-twist split with the twist about the joint frame's X. A joint
+    about another axis (a URDF wheel about Y) is then a *swing*, whose Jacobian vanishes at an angle of pi: a
+    velocity-driven wheel stalls there. About X (the twist) the angle wraps at pi with a Jacobian of unit length.
+    Both frames turn by the same rotation, so ``joint_q`` keeps its meaning and sign for every solver.
+    """
+    dof = b.joint_qd_start[joint]
+    a = np.asarray(b.joint_axis[dof], dtype=np.float64)
+    a = a / np.linalg.norm(a)
+    x = np.array([1.0, 0.0, 0.0])
+    c = float(np.dot(x, a))
+    if c > 1.0 - 1e-9:
+        return
+    if c < -1.0 + 1e-9:
+        r = (0.0, 0.0, 1.0, 0.0)  # pi about Z
+    else:
+        v = np.cross(x, a)
+        q = np.array([v[0], v[1], v[2], 1.0 + c])
+        r = tuple(q / np.linalg.norm(q))
+    turn = wp.transform((0.0, 0.0, 0.0), wp.quat(*r))
+    b.joint_X_p[joint] = wp.transform_multiply(b.joint_X_p[joint], turn)
+    b.joint_X_c[joint] = wp.transform_multiply(b.joint_X_c[joint], turn)
+    b.joint_axis[dof] = wp.vec3(1.0, 0.0, 0.0)
+
+
 def _quat_yaw(yaw: float) -> tuple[float, float, float, float]:
     return (0.0, 0.0, math.sin(0.5 * yaw), math.cos(0.5 * yaw))
 
@@ -180,6 +207,7 @@ class Simulator:
                 b.joint_target_ke[b.joint_qd_start[j]] = 0.0
                 b.joint_target_kd[b.joint_qd_start[j]] = d.gain
                 b.joint_target_mode[b.joint_qd_start[j]] = int(newton.JointTargetMode.VELOCITY)
+                _align_axis_with_x(b, j)
 
     def _joint_index(self, name: str, field: str) -> int:
         if name not in self._robot_joints:
