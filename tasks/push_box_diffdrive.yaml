@@ -4,8 +4,14 @@ description: A differential-drive base (Boxer-like) pushes a 0.3 m box to a goal
 notes: >
   The box, obstacles, poses, solver and contact settings of push_box; the robot is commanded by (v, omega),
   turned into wheel speeds from wheel radius and track. Weights, T = 12 and K = 400 are the paper's.
-  Known limitation (benchmarks/RESULTS.md): under XPBD a wheel joint stalls when its angle reaches pi, so the
-  base cannot yet push the box reliably; the task builds and plans but does not succeed.
+  Wheel model (measured open loop, XPBD, 1 world, CPU: 3 s at v = 0.3 m/s, then 2 s at omega = 1 rad/s):
+  the simulator turns the wheel joints' frames so that the wheel axis is the frame's X (XPBD's twist; about Y it
+  is a swing whose Jacobian vanishes at pi and the wheel stalled at odd multiples of pi), and puts the casters
+  on free ball joints (differential.casters), because a zero-friction caster still drags: XPBD takes the mean
+  of the two shapes' friction against the ground (0.4 here), MuJoCo the max. Before: 0.60 m and a 0.36 rad
+  turn, the right wheel stalled near 3 pi; wheel axis only: 0.65 m and 0.98 rad; both: 0.90 m and 1.38 rad.
+  The closed loop still fails (K = 128, CPU, pose 1, 2 runs): the box reaches 0.32 to 0.35 m from the goal
+  in about 10 s, then the episode ends on an obstacle contact.
 simulation:
   solver: xpbd
   dt: 0.04
@@ -28,7 +34,7 @@ robots:
       - {joint: v, mode: velocity, lower: -0.5, upper: 0.5, noise_sigma: 0.4}
       - {joint: omega, mode: velocity, lower: -1.5, upper: 1.5, noise_sigma: 1.0}
     differential: {left_wheel: left_wheel_joint, right_wheel: right_wheel_joint, wheel_radius: 0.08, track: 0.5,
-                   gain: 20.0}
+                   gain: 20.0, casters: [front_caster, rear_caster]}
 objects:
   - name: box
     shape: box

@@ -238,3 +238,30 @@ def test_control_modes_set_the_dof_target_modes():
     assert mode[dof["panda_finger_joint1"]] == newton.JointTargetMode.VELOCITY
     assert np.all(mode[sim.dof_index("robot"):sim.dof_index("robot") + 3] == newton.JointTargetMode.VELOCITY)
 
+
+def test_differential_wheels_roll_past_pi_under_xpbd():
+    """The wheel joints turn about their frame's X (XPBD's twist), the casters ride on ball joints."""
+    import newton
+    from pathlib import Path
+
+    task = load_task(Path(__file__).resolve().parents[1] / "tasks" / "push_box_diffdrive.yaml")
+    assert task.simulation.solver == "xpbd"
+    pose = task.poses[task.default_pose]
+    task = dataclasses.replace(task, poses={task.default_pose: dataclasses.replace(
+        pose, actors=dict(pose.actors, box=(5.0, 5.0, 0.0)))})  # nothing in the way
+    sim = Simulator(task, 1)
+    m = sim.model
+    d = task.robot.differential
+    wheels = [m.joint_qd_start.numpy()[sim._robot_joints[w]] for w in (d.left_wheel, d.right_wheel)]
+    assert np.all(m.joint_target_mode.numpy()[wheels] == newton.JointTargetMode.VELOCITY)
+    np.testing.assert_allclose(m.joint_axis.numpy()[wheels], [[1, 0, 0], [1, 0, 0]])
+    for caster in d.casters:
+        assert m.joint_type.numpy()[sim._robot_joints[f"{caster}_joint"]] == newton.JointType.BALL
+    controls = wp.array(np.array([[[0.3, 0.0]]], dtype=np.float32), device=sim.device)
+    x0 = sim.body_poses("robot/base")[0, 0]
+    for _ in range(int(round(3.2 / sim.dt))):  # the wheels turn through pi, 3 pi (about 12 rad)
+        sim.apply_controls(controls, 0)
+        sim.launch_steps()
+    speed = sim.world_state().joint_qd[wheels]
+    assert sim.body_poses("robot/base")[0, 0] - x0 > 0.85  # 0.3 m/s for 3.2 s; it stalled at 0.6 m before
+    assert np.all(speed > 0.9 * 0.3 / d.wheel_radius), speed

@@ -95,6 +95,9 @@ class DifferentialConfig:
         wheel_radius: [m].
         track: distance between the wheel contact points [m].
         gain: the wheels' velocity-drive damping [N m s/rad].
+        casters: links of passive ball casters, each on a fixed joint in the URDF; the simulator joins them by a
+            free ball joint instead, so they roll without dragging (a zero-friction shape does not: XPBD takes
+            the mean of the two shapes' friction against the ground, MuJoCo the max).
     """
 
     left_wheel: str
@@ -102,6 +105,7 @@ class DifferentialConfig:
     wheel_radius: float
     track: float
     gain: float = 50.0
+    casters: tuple[str, ...] = ()
 
     def validate(self, source, path):
         check(self.wheel_radius > 0.0, source, f"{path}.wheel_radius", f"must be > 0 [m], got {self.wheel_radius}")
