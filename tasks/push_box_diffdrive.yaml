@@ -11,7 +11,9 @@ notes: >
   of the two shapes' friction against the ground (0.4 here), MuJoCo the max. Before: 0.60 m and a 0.36 rad
   turn, the right wheel stalled near 3 pi; wheel axis only: 0.65 m and 0.98 rad; both: 0.90 m and 1.38 rad.
   The closed loop still fails (K = 128, CPU, pose 1, 2 runs): the box reaches 0.32 to 0.35 m from the goal
-  in about 10 s, then the episode ends on an obstacle contact.
+  in about 10 s, then the episode ends on an obstacle contact. With the contact weight at 1000 instead of 100
+  both runs ended the same (0.352 and 0.324 m): the rollouts' contact cost does not see that contact yet
+  (the episode's check is a 1 mm penetration measure; next: find which shape touches).
 simulation:
   solver: xpbd
   dt: 0.04
