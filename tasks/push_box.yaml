@@ -11,11 +11,18 @@ notes: >
   the velocity command within 2%. XPBD wins on success; on the GPU its rollout is ~2x SemiImplicit's, well
   inside the planning budget. contact_ke/kd/kf are the penalty solvers' parameters (XPBD ignores them);
   contact_ke also converts penetration into the contact-force estimate of the contact cost [N].
+  Speed settings (issue 6): 2 XPBD iterations instead of 4, contacts once per control period and a contact
+  buffer of 16 per world (with the fused cost kernels) cut the launches of an iteration from 1751 to 791.
+  Closed loop on the CPU, K = 300, 3 runs per pose: before, pose 1 3/3 in 6.11 +- 0.86 s and pose 2 2/3 in
+  4.30 s; after, pose 1 3/3 in 3.51 +- 0.02 s and pose 2 1/3 in 4.32 s. Pose 2's failures ran out of time
+  with the box 0.51 m (before), 0.46 m and 0.06 m (after) from its goal, the yaw right.
 simulation:
   solver: xpbd
   dt: 0.04
   substeps: 4
-  solver_options: {iterations: 4}
+  solver_options: {iterations: 2}
+  collide: step               # contacts found once per control period, reused by its 4 substeps
+  contacts_per_world: 16       # measured at most 7.75 (mean over 64 worlds) and 9 in the world
   contact_ke: 5000.0
   contact_kd: 30.0
   contact_kf: 100.0

@@ -9,7 +9,9 @@ simulation:
   solver: xpbd
   dt: 0.04
   substeps: 4
-  solver_options: {iterations: 4}
+  solver_options: {iterations: 2}
+  collide: step               # contacts found once per control period, reused by its 4 substeps
+  contacts_per_world: 16       # measured at most 1.8 (mean over 64 worlds) and 2 in the world
   contact_ke: 5000.0
   contact_kd: 30.0
   contact_kf: 100.0
