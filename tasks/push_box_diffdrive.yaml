@@ -10,15 +10,19 @@ notes: >
   on free ball joints (differential.casters), because a zero-friction caster still drags: XPBD takes the mean
   of the two shapes' friction against the ground (0.4 here), MuJoCo the max. Before: 0.60 m and a 0.36 rad
   turn, the right wheel stalled near 3 pi; wheel axis only: 0.65 m and 0.98 rad; both: 0.90 m and 1.38 rad.
-  The closed loop still fails (K = 128, CPU, pose 1, 2 runs): the box reaches 0.32 to 0.35 m from the goal
-  in about 10 s, then the episode ends on an obstacle contact. With the contact weight at 1000 instead of 100
-  both runs ended the same (0.352 and 0.324 m): the rollouts' contact cost does not see that contact yet
-  (the episode's check is a 1 mm penetration measure; next: find which shape touches).
+  Closed loop (K = 128, CPU, pose 1, 2 runs each): with the contact term's margin at 0 both runs ended on an
+  obstacle contact (the episode's check counts a gap under 1 mm; the rollouts' cost saw no force), the box 0.32
+  and 0.35 m from the goal. With margin 0.01 m (the cost sees gaps under 1 cm) and the speed settings of
+  push_box, neither run touched an obstacle, but both ran out of time (40 s) with the box 0.36 m from the goal,
+  its yaw right: pushed straight ahead, it is not brought across to the goal's y; pushing along an arc
+  would turn it, which the yaw term (weight 3) resists within the 0.48 s horizon. Not yet solved.
 simulation:
   solver: xpbd
   dt: 0.04
   substeps: 4
-  solver_options: {iterations: 4}
+  solver_options: {iterations: 2}
+  collide: step               # as push_box (issue 6)
+  contacts_per_world: 32       # measured at most 19.7 (mean over 64 worlds) and 20 in the world
   contact_ke: 5000.0
   contact_kd: 30.0
   contact_kf: 100.0
@@ -69,7 +73,7 @@ objective:
   - {type: goal_distance, actor: box, planar: true, weight: 2.0}                    # omega_Op
   - {type: goal_yaw, actor: box, yaw_symmetry: 4, weight: 3.0}                      # omega_Or
   - {type: push_alignment, actor: box, target: robot, weight: 0.6}                  # omega_a
-  - {type: contact, actors: [obstacle_1, obstacle_2], weight: 100.0}                # omega_c
+  - {type: contact, actors: [obstacle_1, obstacle_2], margin: 0.01, weight: 100.0} # omega_c
 discount: 1.0
 mppi:
   samples: 400
