@@ -29,7 +29,7 @@ for part in $parts; do
       timeout 120 python3 benchmarks/bench_planner.py --device cuda:0 --tasks push_box --solvers semi_implicit \
         2>&1 | tee -a "$OUT/planner.md" ;;
     variants)   # the simulation settings of issue 6, side by side
-      timeout 500 python3 benchmarks/bench_planner.py --device cuda:0 --tasks ${VARIANT_TASKS:-push_box} \
+      timeout ${VARIANT_LIMIT:-500} python3 benchmarks/bench_planner.py --device cuda:0 --tasks ${VARIANT_TASKS:-push_box} \
         --samples ${VARIANT_SAMPLES:-256 1024 4096 16384} --variants ${VARIANTS:-default} 2>&1 | tee -a "$OUT/variants.md" ;;
     parallel)   # closed-loop evaluations side by side (the GPU is latency-bound: processes overlap), then wait
       # PARALLEL="push_box:1 push_box:2 refine:push_box:1 ..." (task:pose runs wmppi eval; refine:task:pose bench_refine)
