@@ -45,13 +45,13 @@ def main(argv=None):
     p.add_argument("--device", default=None)
     p.add_argument("--samples", type=int, default=300)
     args = p.parse_args(argv)
-    with tempfile.TemporaryDirectory() as cold:
-        cold_s = run(args.device, args.samples, os.path.join(cold, "cache"))
+    label = f"push_box, K={args.samples}, device {args.device or 'default'}: first action after"
     run(args.device, args.samples, "")  # fill the default cache
     warm_s = min(run(args.device, args.samples, "") for _ in range(2))
-    print(f"push_box, K={args.samples}, device {args.device or 'default'}: first action after "
-          f"{warm_s:.2f} s with a warm kernel cache, {cold_s:.2f} s with a cold one")
-
+    print(f"{label} {warm_s:.2f} s with a warm kernel cache", flush=True)
+    with tempfile.TemporaryDirectory() as cold:
+        cold_s = run(args.device, args.samples, os.path.join(cold, "cache"))
+    print(f"{label} {cold_s:.2f} s with a cold one", flush=True)
 
 if __name__ == "__main__":
     main()
