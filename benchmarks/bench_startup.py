@@ -53,5 +53,6 @@ def main(argv=None):
         cold_s = run(args.device, args.samples, os.path.join(cold, "cache"))
     print(f"{label} {cold_s:.2f} s with a cold one", flush=True)
 
+
 if __name__ == "__main__":
     main()
