@@ -15,7 +15,10 @@ notes: >
   and 0.35 m from the goal. With margin 0.01 m (the cost sees gaps under 1 cm) and the speed settings of
   push_box, neither run touched an obstacle, but both ran out of time (40 s) with the box 0.36 m from the goal,
   its yaw right: pushed straight ahead, it is not brought across to the goal's y; pushing along an arc
-  would turn it, which the yaw term (weight 3) resists within the 0.48 s horizon. Not yet solved.
+  would turn it, which the yaw term (weight 3) resists within the 0.48 s horizon. Traced (K = 128, seed 0): the
+  box reached (1.79, 0.02) at 4 s; the robot backed off, turned, and from 8 s on sat at (0.95, -0.75) facing
+  +y beside obstacle_2, the push-alignment term satisfied (it is on the goal-box line) and every turn towards
+  the box sweeping a corner into the obstacle's 1 cm margin. Not yet solved.
 simulation:
   solver: xpbd
   dt: 0.04
