@@ -148,11 +148,15 @@
     </collision>
   </link>
   <!-- Fingers: a body and a flat 20 x 20 mm pad whose inner face is the finger frame's y = 0 plane (the
-       fingers touch at q = 0). Box-on-box pads give flat contact patches for grasping. -->
+       fingers touch at q = 0). Box-on-box pads give flat contact patches for grasping. Each finger weighs
+       0.3 kg instead of Franka's 0.015 kg: the reflected mass of the gripper's drive (as the armature of the
+       arm links), which a URDF cannot state. Under XPBD a blocked velocity-driven finger squeezes with a
+       force that grows with its mass (and the solver's iterations), not with the drive gain: at 0.015 kg it
+       pressed 0.2 N on a cube and let a 0.1 kg cube fall (measurements in tasks/pick.yaml). -->
   <link name="panda_leftfinger">
     <inertial>
       <origin xyz="0 0.0111525 0.0284407" rpy="0 0 0"/>
-      <mass value="0.015"/>
+      <mass value="0.3"/>
       <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/>
     </inertial>
     <collision>
@@ -167,7 +171,7 @@
   <link name="panda_rightfinger">
     <inertial>
       <origin xyz="0 -0.0111525 0.0284407" rpy="0 0 0"/>
-      <mass value="0.015"/>
+      <mass value="0.3"/>
       <inertia ixx="0.0001" ixy="0" ixz="0" iyy="0.0001" iyz="0" izz="0.0001"/>
     </inertial>
     <collision>
