@@ -21,6 +21,7 @@ __all__ = [
     "cost_contact",
     "cost_control_effort",
     "cost_joint_limits",
+    "cost_grasp_closure",
 ]
 
 
@@ -182,3 +183,43 @@ def cost_joint_limits(
         hi = wp.max(0.0, q - upper[j] + margin)
         acc += lo * lo + hi * hi
     wp.atomic_add(costs, w, column, weight * acc)
+
+
+@wp.kernel
+def cost_grasp_closure(
+    body_q: wp.array(dtype=wp.transform),
+    bodies_per_world: int,
+    body_a: int,
+    body_b: int,
+    joint_q: wp.array(dtype=float),
+    coords_per_world: int,
+    coords: wp.array(dtype=int),
+    lower: wp.array(dtype=float),
+    opening: wp.array(dtype=float),
+    radius: float,
+    weight: float,
+    column: int,
+    costs: wp.array2d(dtype=float),
+):
+    """``weight * ((1 - s) * max_j c_j^2 - s * min_j c_j)``: away from the object the gripper is held at its
+    opening; near it, closing pays once every finger closes.
+
+    ``c_j = (opening_j - q_j) / (opening_j - lower_j)`` is the closure of finger coordinate ``j`` (0 at the
+    opening, 1 shut, negative when opened wider); ``s = exp(-(|p_a - p_b| / radius)^2)`` the proximity of the
+    end-effector point ``a`` to the object ``b``. A gripper at its opening costs nothing anywhere, so the term
+    never repels the hand from the object; near it only the least closed finger counts, so one finger pushing
+    the object alone earns nothing. The hold term is quadratic so that the fingers' sampling noise, away from
+    the object, does not outweigh the other terms.
+    """
+    w = wp.tid()
+    d = wp.length(wp.transform_get_translation(body_q[w * bodies_per_world + body_a]) - wp.transform_get_translation(
+        body_q[w * bodies_per_world + body_b]))
+    s = wp.exp(-(d * d) / (radius * radius))
+    least = float(1.0)
+    most = float(0.0)
+    for j in range(coords.shape[0]):
+        q = joint_q[w * coords_per_world + coords[j]]
+        c = wp.min((opening[j] - q) / (opening[j] - lower[j]), 1.0)
+        least = wp.min(least, c)
+        most = wp.max(most, c * c)
+    wp.atomic_add(costs, w, column, weight * ((1.0 - s) * most - s * least))

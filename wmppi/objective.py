@@ -33,7 +33,12 @@ TERMS = {
     "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
                "(XPBD, MuJoCo), plus contact_ke * penetration beyond margin (every solver)",
     "control_effort": "weight * |u_t|^2",
-    "joint_limits": "weight * squared violation [rad^2] of the robot's joint limits shrunk by margin",
+    "joint_limits": "weight * squared violation [rad^2 or m^2] of the robot's joint limits, the revolute ones "
+                    "shrunk by margin [rad]",
+    "grasp_closure": "weight * ((1 - s) * max_j c_j^2 - s * min_j c_j), c_j the closure of the named joints (0 at "
+                     "their initial opening, 1 at the lower limit), s = exp(-(|p_actor - p_target| / radius)^2): "
+                     "away from the target the gripper is held at its opening, near it closing pays once every "
+                     "finger closes",
 }
 
 
@@ -87,12 +92,16 @@ class WeightedSumObjective(Objective):
                 if term.type not in TERMS:
                     raise ConfigError(f"{where}.type': unknown term {term.type!r} (terms: {', '.join(TERMS)})")
                 needs = {"body_distance": ("actor", "target"), "goal_distance": ("actor",), "goal_yaw": ("actor",),
-                         "push_alignment": ("actor", "target"), "roll_pitch": ("actor",)}.get(term.type, ())
+                         "push_alignment": ("actor", "target"), "roll_pitch": ("actor",),
+                         "grasp_closure": ("actor", "target")}.get(term.type, ())
                 for field in needs:
                     if getattr(term, field) is None:
                         raise ConfigError(f"{where}.{field}': required by a {term.type} term")
                 if term.type == "contact" and not term.actors:
                     raise ConfigError(f"{where}.actors': a contact term needs the actors to penalise")
+                if term.type == "grasp_closure" and (not term.joints or not term.radius > 0.0):
+                    raise ConfigError(f"{where}.joints': a grasp_closure term needs the gripper's joints and a "
+                                      f"radius > 0")
                 if term.yaw_symmetry < 1:
                     raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
 
@@ -137,14 +146,34 @@ class WeightedSumObjective(Objective):
             q_start = m.joint_q_start.numpy()
             qd_start = m.joint_qd_start.numpy()
             coords, lo, hi = [], [], []
+            # the margin is an angle: revolute limits are shrunk by it on the host, prismatic ones (fingers a
+            # few cm long) are kept as they are
             for j, jt in enumerate(types):
                 if jt in (int(newton.JointType.REVOLUTE), int(newton.JointType.PRISMATIC)):
+                    m_j = term.margin if jt == int(newton.JointType.REVOLUTE) else 0.0
                     coords.append(q_start[j])
-                    lo.append(lower[qd_start[j]])
-                    hi.append(upper[qd_start[j]])
+                    lo.append(lower[qd_start[j]] + m_j)
+                    hi.append(upper[qd_start[j]] - m_j)
             r["coords"] = wp.array(np.array(coords, dtype=np.int32))
             r["lower"] = wp.array(np.array(lo, dtype=np.float32))
             r["upper"] = wp.array(np.array(hi, dtype=np.float32))
+        if term.type == "grasp_closure":
+            m = sim.model
+            lower = m.joint_limit_lower.numpy()
+            q_start = m.joint_q_start.numpy()
+            qd_start = m.joint_qd_start.numpy()
+            coords, lo, opening = [], [], []
+            for k, name in enumerate(term.joints):
+                j = sim.joint_index(name, f"{where}.joints[{k}]")
+                coords.append(q_start[j])
+                lo.append(lower[qd_start[j]])
+                opening.append(sim.initial_state.joint_q[q_start[j]])  # the opening is the initial one
+                if not opening[-1] > lo[-1]:
+                    raise ConfigError(f"{sim.task.source}: field '{where}.joints[{k}]': joint {name!r} starts closed "
+                                      f"(at its lower limit); grasp_closure measures closure from the initial opening")
+            r["coords"] = wp.array(np.array(coords, dtype=np.int32))
+            r["lower"] = wp.array(np.array(lo, dtype=np.float32))
+            r["opening"] = wp.array(np.array(opening, dtype=np.float32))
         return r
 
     def _launch(self, sim, term, controls, step, column, costs):
@@ -183,8 +212,14 @@ class WeightedSumObjective(Objective):
             if sim.maximal_coordinates:  # these solvers leave joint_q stale: recover it from the bodies
                 newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
             wp.launch(k.cost_joint_limits, dim=K, inputs=[s.joint_q, sim.coords_per_world, r["coords"], r["lower"],
-                                                          r["upper"], term.margin, term.weight, column, costs],
+                                                          r["upper"], 0.0, term.weight, column, costs],
                       device=d)
+        elif t == "grasp_closure":
+            if sim.maximal_coordinates:
+                newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
+            wp.launch(k.cost_grasp_closure, dim=K, inputs=[s.body_q, nb, r["body"], r["target"], s.joint_q,
+                                                           sim.coords_per_world, r["coords"], r["lower"], r["opening"],
+                                                           term.radius, term.weight, column, costs], device=d)
 
     def running(self, sim, controls, step, costs):
         for term in self.running_terms:

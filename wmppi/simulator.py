@@ -315,6 +315,10 @@ class Simulator:
                               "(a fixed, goal-marker or unknown actor)")
         return bodies[0]
 
+    def joint_index(self, name: str, field: str = "joint") -> int:
+        """Index within a world of a robot joint named in the URDF (``field`` is named in the error)."""
+        return self._joint_index(name, field)
+
     def coord_index(self, actor: str) -> int:
         """Index within a world of the first generalized coordinate of an actor's root joint."""
         return int(self.model.joint_q_start.numpy()[self._actor_root_joint[actor]])

@@ -94,6 +94,8 @@ class TermConfig:
         margin: safety distance of the contact penalty and the joint-limit term [m or rad].
         planar: measure distances in x-y only.
         reference_rpy: reference orientation (roll, pitch, yaw) [rad] of the roll-pitch term.
+        joints: the robot joints of the grasp-closure term (the gripper's fingers).
+        radius: the distance scale [m] of the grasp-closure term's proximity weight.
     """
 
     type: str
@@ -105,6 +107,8 @@ class TermConfig:
     margin: float = 0.0
     planar: bool = False
     reference_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    joints: tuple[str, ...] = ()
+    radius: float = 0.0
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
