@@ -5,15 +5,30 @@ notes: >
   All 12 DOF (base x, y, yaw; 7 arm joints; 2 fingers) are sampled at once as velocity commands; there are no
   scripted approach or grasp phases and no attachment: the cube is held by contact and friction alone.
   Cost (paper eq. for C_pick): omega_t |p_EE - p_O| + omega_Op |p_G - p_O| + omega_ee |(roll, pitch)| of the
-  gripper against pointing down + C_coll on the table, with a joint-limit term that keeps joint 4 away from
-  -pi (XPBD wraps joint angles at +-pi). XPBD needs gravity compensation on the arm (its drives are soft) and
-  the uncollapsed grasp frame for the end-effector point. Success: the cube's centre within 5 cm of the goal.
-  Status: builds and plans; closed-loop grasping is not yet tuned (see benchmarks/RESULTS.md).
+  gripper against pointing down + C_coll on the table (paper weights 8, 2, 1, 0.1), with a joint-limit term that
+  keeps joint 4 away from -pi (XPBD wraps joint angles at +-pi; its margin applies to revolute joints only) and
+  a grasp_closure term (our addition, weight 6, radius 0.03 m): closing the fingers costs away from the cube and
+  pays within about 2.5 cm of it, counting only the less closed finger. Without it nothing in C_pick rewards
+  closing: the fingers take 0.3 s to reach a 5 cm cube from 8 cm open, longer than the 0.24 s horizon, and a lift
+  pays only after the grasp holds. XPBD needs gravity compensation on the arm (its drives are soft) and the
+  uncollapsed grasp frame for the end-effector point. Success: the cube's centre within 5 cm of the goal.
+  Grasp physics, measured in one world with the cube placed between the pads in the air and both fingers
+  commanded shut: as first shipped (fingers 0.015 kg, 4 XPBD iterations, 0.05 m/s) each pad pressed 0.2 N,
+  friction saturated (tangential = normal) and the cube fell; a blocked velocity-driven finger's force grows
+  with its mass and with the iterations, not with the gain (gain 100 or 1000: the same). 0.3 kg fingers at 4
+  iterations: 0.5 N per pad, the cube fell. 0.3 kg, 8 iterations, contact and joint relaxation 1.0: 1.8 N
+  normal, 0.65 N tangential per pad, the cube held but slid 1.1 cm in 1.2 s (16 iterations: 4 mm); raising mu
+  from 1 to 10 hardly changed the slide, so it is XPBD's convergence, not Coulomb's limit.
+  rigid_contact_con_weighting false made the squeeze eject the cube. Hence 0.3 kg fingers (URDF), 8
+  iterations, relaxations 1.0, the finger speed limit raised to 0.1 m/s (the URDF's is 0.2) and an initial
+  opening of 0.038 m per finger (just inside the 0.04 limit, where the hold term has a slope; 7.6 cm takes the
+  5 cm cube at up to about 40 deg of yaw). A closed-loop step at K = 128 on the 2-core CPU took 210 to 230 ms
+  with 8 iterations against 152 ms with 4.
 simulation:
   solver: xpbd
   dt: 0.04
   substeps: 4
-  solver_options: {iterations: 4}
+  solver_options: {iterations: 8, rigid_contact_relaxation: 1.0, joint_linear_relaxation: 1.0}
   contact_ke: 5000.0
   contact_kd: 30.0
   contact_kf: 100.0
@@ -30,7 +45,7 @@ robots:
     collapse_fixed_joints: false
     gravity_compensation: true
     initial_joints: {panda_joint2: -0.785, panda_joint4: -2.356, panda_joint6: 1.571, panda_joint7: 0.785,
-                     panda_finger_joint1: 0.04, panda_finger_joint2: 0.04}
+                     panda_finger_joint1: 0.038, panda_finger_joint2: 0.038}
     controls:
       - {joint: base_x, mode: velocity, lower: -0.3, upper: 0.3, noise_sigma: 0.15}
       - {joint: base_y, mode: velocity, lower: -0.3, upper: 0.3, noise_sigma: 0.15}
@@ -42,8 +57,8 @@ robots:
       - {joint: panda_joint5, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
       - {joint: panda_joint6, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
       - {joint: panda_joint7, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
-      - {joint: panda_finger_joint1, mode: velocity, lower: -0.05, upper: 0.05, noise_sigma: 0.03, gain: 100.0}
-      - {joint: panda_finger_joint2, mode: velocity, lower: -0.05, upper: 0.05, noise_sigma: 0.03, gain: 100.0}
+      - {joint: panda_finger_joint1, mode: velocity, lower: -0.1, upper: 0.1, noise_sigma: 0.05, gain: 100.0}
+      - {joint: panda_finger_joint2, mode: velocity, lower: -0.1, upper: 0.1, noise_sigma: 0.05, gain: 100.0}
 objects:
   - name: cube
     shape: box
@@ -70,6 +85,7 @@ objective:
   - {type: roll_pitch, actor: robot/panda_grasp, reference_rpy: [3.14159265, 0.0, 0.0], weight: 1.0}  # omega_ee
   - {type: contact, actors: [table], weight: 0.1}                                    # omega_c
   - {type: joint_limits, margin: 0.1, weight: 10.0}
+  - {type: grasp_closure, actor: robot/panda_grasp, target: cube, joints: [panda_finger_joint1, panda_finger_joint2], radius: 0.03, weight: 6.0}
 discount: 1.0
 mppi:
   samples: 500
