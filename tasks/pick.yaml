@@ -24,6 +24,13 @@ notes: >
   opening of 0.038 m per finger (just inside the 0.04 limit, where the hold term has a slope; 7.6 cm takes the
   5 cm cube at up to about 40 deg of yaw). A closed-loop step at K = 128 on the 2-core CPU took 210 to 230 ms
   with 8 iterations against 152 ms with 4.
+  Closed loop (K = 128, CPU, wmppi eval --runs 2, seeds 0 and 1): 0/2; final cube distances 1.023 m (the cube
+  left the table and was dragged across the floor) and 0.435 m. A traced seed-0 episode (one world, same
+  settings) grasped, lifted the cube 4 cm and carried it 0.2 m towards the goal (t = 14.0 to 14.8 s, the cube
+  8 mm from the grasp point throughout), then lowered the hand and opened the fingers at 14.84 s: the cube
+  fell to the floor. Open problems: the release (the hold part of grasp_closure pays for opening once the
+  rollouts lose the cube); without that part the fingers shut before they straddle the cube; with a quarter
+  of it one episode flung the cube off the table at 0.1 m/s closing speed (XPBD squeeze ejection).
 simulation:
   solver: xpbd
   dt: 0.04
