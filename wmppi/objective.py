@@ -220,7 +220,7 @@ class WeightedSumObjective(Objective):
         elif t == "grasp_closure":
             if sim.maximal_coordinates:
                 newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
-            wp.launch(k.cost_grasp_closure, dim=K, inputs=[s.body_q, nb, r["body"], r["target"], s.joint_q,
+            wp.launch(k.cost_grasp_closure, dim=K, inputs=[s.body_q, sim.bodies_per_world, r["body"], r["target"], s.joint_q,
                                                            sim.coords_per_world, r["coords"], r["lower"], r["opening"],
                                                            term.radius, term.weight, column, costs], device=d)
 
