@@ -101,3 +101,42 @@ def test_contact_cost_adds_force_and_penetration_of_the_group_only():
         expected = weight * np.array([(5.0 if with_force else 0.0) + stiffness * 0.012,
                                       (2.0 if with_force else 0.0)])
         np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-5)
+
+
+def test_grasp_closure_matches_numpy_and_rewards_closing_only_near_the_object():
+    rng = np.random.default_rng(5)
+    K, nb, ncoords, radius, weight = 6, 2, 4, 0.03, 6.0
+    p = np.zeros((K, nb, 3))
+    p[:, 1] = [0.5, 0.0, 0.4]  # the object
+    p[:, 0] = p[:, 1] + np.array([[0.0, 0.0, d] for d in (0.0, 0.01, 0.02, 0.05, 0.2, 0.0)])  # the grasp point
+    q = np.tile([0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0], (K * nb, 1))
+    q[:, :3] = p.reshape(-1, 3)
+    coords, lower, opening = np.array([1, 3]), np.array([0.0, 0.0]), np.array([0.038, 0.038])
+    joint_q = rng.uniform(-0.01, 0.04, size=(K, ncoords))
+    joint_q[5, coords] = opening  # world 5: the gripper at its opening, at the object
+    costs = wp.zeros((K, 1), dtype=float)
+    wp.launch(k.cost_grasp_closure, dim=K, inputs=[
+        wp.array(q.astype(np.float32), dtype=wp.transform), nb, 0, 1, wp.array(joint_q.reshape(-1).astype(np.float32)),
+        ncoords, wp.array(coords.astype(np.int32)), wp.array(lower.astype(np.float32)),
+        wp.array(opening.astype(np.float32)), radius, weight, 0, costs])
+    c = np.minimum((opening - joint_q[:, coords]) / (opening - lower), 1.0)
+    d = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
+    s = np.exp(-(d / radius) ** 2)
+    expected = weight * ((1 - s) * np.maximum(0.0, (c ** 2).max(axis=1)) - s * np.minimum(1.0, c.min(axis=1)))
+    np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-4, atol=1e-6)
+    assert costs.numpy()[5, 0] == 0.0  # an open gripper costs nothing, even at the object
+
+    def cost_at(distance, closure):
+        p2 = q.copy()[:2]
+        p2[0, :3] = [0.5, 0.0, 0.4 + distance]
+        p2[1, :3] = [0.5, 0.0, 0.4]
+        jq = np.full(ncoords, 0.038 * (1 - closure), dtype=np.float32)
+        out = wp.zeros((1, 1), dtype=float)
+        wp.launch(k.cost_grasp_closure, dim=1, inputs=[
+            wp.array(p2.astype(np.float32), dtype=wp.transform), nb, 0, 1, wp.array(jq), ncoords,
+            wp.array(coords.astype(np.int32)), wp.array(lower.astype(np.float32)), wp.array(opening.astype(np.float32)),
+            radius, weight, 0, out])
+        return float(out.numpy()[0, 0])
+
+    assert cost_at(0.0, 0.8) < cost_at(0.0, 0.2) < 0.0  # at the object, closing pays
+    assert cost_at(0.3, 0.8) > cost_at(0.3, 0.2) > 0.0  # far from it, closing costs
