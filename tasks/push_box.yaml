@@ -20,7 +20,7 @@ simulation:
   solver: xpbd
   dt: 0.04
   substeps: 4
-  solver_options: {iterations: 2}
+  solver_options: {iterations: 4}
   collide: step               # contacts found once per control period, reused by its 4 substeps
   contacts_per_world: 16       # measured at most 7.75 (mean over 64 worlds) and 9 in the world
   contact_ke: 5000.0

@@ -297,3 +297,30 @@ def test_differential_wheels_roll_past_pi_under_xpbd():
     speed = sim.world_state().joint_qd[wheels]
     assert sim.body_poses("robot/base")[0, 0] - x0 > 0.85  # 0.3 m/s for 3.2 s; it stalled at 0.6 m before
     assert np.all(speed > 0.9 * 0.3 / d.wheel_radius), speed
+
+
+def test_rolling_friction_slows_a_rolling_ball():
+    """An object's rolling_friction [m] reaches the solver: a ball rolled at 1 m/s stops sooner with it."""
+    base = load_task("push_sphere")
+
+    def travel(rolling):
+        objects = tuple(dataclasses.replace(o, rolling_friction=rolling) if o.name == "ball" else o
+                        for o in base.objects)
+        sim = Simulator(dataclasses.replace(base, objects=objects), 1)
+        s = sim.initial_state.copy()
+        b, d = sim.coord_index("ball"), sim.dof_index("ball")
+        s.joint_q[b:b + 2] = (-2.0, -2.0)  # clear of the robot and the walls
+        s.joint_qd[d + 1] = 1.0  # 1 m/s along y
+        sim.set_world_state(s)
+        sim.reset()
+        controls = wp.zeros((1, 1, 3), dtype=float, device=sim.device)
+        for _ in range(50):  # 2 s
+            sim.apply_controls(controls, 0)
+            sim.launch_steps()
+        p = sim.body_poses("ball")[0]
+        assert np.all(np.isfinite(p))
+        return p[1] + 2.0
+
+    free, resisted = travel(None), travel(0.02)
+    assert free > 1.0, free  # about 0.7 m/s once rolling: it keeps going
+    assert resisted < 0.8 * free, (resisted, free)

@@ -183,6 +183,8 @@ class ObjectConfig:
         size: box ``(x, y, z)`` full extents, sphere ``(radius,)``, cylinder ``(radius, height)`` [m].
         mass: [kg] (ignored when fixed).
         friction: friction coefficient.
+        rolling_friction: rolling-resistance arm [m]: the resisting torque is this times the normal force
+            (None: Newton's default, 1e-4 m). XPBD averages it with the ground's.
         fixed: a static obstacle, attached to the world.
         goal_marker: visual only, collides with nothing (the goal pose of a task).
         randomize: per-world randomization.
@@ -194,6 +196,7 @@ class ObjectConfig:
     size: tuple[float, ...] = (0.3, 0.3, 0.3)
     mass: float = 1.0
     friction: float = 0.5
+    rolling_friction: float | None = None
     fixed: bool = False
     goal_marker: bool = False
     randomize: RandomizeConfig = RandomizeConfig()
@@ -207,6 +210,8 @@ class ObjectConfig:
         check(all(s > 0.0 for s in self.size), source, f"{path}.size", f"must be > 0 [m], got {list(self.size)}")
         check(self.mass > 0.0, source, f"{path}.mass", f"must be > 0 [kg], got {self.mass}")
         check(self.friction >= 0.0, source, f"{path}.friction", f"must be >= 0, got {self.friction}")
+        check(self.rolling_friction is None or self.rolling_friction >= 0.0, source, f"{path}.rolling_friction",
+              f"must be >= 0 [m], got {self.rolling_friction}")
         check(not (self.fixed and self.goal_marker), source, f"{path}.goal_marker", "cannot also be fixed")
 
     @property

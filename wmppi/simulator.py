@@ -198,6 +198,8 @@ class Simulator:
     def _add_object(self, b: newton.ModelBuilder, obj: ObjectConfig):
         cfg = b.default_shape_cfg.copy()
         cfg.mu = obj.friction
+        if obj.rolling_friction is not None:
+            cfg.mu_rolling = obj.rolling_friction
         hx, hy, hz = obj.half_extents
         x, y, yaw = self.pose.actors.get(obj.name, (0.0, 0.0, 0.0))
         z = self.pose.heights.get(obj.name, 0.0) + hz
