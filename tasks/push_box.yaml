@@ -11,11 +11,11 @@ notes: >
   the velocity command within 2%. XPBD wins on success; on the GPU its rollout is ~2x SemiImplicit's, well
   inside the planning budget. contact_ke/kd/kf are the penalty solvers' parameters (XPBD ignores them);
   contact_ke also converts penetration into the contact-force estimate of the contact cost [N].
-  Speed settings (issue 6): 2 XPBD iterations instead of 4, contacts once per control period and a contact
-  buffer of 16 per world (with the fused cost kernels) cut the launches of an iteration from 1751 to 791.
-  Closed loop on the CPU, K = 300, 3 runs per pose: before, pose 1 3/3 in 6.11 +- 0.86 s and pose 2 2/3 in
-  4.30 s; after, pose 1 3/3 in 3.51 +- 0.02 s and pose 2 1/3 in 4.32 s. Pose 2's failures ran out of time
-  with the box 0.51 m (before), 0.46 m and 0.06 m (after) from its goal, the yaw right.
+  Speed settings (issue 6): contacts once per control period (reused by the 4 substeps) and a contact buffer of
+  16 per world; with the fused cost kernels they cut the launches of an iteration from 1751 to 1271. Two XPBD
+  iterations instead of 4 would cut them to 791 (CPU: 110 instead of 47 iterations/s at K = 128) but cost pose
+  2 its few successes: K = 300 on the CPU, seeds 5 to 20, 3/16 with 4 iterations against 0/15 with 2 (pose 1:
+  20/20 with 2). Success first: 4 iterations.
 simulation:
   solver: xpbd
   dt: 0.04
