@@ -1,5 +1,8 @@
 """push_box in closed loop, and what the planner does with bad input (CPU)."""
 
+import dataclasses
+import warnings
+
 import numpy as np
 import pytest
 
@@ -60,3 +63,20 @@ def test_success_check_on_hand_made_states(task):
     quarter = at_goal.copy()
     quarter[3:] = [0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)]  # a square box turned by 90 degrees
     assert is_success(task, "1", quarter)
+
+
+def test_a_full_contact_buffer_is_reported_once_and_the_world_keeps_every_contact(task):
+    tight = dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, contacts_per_world=1))
+    planner = Planner(tight, samples=16, device="cpu")
+    world = SimulatedWorld(tight, device="cpu")
+    assert world.sim.contacts.rigid_contact_max > 1  # the plant keeps Newton's buffer and collides every substep
+    assert world.sim.task.simulation.collide == "substep"
+    with pytest.warns(RuntimeWarning, match=r"contact buffer is full .*'simulation.contacts_per_world'"):
+        planner.compute_action(world.observe())  # the box alone rests on 4 contact points
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        planner.compute_action(world.observe())  # once only
+    roomy = Planner(task, samples=16, device="cpu")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        roomy.compute_action(world.observe())

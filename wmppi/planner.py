@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import warnings
 
 import numpy as np
 import warp as wp
@@ -62,6 +63,7 @@ class Planner:
             self.refiner = TapeRefiner(task, self.refine_config, horizon=self.config.horizon, gamma=self.config.gamma,
                                        pose=pose, device=self.device, objective=refine_objective)
         self.mppi = MPPI(self.config, self.rollout, device=self.device, refiner=self.refiner)
+        self._contacts_full = False
         if capture:
             self.mppi.capture()
 
@@ -88,7 +90,20 @@ class Planner:
         command = self.mppi.command_numpy()
         if not np.all(np.isfinite(command)):  # cannot happen by construction; never let a NaN out
             raise FloatingPointError(f"Planner: the command is not finite: {command}")
+        self._check_contact_buffer()
         return command
+
+    def _check_contact_buffer(self) -> None:
+        """Warn once if the rollouts' contact buffer was full at the last step (rows beyond it are dropped)."""
+        if self._contacts_full:
+            return
+        contacts = self.sim.contacts
+        count = int(contacts.rigid_contact_count.numpy()[0])
+        if count >= contacts.rigid_contact_max:
+            self._contacts_full = True
+            warnings.warn(f"Planner: the rollouts' contact buffer is full ({count} of {contacts.rigid_contact_max} "
+                          f"rows): contacts are dropped; raise 'simulation.contacts_per_world' in {self.task.source}",
+                          RuntimeWarning, stacklevel=2)
 
     def diagnostics(self) -> MPPIDiagnostics:
         """eta, beta, costs and flags of the last iteration."""

@@ -41,11 +41,13 @@ class SimulationConfig:
         contact_kf: penalty friction stiffness [N s/m].
         contact_gap: distance at which contacts are generated [m].
         ground_friction: friction coefficient of the ground plane.
-        collide: when contacts are found: ``"substep"`` (before every solver step) or ``"step"`` (once per
-            control period; the substeps reuse the contacts, whose points move with their bodies).
-        contacts_per_world: capacity of the contact buffer per world (None: Newton's estimate from the shape
-            pairs). Every contact kernel runs over the whole buffer, so a tight size saves time at large K;
-            contacts beyond it are dropped.
+        collide: when the rollouts find contacts: ``"substep"`` (before every solver step) or ``"step"`` (once
+            per control period; the substeps reuse the contacts, whose points move with their bodies).
+        contacts_per_world: the rollouts' contact buffer, ``K * contacts_per_world`` rows shared by all worlds
+            (None: Newton's estimate from the shape pairs). Every contact kernel runs over the whole buffer, so a
+            tight size saves time at large K; rows beyond it are dropped (the planner warns).
+            ``collide`` and ``contacts_per_world`` trade accuracy for speed in the planner's model only: the
+            simulated world (:mod:`wmppi.world`) always finds contacts every substep, in Newton's own buffer.
     """
 
     solver: str = "semi_implicit"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from typing import Protocol, runtime_checkable
 
@@ -53,7 +54,10 @@ class SimulatedWorld:
     def __init__(self, task: TaskConfig, *, pose: str | None = None, seed: int = 0, device=None,
                  randomize: bool | None = None, capture: bool = True):
         self.task = task
-        self.sim = Simulator(task, 1, pose=pose, device=device)
+        # the plant: contacts every substep in Newton's own buffer; collide and contacts_per_world trade accuracy
+        # for speed, which only the rollouts (the model) may do
+        plant = dataclasses.replace(task.simulation, collide="substep", contacts_per_world=None)
+        self.sim = Simulator(dataclasses.replace(task, simulation=plant), 1, pose=pose, device=device)
         randomize = task.world_randomization if randomize is None else randomize
         self.randomization = self.sim.randomize(10_000 + seed, enabled=randomize)
         self.sim.reset()
