@@ -42,7 +42,9 @@ def parse_variant(text):
     """``NAME:FIELD=VALUE,...`` -> (name, {field: value}); ``default`` -> ("default", {})."""
     import yaml
 
-    name, _, body = text.partition(":")
+    name, colon, body = text.partition(":")
+    if not colon and name != "default":
+        raise SystemExit(f"bench_planner: --variants {text!r}: write NAME:FIELD=VALUE,... (or default)")
     fields = {}
     for item in filter(None, body.split(",")):
         key, sep, value = item.partition("=")
@@ -52,8 +54,15 @@ def parse_variant(text):
     return name, fields
 
 
-def with_simulation(task, fields):
+def with_simulation(task, fields, variant="default"):
     """The task with its ``simulation`` section's fields replaced (``solver_options.KEY`` sets one option)."""
+    from wmppi.config import ConfigError
+    from wmppi.task import SimulationConfig
+
+    known = {f.name for f in dataclasses.fields(SimulationConfig)}
+    for key in fields:
+        if not key.startswith("solver_options.") and key not in known:
+            raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} (known: {', '.join(sorted(known))})")
     sim = task.simulation
     options = dict(sim.solver_options)
     plain = {}
@@ -63,7 +72,10 @@ def with_simulation(task, fields):
         else:
             plain[key] = value
     sim = dataclasses.replace(sim, solver_options=options, **plain)
-    sim.validate(task.source, "simulation")
+    try:
+        sim.validate(f"--variants {variant}", "simulation")
+    except ConfigError as e:
+        raise SystemExit(f"bench_planner: {e}") from None
     return dataclasses.replace(task, simulation=sim)
 
 
@@ -93,6 +105,9 @@ def main(argv=None):
     name = device.name if device.is_cuda else f"CPU {platform.machine()}, {os.cpu_count()} cores"
     print(f"device {device.alias} ({name}), warp {wp.__version__}\n")
     variants = [parse_variant(v) for v in args.variants]
+    for name, fields in variants:  # every variant checked before the first is timed
+        for task_name in args.tasks:
+            with_simulation(load_task(task_name), fields, name)
     print("| task | solver | variant | K | T | rollout alone [ms] | iteration [ms] | ratio | iterations/s | "
           "memory [MiB] |")
     print("|---|---|---|---|---|---|---|---|---|---|")
@@ -107,7 +122,7 @@ def main(argv=None):
                                                                                solver_options=options))
             for (variant, fields), K in ((v, K) for v in variants for K in args.samples):
                 before = memory_mb(device)
-                planner = Planner(with_simulation(task, fields), samples=K, device=device)
+                planner = Planner(with_simulation(task, fields, variant), samples=K, device=device)
                 held = memory_mb(device) - before
                 m = planner.mppi
                 body = lambda: planner.rollout.rollout(m.controls, m.step_costs, m.terminal_costs)  # noqa: E731

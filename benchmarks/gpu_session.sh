@@ -33,17 +33,22 @@ for part in $parts; do
         --samples ${VARIANT_SAMPLES:-256 1024 4096 16384} --variants ${VARIANTS:-default} 2>&1 | tee -a "$OUT/variants.md" ;;
     parallel)   # closed-loop evaluations side by side (the GPU is latency-bound: processes overlap), then wait
       # PARALLEL="push_box:1 push_box:2 refine:push_box:1 ..." (task:pose runs wmppi eval; refine:task:pose bench_refine)
+      # the jobs share the GPU: their planning times are measured concurrently, their times to goal are not affected
+      pids=(); names=()
       for job in ${PARALLEL:-push_box:1}; do
         IFS=: read -r a b c <<< "$job"
         if [ "$a" = refine ]; then
+          [ -n "$b" ] && [ -n "$c" ] || { echo "parallel: $job is not refine:TASK:POSE"; continue; }
           (timeout ${JOB_LIMIT:-560} python3 benchmarks/bench_refine.py --device cuda:0 --task $b --poses $c \
              --samples ${REFINE_SAMPLES:-300} --steps ${REFINE_STEPS:-2} --runs ${RUNS:-20} > "$OUT/refine_${b}_$c.md" 2>&1) &
         else
+          [ -n "$b" ] || { echo "parallel: $job is not TASK:POSE"; continue; }
           (timeout ${JOB_LIMIT:-560} python3 -m wmppi.cli eval $a --pose $b --device cuda:0 --runs ${RUNS:-20} \
              --out "$OUT/eval_${a}_$b" > "$OUT/eval_${a}_$b.log" 2>&1) &
         fi
+        pids+=($!); names+=("$job")
       done
-      wait
+      for i in "${!pids[@]}"; do wait "${pids[$i]}"; echo "parallel: ${names[$i]} exit $?"; done
       for f in "$OUT"/eval_*/table.md "$OUT"/refine_*.md; do [ -f "$f" ] && { echo "== $f"; cat "$f"; }; done ;;
     savecache)
       tar czf "$OUT/warpcache.tgz" -C $WARP_CACHE_PATH . && ls -la "$OUT/warpcache.tgz" ;;

@@ -1,7 +1,7 @@
 """Cost stage: per-world cost terms, each adding ``weight * term`` to ``costs[w, column]``.
 
-The pose terms of an objective run in one launch per step (:func:`cost_pose_terms`), each contact term in one
-launch over the contact rows (:func:`cost_contact`).
+The pose terms of an objective run in one launch per step (:func:`cost_pose_terms`); each contact term is one
+launch over the contact rows (:func:`cost_contact`) after Newton's contact kinematics.
 
 Terms add with ``wp.atomic_add``, whose adjoint is exact (an in-place ``a[i] = a[i] + x`` would count the
 adjoint twice), so every term can be recorded on a ``wp.Tape`` for gradient refinement.
@@ -74,7 +74,7 @@ def push_alignment(p_object: wp.vec3, p_robot: wp.vec3, goal: wp.vec3) -> float:
 
 @wp.func
 def roll_pitch(q_body: wp.quat, reference: wp.quat) -> float:
-    """``|(roll, pitch)|`` [rad] of ``q_body`` relative to ``reference`` (body frame)."""
+    """``|(roll, pitch)|`` [rad] of the rotation ``q_body * reference^-1`` (the error in the world frame)."""
     q = q_body * wp.quat_inverse(reference)
     roll = wp.atan2(2.0 * (q[3] * q[0] + q[1] * q[2]), 1.0 - 2.0 * (q[0] * q[0] + q[1] * q[1]))
     pitch = wp.asin(wp.clamp(2.0 * (q[3] * q[1] - q[2] * q[0]), -1.0, 1.0))
@@ -187,18 +187,20 @@ def cost_joint_limits(
     coords: wp.array(dtype=int),
     lower: wp.array(dtype=float),
     upper: wp.array(dtype=float),
-    margin: float,
     weight: float,
     column: int,
     costs: wp.array2d(dtype=float),
 ):
-    """``weight * sum_j (max(0, lower_j + margin - q_j)^2 + max(0, q_j - upper_j + margin)^2)`` [rad^2 or m^2]."""
+    """``weight * sum_j (max(0, lower_j - q_j)^2 + max(0, q_j - upper_j)^2)`` [rad^2 or m^2].
+
+    ``lower`` and ``upper`` are the limits as the objective wants them (a margin already applied on the host).
+    """
     w = wp.tid()
     acc = float(0.0)
     for j in range(coords.shape[0]):
         q = joint_q[w * coords_per_world + coords[j]]
-        lo = wp.max(0.0, lower[j] + margin - q)
-        hi = wp.max(0.0, q - upper[j] + margin)
+        lo = wp.max(0.0, lower[j] - q)
+        hi = wp.max(0.0, q - upper[j])
         acc += lo * lo + hi * hi
     wp.atomic_add(costs, w, column, weight * acc)
 

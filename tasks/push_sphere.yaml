@@ -7,8 +7,9 @@ notes: >
   the walls are penalised weakly (omega_c), as in the paper. Success: the ball's centre within 5 cm of the goal.
   Rolling resistance: with Newton's default (1e-4 m) a pushed ball rolls on for metres; over 20 runs at K = 300
   (CPU) 12 of 40 episodes failed with the ball 8.7 to 12.8 m away, having passed the goal at speed. A real ball on
-  a floor has a rolling-resistance coefficient of a few hundredths: 0.005 m here (0.033 at r = 0.15 m; IsaacGym,
-  the paper's simulator, damps rigid bodies' angular velocity by default). Pose 2, seeds 3 to 6: 3/4 with it,
+  a floor has a rolling-resistance coefficient of a hundredth or more: 0.005 m on the ball, which XPBD averages
+  with the ground's 1e-4 m to 0.00255 m (0.017 at r = 0.15 m; IsaacGym, the paper's simulator, damps rigid
+  bodies' angular velocity by default). Pose 2, seeds 3 to 6: 3/4 with it,
   1/4 without.
 simulation:
   solver: xpbd
@@ -41,7 +42,7 @@ objects:
     size: [0.15]
     mass: 1.0
     friction: 0.5
-    rolling_friction: 0.005      # [m] rolling resistance (c_rr 0.033 at r 0.15 m; XPBD averages it with the ground's)
+    rolling_friction: 0.005      # [m]; XPBD averages it with the ground's 1e-4: 0.00255 m, c_rr 0.017 at r 0.15 m
     color: [0.9, 0.2, 0.2]
     randomize: {mass: 0.3, friction: 0.3, size_sigma: 0.005}
   - {name: wall_1, shape: box, size: [2.0, 0.1, 0.4], fixed: true, color: [0.5, 0.5, 0.5]}

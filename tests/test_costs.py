@@ -83,8 +83,7 @@ def test_contact_cost_adds_force_and_penetration_of_the_group_only():
     # rows: world 0 shape 0 (group) vs shape 1; world 1 shape 2 (group) vs ground; world 1 shape 3 (other) vs 2;
     # world 0 shape 1 vs shape 0 beyond the live count
     shape0 = np.array([0, 2, 3, 1], dtype=np.int32)
-    shape1 = np.array([1, -1, 2, 0], dtype=np.int32)
-    shape1[1] = 4  # the ground shape
+    shape1 = np.array([1, 4, 2, 0], dtype=np.int32)  # shape 4 is the ground
     shape_world = np.array([0, 0, 1, 1, -1], dtype=np.int32)
     groups = np.array([1, 0, 1, 0, -1], dtype=np.int32)  # shapes 0 and 2 in group bit 1; shape 4 the ground
     distance = np.array([-0.01, -0.02, 0.005, -0.5], dtype=np.float32)

@@ -59,6 +59,20 @@ def test_bad_task_names_file_and_field(tmp_path, edit, field):
     assert str(path) in message and f"'{field}'" in message, message
 
 
+@pytest.mark.parametrize("edit, field", [
+    (lambda d: d["objective"][0].update(type="grasp_closure", joints=["base_x"], radius=0.0), "objective[0].radius"),
+    (lambda d: d["objective"][0].update(type="grasp_closure", radius=0.03), "objective[0].joints"),
+])
+def test_bad_cost_terms_name_file_and_field(tmp_path, edit, field):
+    from wmppi.objective import WeightedSumObjective
+
+    path = _write(tmp_path, edit)
+    with pytest.raises(ConfigError) as e:
+        WeightedSumObjective.from_task(load_task(path))
+    message = str(e.value)
+    assert str(path) in message and f"'{field}'" in message, message
+
+
 def test_unknown_link_and_joint_names_are_named(tmp_path):
     path = _write(tmp_path, lambda d: d["objective"][0].update(actor="robot/wheel"))
     task = load_task(path)

@@ -44,6 +44,7 @@ TERMS = {
 
 _POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANCE, "goal_yaw": k.GOAL_YAW,
                "push_alignment": k.PUSH_ALIGNMENT, "roll_pitch": k.ROLL_PITCH}
+_JOINT_TERMS = ("joint_limits", "grasp_closure")  # terms that read joint_q
 
 
 class Objective(abc.ABC):
@@ -103,9 +104,11 @@ class WeightedSumObjective(Objective):
                         raise ConfigError(f"{where}.{field}': required by a {term.type} term")
                 if term.type == "contact" and not term.actors:
                     raise ConfigError(f"{where}.actors': a contact term needs the actors to penalise")
-                if term.type == "grasp_closure" and (not term.joints or not term.radius > 0.0):
-                    raise ConfigError(f"{where}.joints': a grasp_closure term needs the gripper's joints and a "
-                                      f"radius > 0")
+                if term.type == "grasp_closure" and not term.joints:
+                    raise ConfigError(f"{where}.joints': a grasp_closure term needs the gripper's joints")
+                if term.type == "grasp_closure" and not term.radius > 0.0:
+                    raise ConfigError(f"{where}.radius': a grasp_closure term needs a radius > 0 [m], "
+                                      f"got {term.radius}")
                 if term.yaw_symmetry < 1:
                     raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
 
@@ -212,14 +215,10 @@ class WeightedSumObjective(Objective):
                 wp.launch(k.cost_control_effort, dim=K, inputs=[controls, step, self.control_scale, term.weight,
                                                                 column, costs], device=d)
         elif t == "joint_limits":
-            if sim.maximal_coordinates:  # these solvers leave joint_q stale: recover it from the bodies
-                newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
             wp.launch(k.cost_joint_limits, dim=K, inputs=[s.joint_q, sim.coords_per_world, r["coords"], r["lower"],
-                                                          r["upper"], 0.0, term.weight, column, costs],
+                                                          r["upper"], term.weight, column, costs],
                       device=d)
         elif t == "grasp_closure":
-            if sim.maximal_coordinates:
-                newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
             wp.launch(k.cost_grasp_closure, dim=K, inputs=[s.body_q, sim.bodies_per_world, r["body"], r["target"], s.joint_q,
                                                            sim.coords_per_world, r["coords"], r["lower"], r["opening"],
                                                            term.radius, term.weight, column, costs], device=d)
@@ -230,6 +229,10 @@ class WeightedSumObjective(Objective):
             wp.launch(k.cost_pose_terms, dim=sim.world_count,
                       inputs=[sim.state.body_q, sim.bodies_per_world, *table, self.goal_position, self.goal_yaw,
                               column, costs], device=sim.device)
+        if sim.maximal_coordinates and any(t.type in _JOINT_TERMS for t in terms):
+            # these solvers leave joint_q stale: recover it from the bodies, once for every joint term
+            s = sim.state
+            newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
         for term in terms:
             if term.type not in _POSE_KINDS:
                 self._launch(sim, term, controls, step, column, costs)

@@ -104,7 +104,8 @@ class TermConfig:
         actors: the actors whose contacts are penalised.
         yaw_symmetry: order of the rotational symmetry of the actor about Z (4 for a square box): yaw errors
             are taken modulo ``2 pi / yaw_symmetry``.
-        margin: safety distance of the contact penalty and the joint-limit term [m or rad].
+        margin: safety distance of the contact penalty [m], or of the joint-limit term on revolute joints [rad]
+            (prismatic limits are kept as they are).
         planar: measure distances in x-y only.
         reference_rpy: reference orientation (roll, pitch, yaw) [rad] of the roll-pitch term.
         joints: the robot joints of the grasp-closure term (the gripper's fingers).
