@@ -139,3 +139,36 @@ def test_grasp_closure_matches_numpy_and_rewards_closing_only_near_the_object():
 
     assert cost_at(0.0, 0.8) < cost_at(0.0, 0.2) < 0.0  # at the object, closing pays
     assert cost_at(0.3, 0.8) > cost_at(0.3, 0.2) > 0.0  # far from it, closing costs
+
+
+def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():
+    """Binding push_box's objective: each declared term, its bodies and options, against NumPy on the sim's poses."""
+    from wmppi.objective import WeightedSumObjective
+    from wmppi.simulator import Simulator
+    from wmppi.task import load_task
+
+    task = load_task("push_box")
+    sim = Simulator(task, 2)
+    s = sim.initial_state.copy()
+    b = sim.coord_index("box")
+    s.joint_q[0:3] = (0.1, -0.2, 0.4)
+    s.joint_q[b:b + 2] = (0.9, 0.25)
+    s.joint_q[b + 3:b + 7] = (0.0, 0.0, np.sin(0.6), np.cos(0.6))  # yaw 1.2 rad: 4-fold symmetry wraps it to -0.37
+    sim.set_world_state(s)
+    sim.reset()
+    objective = WeightedSumObjective.from_task(task)
+    objective.bind(sim)
+    costs = wp.zeros((2, 1), dtype=float)
+    objective.running(sim, None, 0, costs)
+
+    robot, box = sim.body_poses("robot")[0], sim.body_poses("box")[0]
+    goal = np.array([task.pose("1").goal[0], task.pose("1").goal[1], 0.0])
+    goal_yaw = task.pose("1").goal[2]
+    weights = {t.type: t.weight for t in task.objective}
+    a, g = (robot[:3] - box[:3])[:2], (goal - box[:3])[:2]
+    expected = (weights["body_distance"] * np.linalg.norm((robot[:3] - box[:3])[:2])
+                + weights["goal_distance"] * np.linalg.norm((box[:3] - goal)[:2])
+                + weights["goal_yaw"] * abs(_wrap(_yaw(box[3:]) - goal_yaw, 4))
+                + weights["push_alignment"] * (a @ g / (np.linalg.norm(a) * np.linalg.norm(g) + 1e-6) + 1.0))
+    # the obstacles are far: the contact term adds nothing
+    np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-4)
