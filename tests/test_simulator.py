@@ -324,3 +324,14 @@ def test_rolling_friction_slows_a_rolling_ball():
     free, resisted = travel(None), travel(0.02)
     assert free > 1.0, free  # about 0.7 m/s once rolling: it keeps going
     assert resisted < 0.8 * free, (resisted, free)
+
+
+def test_a_caster_that_is_not_a_fixed_sphere_link_is_named():
+    from wmppi.config import ConfigError
+
+    task = load_task("push_box_diffdrive")
+    robot = task.robots[0]
+    bad = dataclasses.replace(robot, differential=dataclasses.replace(robot.differential,
+                                                                      casters=("front_caster", "left_wheel")))
+    with pytest.raises(ConfigError, match=r"field 'robots.differential.casters\[1\]': 'left_wheel' must be a link"):
+        Simulator(dataclasses.replace(task, robots=(bad,)), 1)

@@ -40,18 +40,28 @@ def split_ball_casters(path, links, task_source):
     """
     import xml.etree.ElementTree as ET
 
-    root = ET.parse(str(path)).getroot()
+    try:
+        root = ET.parse(str(path)).getroot()
+    except (OSError, ET.ParseError) as e:
+        raise ConfigError(f"{task_source}: field 'robots.urdf': {path} could not be read: {e}") from e
     casters = []
-    for name in links:
+    for i, name in enumerate(links):
+        field = f"{task_source}: field 'robots.differential.casters[{i}]'"
         link = root.find(f"link[@name='{name}']")
-        joint = next((j for j in root.findall("joint") if j.find("child").get("link") == name), None)
+        joint = next((j for j in root.findall("joint")
+                      if j.find("child") is not None and j.find("child").get("link") == name), None)
         sphere = link.find("collision/geometry/sphere") if link is not None else None
         if link is None or joint is None or joint.get("type") != "fixed" or sphere is None:
-            raise ConfigError(f"{task_source}: field 'robots.differential.casters': {name!r} must be a link of "
-                              f"{path} on a fixed joint with a sphere collision")
+            raise ConfigError(f"{field}: {name!r} must be a link of {path} on a fixed joint with a sphere collision")
         inertial = link.find("inertial")
-        mass = float(inertial.find("mass").get("value")) if inertial is not None else 0.0
-        ii = inertial.find("inertia").attrib if inertial is not None else {}
+        if inertial is None or inertial.find("mass") is None or inertial.find("inertia") is None:
+            raise ConfigError(f"{field}: the caster link {name!r} of {path} needs an <inertial> with mass and inertia")
+        origin = inertial.find("origin")
+        if origin is not None and any(abs(v) > 0.0 for v in _floats(origin.get("rpy"))):
+            raise ConfigError(f"{field}: the caster link {name!r} of {path} has a rotated inertial frame (rpy); "
+                              "give its inertia in the link frame")
+        mass = float(inertial.find("mass").get("value"))
+        ii = inertial.find("inertia").attrib
         g = {k: float(ii.get(k, 0.0)) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
         casters.append({
             "link": name, "joint": joint.get("name"), "parent": joint.find("parent").get("link"),
@@ -70,7 +80,11 @@ def add_ball_caster(b: newton.ModelBuilder, caster: dict, joint0: int, body0: in
     The robot's links are labelled ``<robot>/<link>``; the joint joins the robot's articulation (the last one).
     """
     prefix = b.body_label[body0].rsplit("/", 1)[0]
-    parent = b.body_label.index(f"{prefix}/{caster['parent']}", body0)
+    label = f"{prefix}/{caster['parent']}"
+    if label not in b.body_label[body0:]:
+        raise ConfigError(f"robots.differential.casters: the parent link {caster['parent']!r} of caster "
+                          f"{caster['link']!r} is not a body of the imported robot (merged by collapse_fixed_joints?)")
+    parent = b.body_label.index(label, body0)
     xform = wp.transform_multiply(b.body_q[parent], caster["origin"])
     body = b.add_link(xform=xform, mass=caster["mass"], com=caster["com"], inertia=caster["inertia"],
                       label=f"{prefix}/{caster['link']}")
