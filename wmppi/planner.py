@@ -64,6 +64,8 @@ class Planner:
                                        pose=pose, device=self.device, objective=refine_objective)
         self.mppi = MPPI(self.config, self.rollout, device=self.device, refiner=self.refiner)
         self._contacts_full = False
+        # the rollouts' contact count, copied to pinned host memory after each iteration (no extra sync)
+        self._contact_count = wp.zeros(1, dtype=int, device="cpu", pinned=self.device.is_cuda)
         if capture:
             self.mppi.capture()
 
@@ -87,6 +89,8 @@ class Planner:
         if self.refiner is not None:
             self.refiner.set_world_state(world_state)
         self.mppi.step()
+        if not self._contacts_full:
+            wp.copy(self._contact_count, self.sim.contacts.rigid_contact_count)  # lands with the command's sync
         command = self.mppi.command_numpy()
         if not np.all(np.isfinite(command)):  # cannot happen by construction; never let a NaN out
             raise FloatingPointError(f"Planner: the command is not finite: {command}")
@@ -98,7 +102,7 @@ class Planner:
         if self._contacts_full:
             return
         contacts = self.sim.contacts
-        count = int(contacts.rigid_contact_count.numpy()[0])
+        count = int(self._contact_count.numpy()[0])
         if count >= contacts.rigid_contact_max:
             self._contacts_full = True
             warnings.warn(f"Planner: the rollouts' contact buffer is full ({count} of {contacts.rigid_contact_max} "

@@ -131,25 +131,34 @@ def weights_fixed_beta(costs, beta: float):
     return w, float(e.sum())
 
 
-def solve_beta(costs, beta_prev, eta_lower, eta_upper, beta_min, beta_max, steps) -> float:
-    """The exact rule: keep ``beta_prev`` if eta is in the band, else bisect log beta until it is."""
-    costs = np.asarray(costs, dtype=np.float64)
-    eta = _eta(costs, beta_prev)
+def bisect_beta(eta_of, beta_prev, eta_lower, eta_upper, beta_min, beta_max, steps) -> tuple[float, float]:
+    """``(beta, eta)``: ``beta_prev`` if ``eta_of(beta_prev)`` is in the band, else bisect log beta until it is.
+
+    ``eta_of(beta)`` is the normaliser at ``beta`` (any implementation: this one's, or a sharded sum).
+    """
+    eta = eta_of(beta_prev)
     if eta_lower <= eta <= eta_upper:
-        return beta_prev
+        return beta_prev, eta
     lo, hi = math.log(beta_min), math.log(beta_max)
     beta = beta_prev
     for _ in range(steps):
         mid = 0.5 * (lo + hi)
         beta = math.exp(mid)
-        eta = _eta(costs, beta)
+        eta = eta_of(beta)
         if eta > eta_upper:
             hi = mid
         elif eta < eta_lower:
             lo = mid
         else:
             break
-    return beta
+    return beta, eta
+
+
+def solve_beta(costs, beta_prev, eta_lower, eta_upper, beta_min, beta_max, steps) -> float:
+    """The exact rule: keep ``beta_prev`` if eta is in the band, else bisect log beta until it is."""
+    costs = np.asarray(costs, dtype=np.float64)
+    return bisect_beta(lambda beta: _eta(costs, beta), beta_prev, eta_lower, eta_upper, beta_min, beta_max,
+                       steps)[0]
 
 
 def multiplicative_beta(eta, beta, eta_lower, eta_upper, step, beta_min, beta_max) -> float:

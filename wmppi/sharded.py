@@ -24,6 +24,7 @@ from wmppi.config import MPPIConfig
 from wmppi.halton import first_primes
 from wmppi.kernels import shard as sk
 from wmppi.mppi import REDUCTION_BLOCK, MPPIDiagnostics, launch_sampling
+from wmppi.reference import bisect_beta
 from wmppi.rollout import Rollout
 from wmppi.spline import spline_basis
 
@@ -156,21 +157,12 @@ class ShardedMPPI:
             min_cost = float(partials[:, 0].min())
             best = int(partials[np.argmin(partials[:, 0]), 3])
             beta = self.beta
-            eta = self._eta(min_cost, beta)
+            if c.beta_rule == "bisection":
+                beta, eta = bisect_beta(lambda b: self._eta(min_cost, b), beta, c.eta_lower, c.eta_upper,
+                                        c.beta_min, c.beta_max, c.bisection_steps)
+            else:
+                eta = self._eta(min_cost, beta)
             in_band = c.eta_lower <= eta <= c.eta_upper
-            if c.beta_rule == "bisection" and not in_band:
-                lo, hi = math.log(c.beta_min), math.log(c.beta_max)
-                for _ in range(c.bisection_steps):
-                    mid = 0.5 * (lo + hi)
-                    beta = math.exp(mid)
-                    eta = self._eta(min_cost, beta)
-                    if eta > c.eta_upper:
-                        hi = mid
-                    elif eta < c.eta_lower:
-                        lo = mid
-                    else:
-                        break
-                in_band = c.eta_lower <= eta <= c.eta_upper
             for s in self.shards:
                 wp.launch_tiled(sk.shard_weighted_sum, dim=[c.horizon * c.nu],
                                 inputs=[s.controls, s.costs, min_cost, beta, 1.0 / eta, s.weights, s.sums],
