@@ -123,7 +123,6 @@ class WeightedSumObjective(Objective):
         self._pose_tables = {}
         with wp.ScopedDevice(sim.device):
             self.control_scale = wp.ones(len(sim.task.robot.controls), dtype=float)
-            self._no_force = wp.empty(0, dtype=wp.spatial_vector)
             for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
                 for i, term in enumerate(terms):
                     self._bound[id(term)] = self._resolve(sim, term, f"{section}[{i}]")
@@ -184,13 +183,13 @@ class WeightedSumObjective(Objective):
             q_start = m.joint_q_start.numpy()
             qd_start = m.joint_qd_start.numpy()
             coords, lo, opening = [], [], []
-            for k, name in enumerate(term.joints):
-                j = sim.joint_index(name, f"{where}.joints[{k}]")
+            for i, name in enumerate(term.joints):
+                j = sim.joint_index(name, f"{where}.joints[{i}]")
                 coords.append(q_start[j])
                 lo.append(lower[qd_start[j]])
                 opening.append(sim.initial_state.joint_q[q_start[j]])  # the opening is the initial one
                 if not opening[-1] > lo[-1]:
-                    raise ConfigError(f"{sim.task.source}: field '{where}.joints[{k}]': joint {name!r} starts closed "
+                    raise ConfigError(f"{sim.task.source}: field '{where}.joints[{i}]': joint {name!r} starts closed "
                                       f"(at its lower limit); grasp_closure measures closure from the initial opening")
             r["coords"] = wp.array(np.array(coords, dtype=np.int32))
             r["lower"] = wp.array(np.array(lo, dtype=np.float32))
@@ -203,13 +202,8 @@ class WeightedSumObjective(Objective):
         d = sim.device
         t = term.type
         if t == "contact":
-            c = sim.contacts
-            newton.eval_rigid_contact_kinematics(sim.model, s, c, out_distance=sim.contact_distance)
-            force = sim.observables.contact_f if sim.has_contact_forces else self._no_force
-            wp.launch(k.cost_contact, dim=c.rigid_contact_max,
-                      inputs=[c.rigid_contact_count, c.rigid_contact_shape0, c.rigid_contact_shape1,
-                              sim.contact_distance, force, sim.model.shape_world, sim.shape_groups, r["group"],
-                              term.margin, sim.task.simulation.contact_ke, term.weight, column, costs], device=d)
+            sim.launch_contact_cost(r["group"], costs, column, weight=term.weight, margin=term.margin,
+                                    stiffness=sim.task.simulation.contact_ke, forces=sim.has_contact_forces)
         elif t == "control_effort":
             if controls is not None:
                 wp.launch(k.cost_control_effort, dim=K, inputs=[controls, step, self.control_scale, term.weight,

@@ -17,7 +17,7 @@ import warp as wp
 
 from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS, ObjectConfig, RobotConfig
 from wmppi.config import ConfigError, finite32
-from wmppi.kernels import contacts as contact_kernels
+from wmppi.kernels import costs as cost_kernels
 from wmppi.kernels import world_state
 from wmppi.wheeled_base import add_ball_caster, align_axis_with_x, split_ball_casters
 from wmppi.task import PoseConfig, TaskConfig
@@ -103,6 +103,7 @@ class Simulator:
                 self.observables = self.solver.observables({self.solver.ObservableKind.CONTACT_F},
                                                            contacts=self.contacts)
             self.contact_distance = wp.zeros(self.contacts.rigid_contact_max, dtype=float)
+            self._no_contact_force = wp.empty(0, dtype=wp.spatial_vector)
             self.observed_q = wp.array(self.initial_state.joint_q.astype(np.float32))
             self.observed_qd = wp.array(self.initial_state.joint_qd.astype(np.float32))
             self.coord_offsets = wp.zeros((world_count, self.coords_per_world), dtype=float)
@@ -470,16 +471,34 @@ class Simulator:
                       inputs=[self._compensated, self.bodies_per_world, self.model.body_mass, self._gravity],
                       outputs=[state.body_f], device=self.device)
 
+    def launch_contact_cost(self, group_bit: int, costs: wp.array2d[float], column: int, *, weight: float = 1.0,
+                            margin: float = 0.0, stiffness: float = 0.0, forces: bool = False,
+                            fresh_distance: bool = True) -> None:
+        """Add ``weight * (|f| + stiffness * max(0, margin - d))`` over each world's contact rows on a group to
+        ``costs[w, column]`` (``kernels.costs.cost_contact``).
+
+        ``|f|`` is the solver's contact force of the last substep [N] when ``forces`` (see
+        :attr:`has_contact_forces`); ``d`` the rows' signed gaps [m], recomputed from the current state when
+        ``fresh_distance``. With ``stiffness`` the penalty contact stiffness [N/m] the penetration part is a
+        penalty solver's contact force; with ``stiffness = 1`` the penetration depth [m].
+        """
+        if forces and self.observables is None:
+            raise RuntimeError(f"Simulator: solver {self.solver_name} reports no contact forces; "
+                               "use launch_contact_measure")
+        c = self.contacts
+        if fresh_distance:
+            newton.eval_rigid_contact_kinematics(self.model, self.state, c, out_distance=self.contact_distance)
+        force = self.observables.contact_f if forces else self._no_contact_force
+        wp.launch(cost_kernels.cost_contact, dim=c.rigid_contact_max,
+                  inputs=[c.rigid_contact_count, c.rigid_contact_shape0, c.rigid_contact_shape1,
+                          self.contact_distance, force, self.model.shape_world, self.shape_groups, group_bit, margin,
+                          stiffness, weight, column, costs], device=self.device)
+
     def launch_contact_measure(self, group_bit: int, out: wp.array[float], *, margin: float = 0.0,
                                stiffness: float = 1.0, fresh_distance: bool = True) -> None:
-        """Add each world's contact measure on a group (see ``kernels.contacts``) to ``out``."""
-        if fresh_distance:
-            newton.eval_rigid_contact_kinematics(self.model, self.state, self.contacts,
-                                                 out_distance=self.contact_distance)
-        wp.launch(contact_kernels.contact_penetration, dim=self.contacts.rigid_contact_max,
-                  inputs=[self.contacts.rigid_contact_count, self.contacts.rigid_contact_shape0,
-                          self.contacts.rigid_contact_shape1, self.contact_distance, self.model.shape_world,
-                          self.shape_groups, group_bit, margin, stiffness], outputs=[out], device=self.device)
+        """Add each world's ``stiffness * penetration`` beyond ``margin`` on a group to ``out`` (``(K,)``)."""
+        self.launch_contact_cost(group_bit, out.reshape((self.world_count, 1)), 0, margin=margin,
+                                 stiffness=stiffness, fresh_distance=fresh_distance)
 
     @property
     def has_contact_forces(self) -> bool:
@@ -492,13 +511,8 @@ class Simulator:
         The force of the last substep. Raises if the solver has no contact-force observable
         (:attr:`has_contact_forces`).
         """
-        if self.observables is None:
-            raise RuntimeError(f"Simulator: solver {self.solver_name} reports no contact forces; "
-                               "use launch_contact_measure")
-        wp.launch(contact_kernels.contact_force_magnitude, dim=self.contacts.rigid_contact_max,
-                  inputs=[self.contacts.rigid_contact_count, self.contacts.rigid_contact_shape0,
-                          self.contacts.rigid_contact_shape1, self.observables.contact_f, self.model.shape_world,
-                          self.shape_groups, group_bit, scale], outputs=[out], device=self.device)
+        self.launch_contact_cost(group_bit, out.reshape((self.world_count, 1)), 0, weight=scale, forces=True,
+                                 fresh_distance=False)
 
     def world_state(self, world: int = 0) -> WorldState:
         """A host copy of one world's state (synchronises); consistent for every solver."""
