@@ -388,7 +388,9 @@ class Simulator:
             # each step overwrites, which the backward pass of earlier steps would then read
             self.step_solvers = [self._make_solver() for _ in range(n)]
             self.trajectory = [self.model.state(requires_grad=True) for _ in range(n + 1)]
-            self.trajectory_contacts = [self.pipeline.contacts() for _ in range(n)]
+            # contacts per solver step, or per control step when the substeps reuse them (collide: step)
+            contact_sets = n if self.task.simulation.collide == "substep" else horizon
+            self.trajectory_contacts = [self.pipeline.contacts() for _ in range(contact_sets)]
             self.step_controls = [self.model.control(requires_grad=True) for _ in range(horizon)]
             self.step_distance = [wp.zeros(self.contacts.rigid_contact_max, dtype=float, requires_grad=True)
                                   for _ in range(horizon)]
@@ -444,7 +446,7 @@ class Simulator:
                 a.clear_forces()
                 self._compensate_gravity(a)
                 if every_substep or i == 0:
-                    self.contacts = self.trajectory_contacts[j]
+                    self.contacts = self.trajectory_contacts[j if every_substep else step]
                     self.pipeline.collide(a, self.contacts)
                 self.step_solvers[j].step(a, b, self.control, self.contacts, dt)
             self._current = self.trajectory[(step + 1) * self.substeps]
