@@ -39,7 +39,14 @@ def main(argv=None):
     p.add_argument("--poses", nargs="+", default=["1"])
     p.add_argument("--runs", type=int, default=5)
     p.add_argument("--max-time", type=float, default=None)
+    p.add_argument("--planners", nargs="+", choices=["plain", "refined", "equal"], default=["plain", "refined", "equal"],
+                   help="which of the three planners to run (default: all)")
+    p.add_argument("--equal-samples", type=int, default=None,
+                   help="K of plain MPPI at equal time, measured earlier (skips the timing search)")
+    p.add_argument("--calibrate", action="store_true", help="only time the iterations and print K at equal time")
     args = p.parse_args(argv)
+    if args.equal_samples is not None and args.equal_samples < 1:
+        raise SystemExit(f"bench_refine: --equal-samples must be >= 1, got {args.equal_samples}")
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.episode import run_episode
     from wmppi.planner import Planner
@@ -48,21 +55,29 @@ def main(argv=None):
     task = load_task(args.task)
     device = wp.get_device(args.device)
     refine = {"steps": args.steps, "learning_rate": args.learning_rate}
-    refined_time = iteration_seconds(task, device, args.samples, refine)
-    matched, k = args.samples, args.samples
-    while k <= 64 * args.samples:
-        if iteration_seconds(task, device, k, None) > refined_time:
-            break
-        matched = k
-        k = int(k * 1.5)
-    print(f"task {task.name}, device {device.alias} ({device.name}); refined iteration {refined_time * 1e3:.2f} ms "
-          f"at K={args.samples}; plain MPPI at equal planning time: K={matched}\n")
+    if args.equal_samples is None:
+        refined_time = iteration_seconds(task, device, args.samples, refine)
+        matched, k = args.samples, args.samples
+        while k <= 64 * args.samples:
+            if iteration_seconds(task, device, k, None) > refined_time:
+                break
+            matched = k
+            k = int(k * 1.5)
+        print(f"task {task.name}, device {device.alias} ({device.name}); refined iteration {refined_time * 1e3:.2f} ms "
+              f"at K={args.samples}; plain MPPI at equal planning time: K={matched}\n")
+    else:
+        matched = args.equal_samples
+        print(f"task {task.name}, device {device.alias} ({device.name}); plain MPPI at equal planning time: "
+              f"K={matched} (--equal-samples)\n")
+    if args.calibrate:
+        return
     print("| planner | K | pose | success | time to goal [s] mean +- std | planning per step [ms] | "
           "accepted steps per iteration |")
     print("|---|---|---|---|---|---|---|")
-    variants = [("plain", args.samples, None), (f"refined ({args.steps} steps)", args.samples, refine),
-                ("plain, equal time", matched, None)]
-    for name, K, ref in variants:
+    variants = [(key, name, K, ref) for key, name, K, ref in
+                (("plain", "plain", args.samples, None), ("refined", f"refined ({args.steps} steps)", args.samples, refine),
+                 ("equal", "plain, equal time", matched, None)) if key in args.planners]
+    for _, name, K, ref in variants:
         for pose in args.poses:
             results, accepted = [], []
             for run in range(args.runs):

@@ -82,9 +82,11 @@ def test_newton_tape_gradient_matches_finite_differences_without_contact(task, s
     assert checked >= 2
 
 
-def test_refinement_lowers_the_cost_of_the_plan(task):
-    planner = Planner(task, samples=16, device="cpu", seed=3, refine={"steps": 3, "learning_rate": 0.1})
-    world = SimulatedWorld(task, device="cpu", seed=3)
+def test_refinement_lowers_the_cost_of_the_plan(task, device):
+    # on every device the refinement steps, forward and backward, replay inside the iteration's captured graph
+    planner = Planner(task, samples=16, device=device, seed=3, refine={"steps": 3, "learning_rate": 0.1})
+    assert planner.mppi.captured
+    world = SimulatedWorld(task, device=device, seed=3)
     for _ in range(3):
         world.apply(planner.compute_action(world.observe()))
         world.advance()
