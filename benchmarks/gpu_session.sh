@@ -19,7 +19,7 @@ parts=${*:-tests kernels pushbox}
 for part in $parts; do
   case $part in
     tests)   # the payload carries no CPU compiler: only the cuda parametrisations run here
-      timeout 300 python3 -m pytest -q -k "cuda" tests/test_sampling.py tests/test_weighting.py tests/test_update.py \
+      timeout ${TESTS_LIMIT:-300} python3 -m pytest -q -k "cuda" tests/test_sampling.py tests/test_weighting.py tests/test_update.py \
         tests/test_mppi.py tests/test_refine.py 2>&1 | tail -15 | tee "$OUT/tests.txt" ;;
     kernels)
       timeout 400 python3 benchmarks/bench_kernels.py --device cuda:0 --repeats 10 2>&1 | grep -v '^Module' | tee "$OUT/kernels.md" ;;
@@ -71,7 +71,7 @@ for part in $parts; do
       timeout 200 python3 benchmarks/bench_startup.py --device cuda:0 --samples 300 2>&1 | tee "$OUT/startup.txt" ;;
     refine)     # the equal-time K of each REFINE_TASKS entry (task:K), timed alone
       for tk in ${REFINE_TASKS:-push_box:300}; do
-        timeout 200 python3 benchmarks/bench_refine.py --device cuda:0 --task ${tk%%:*} --samples ${tk##*:} \
+        timeout ${REFINE_LIMIT:-200} python3 benchmarks/bench_refine.py --device cuda:0 --task ${tk%%:*} --samples ${tk##*:} \
           --steps ${REFINE_STEPS:-2} --calibrate 2>&1 | grep -v '^Warp' | tee -a "$OUT/refine_calibration.txt"
       done ;;
     eval)
