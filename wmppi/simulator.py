@@ -17,6 +17,7 @@ import warp as wp
 
 from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS, ObjectConfig, RobotConfig
 from wmppi.config import ConfigError, finite32
+from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels import costs as cost_kernels
 from wmppi.kernels import world_state
 from wmppi.wheeled_base import add_ball_caster, align_axis_with_x, split_ball_casters
@@ -306,6 +307,8 @@ class Simulator:
     def _make_solver(self):
         name = self.solver_name
         cls = getattr(newton.solvers, _SOLVERS[name])
+        if name == "xpbd" and self.task.simulation.fused_xpbd:
+            cls = FusedXPBD
         options = dict(self.task.simulation.solver_options)
         if name == "mujoco":
             options.setdefault("use_mujoco_contacts", False)

@@ -48,6 +48,8 @@ class SimulationConfig:
             tight size saves time at large K; rows beyond it are dropped (the planner warns).
             ``collide`` and ``contacts_per_world`` trade accuracy for speed in the planner's model only: the
             simulated world (:mod:`wmppi.world`) always finds contacts every substep, in Newton's own buffer.
+        fused_xpbd: XPBD only: step with :class:`wmppi.fused_xpbd.FusedXPBD`, Newton's arithmetic in fewer graph
+            nodes (false: Newton's ``SolverXPBD`` itself).
     """
 
     solver: str = "semi_implicit"
@@ -61,6 +63,7 @@ class SimulationConfig:
     ground_friction: float = 0.5
     collide: str = "substep"
     contacts_per_world: int | None = None
+    fused_xpbd: bool = True
 
     def validate(self, source, path):
         check(self.solver in SOLVERS, source, f"{path}.solver", f"must be one of {SOLVERS}, got {self.solver!r}")
@@ -72,6 +75,8 @@ class SimulationConfig:
               f"must be 'substep' or 'step', got {self.collide!r}")
         check(self.contacts_per_world is None or self.contacts_per_world >= 1, source, f"{path}.contacts_per_world",
               f"must be >= 1, got {self.contacts_per_world}")
+        check(isinstance(self.fused_xpbd, bool), source, f"{path}.fused_xpbd",
+              f"must be true or false, got {self.fused_xpbd!r}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -1,0 +1,164 @@
+"""Newton's XPBD step with fewer graph nodes: the same arithmetic, the accumulators cleared where they are read.
+
+A rollout on the GPU is bound by the number of graph nodes, not by arithmetic (``benchmarks/profile_iteration.py``
+measured 4 to 6 us per node on an H100, whatever the node does). Newton 1.8's ``SolverXPBD.step`` spends seven
+nodes on every solver iteration of a rigid-body scene: a memset of the body deltas, a memset of the contact
+counts, the contact solve, the delta application, a second memset of the deltas, the joint solve and a second
+application. It also allocates and zeroes the deltas, the contact counts and a copy of the body forces on every
+step. :class:`FusedXPBD` keeps those buffers for the solver's life and clears the deltas and the counts inside
+the kernel that applies them (:func:`wmppi.kernels.xpbd.apply_body_deltas_and_clear`), so an iteration is four
+nodes: contact solve, apply, joint solve, apply. Every other launch keeps Newton's kernel and inputs, in Newton's
+order, so the states it produces are those of ``SolverXPBD`` (``tests/test_fused_xpbd.py`` checks this).
+
+It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
+or a call outside that (particles, springs, tendons, joint mimics, restitution, gradients, ``body_parent_f``)
+takes Newton's own step.
+"""
+
+from __future__ import annotations
+
+import warp as wp
+from newton.solvers import SolverXPBD
+
+from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched with Newton's inputs
+    accumulate_weighted_contact_impulse,
+    apply_joint_forces,
+    convert_contact_impulse_to_force,
+    solve_body_contact_positions,
+    solve_body_joints,
+)
+from wmppi.kernels.xpbd import apply_body_deltas_and_clear
+
+__all__ = ["FusedXPBD"]
+
+
+class FusedXPBD(SolverXPBD):
+    """``newton.solvers.SolverXPBD`` with three fewer graph nodes per solver iteration; same constructor."""
+
+    def __init__(self, model, **options):
+        super().__init__(model, **options)
+        m = model
+        self.fused = (m.body_count > 0 and m.particle_count == 0 and m.spring_count == 0 and m.edge_count == 0
+                      and m.tet_count == 0 and m.tendon_segment_count == 0 and not self._has_joint_mimics
+                      and not self.enable_restitution)
+        self._deltas = None  # allocated on the first fused step, then kept zero between launches
+        self._inv_weight = None
+        self._body_f = None
+        self._impulses = None
+
+    def _buffers(self, state, contacts):
+        model = self.model
+        if self._deltas is None:
+            with wp.ScopedDevice(model.device):
+                self._deltas = wp.zeros_like(state.body_qd)
+                self._inv_weight = wp.zeros(model.body_count, dtype=float) if self.rigid_contact_con_weighting \
+                    else None
+                self._body_f = wp.zeros_like(state.body_f)
+        if contacts is not None and (self._impulses is None or self._impulses[0].shape[0] != contacts.rigid_contact_max):
+            n = contacts.rigid_contact_max
+            self._impulses = (wp.zeros(n, dtype=wp.spatial_vector, device=model.device),
+                              wp.zeros(n, dtype=wp.spatial_vector, device=model.device))
+
+    def _apply_and_clear(self, state_in, state_out, dt, inv_weight):
+        """Newton's ``_apply_body_deltas`` (the same ping-pong between the two states) with the fused kernel."""
+        if self._body_delta_counter == 0:
+            q, qd, new_q, new_qd = state_out.body_q, state_out.body_qd, state_in.body_q, state_in.body_qd
+        else:
+            q, qd, new_q, new_qd = state_in.body_q, state_in.body_qd, state_out.body_q, state_out.body_qd
+        self._body_delta_counter = 1 - self._body_delta_counter
+        model = self.model
+        wp.launch(apply_body_deltas_and_clear, dim=model.body_count,
+                  inputs=[q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
+                          self.body_inv_inertia_effective, self._deltas, inv_weight, dt],
+                  outputs=[new_q, new_qd], device=model.device)
+        return new_q, new_qd
+
+    def step(self, state_in, state_out, control, contacts, dt, *, observables=None):
+        """Advance by ``dt`` [s]; see ``SolverXPBD.step``."""
+        parent_f = observables is not None and observables.is_requested(self.ObservableKind.BODY_PARENT_F)
+        if (not self.fused or state_in.requires_grad or parent_f or state_out.body_parent_f is not None
+                or self._compute_body_velocity_from_position_delta):
+            return super().step(state_in, state_out, control, contacts, dt, observables=observables)
+        self._ensure_restitution_module_options()
+        self._apply_module_options()
+        self.validate_observables(observables, contacts)
+        self._require_unreduced_contacts(contacts)
+        self._particle_delta_counter = 0
+        self._body_delta_counter = 0
+        model = self.model
+        d = model.device
+        contact_f = (observables.contact_f if observables is not None
+                     and observables.is_requested(self.ObservableKind.CONTACT_F) else None)
+        self._buffers(state_in, contacts)
+        inv_weight = contact_impulse = contact_impulse_iter = None
+        if contacts:
+            if self.rigid_contact_con_weighting:
+                inv_weight = self._inv_weight
+            if contacts.force is not None or contact_f is not None:
+                contact_impulse, contact_impulse_iter = self._impulses
+                contact_impulse.zero_()
+        if control is None:
+            control = model.control(clone_variables=False)
+
+        body_f = state_in.body_f
+        if model.joint_count:  # joint_f into a copy of body_f, as Newton (the state's body_f is left alone)
+            body_f = self._body_f
+            wp.copy(body_f, state_in.body_f)
+            wp.launch(apply_joint_forces, dim=model.joint_count,
+                      inputs=[state_in.body_q, model.body_com, model.joint_type, model.joint_enabled,
+                              model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
+                              model.joint_qd_start, model.joint_dof_dim, model.joint_axis, control.joint_f, dt],
+                      outputs=[body_f, None], device=d)
+        saved, state_in.body_f = state_in.body_f, body_f
+        self.integrate_bodies(model, state_in, state_out, dt, self.angular_damping)
+        state_in.body_f = saved
+
+        body_q, body_qd = state_out.body_q, state_out.body_qd
+        for _ in range(self.iterations):
+            if contacts is not None:
+                if contact_impulse_iter is not None:
+                    contact_impulse_iter.zero_()
+                wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max,
+                          inputs=[body_q, body_qd, model.body_flags, model.body_com, self.body_inv_mass_effective,
+                                  self.body_inv_inertia_effective, model.shape_body, contacts.rigid_contact_count,
+                                  contacts.rigid_contact_point0, contacts.rigid_contact_point1,
+                                  contacts.rigid_contact_surface_velocity, contacts.rigid_contact_offset0,
+                                  contacts.rigid_contact_offset1, contacts.rigid_contact_normal,
+                                  contacts.rigid_contact_margin0, contacts.rigid_contact_margin1,
+                                  contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
+                                  model.shape_material_mu, model.shape_material_mu_torsional,
+                                  model.shape_material_mu_rolling, self.rigid_contact_relaxation, dt],
+                          outputs=[self._deltas, inv_weight, contact_impulse_iter], device=d)
+                if contact_impulse_iter is not None:
+                    wp.launch(accumulate_weighted_contact_impulse, dim=contacts.rigid_contact_max,
+                              inputs=[contacts.rigid_contact_count, contact_impulse_iter, contacts.rigid_contact_shape0,
+                                      contacts.rigid_contact_shape1, model.shape_body, inv_weight],
+                              outputs=[contact_impulse], device=d)
+                body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, inv_weight)
+            if model.joint_count:
+                wp.launch(solve_body_joints, dim=model.joint_count,
+                          inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
+                                  self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
+                                  model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
+                                  model.joint_limit_lower, model.joint_limit_upper, model.joint_qd_start,
+                                  model.joint_target_q_start, model.joint_dof_dim, model.joint_axis,
+                                  control.joint_target_q, control.joint_target_qd, model.joint_target_ke,
+                                  model.joint_target_kd, self.joint_linear_compliance, self.joint_angular_compliance,
+                                  self.joint_angular_relaxation, self.joint_linear_relaxation, dt],
+                          outputs=[self._deltas, None], device=d)
+                body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, None)
+
+        self._contact_impulse = contact_impulse
+        self._contact_impulse_capacity = contacts.rigid_contact_max if contacts is not None else 0
+        self._last_dt = dt
+        if contact_f is not None:
+            contact_f.zero_()
+            if contact_impulse is not None and contacts is not None:
+                wp.launch(convert_contact_impulse_to_force, dim=contacts.rigid_contact_max,
+                          inputs=[contacts.rigid_contact_count, contact_impulse, dt], outputs=[contact_f], device=d)
+            if contacts is not None and contacts.force is not None and contacts.force.ptr != contact_f.ptr:
+                wp.copy(contacts.force, contact_f, count=contacts.force.shape[0])
+        if body_q.ptr != state_out.body_q.ptr:
+            state_out.body_q.assign(body_q)
+            state_out.body_qd.assign(body_qd)
+        self.copy_kinematic_body_state(model, state_in, state_out)
