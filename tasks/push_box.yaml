@@ -12,7 +12,8 @@ notes: >
   inside the planning budget. contact_ke/kd/kf are the penalty solvers' parameters (XPBD ignores them);
   contact_ke also converts penetration into the contact-force estimate of the contact cost [N].
   Speed settings (issue 6): contacts once per control period (reused by the 4 substeps) and a contact buffer of
-  16 per world; with the fused cost kernels they cut the launches of an iteration from 1751 to 1271. Two XPBD
+  16 per world; with the fused cost kernels they cut the launches of an iteration from 1751 to 1271, and the
+  fused XPBD step (simulation.fused_xpbd, the default) to 849 with the same physics. Two XPBD
   iterations instead of 4 would cut them to 791 (CPU, K = 128: 113 instead of 61 iterations/s; 49 before
   the speed work) but cost pose 2 its few successes: K = 300 on the CPU, 3/16 with 4 iterations (seeds 5 to 20)
   against 0/15 with 2 (seeds 5 to 19; pose 1: 20/20 with 2). Success first: 4 iterations. (Measured while the
