@@ -55,7 +55,7 @@ def main(argv=None):
     task = load_task(args.task)
     device = wp.get_device(args.device)
     refine = {"steps": args.steps, "learning_rate": args.learning_rate}
-    if args.equal_samples is None:
+    if args.equal_samples is None and ("equal" in args.planners or args.calibrate):
         refined_time = iteration_seconds(task, device, args.samples, refine)
         matched, k = args.samples, args.samples
         while k <= 64 * args.samples:
@@ -65,10 +65,10 @@ def main(argv=None):
             k = int(k * 1.5)
         print(f"task {task.name}, device {device.alias} ({device.name}); refined iteration {refined_time * 1e3:.2f} ms "
               f"at K={args.samples}; plain MPPI at equal planning time: K={matched}\n")
-    else:
+    else:  # given, or not needed by the planners asked for
         matched = args.equal_samples
-        print(f"task {task.name}, device {device.alias} ({device.name}); plain MPPI at equal planning time: "
-              f"K={matched} (--equal-samples)\n")
+        print(f"task {task.name}, device {device.alias} ({device.name})"
+              + (f"; plain MPPI at equal planning time: K={matched} (--equal-samples)" if matched else "") + "\n")
     if args.calibrate:
         return
     print("| planner | K | pose | success | time to goal [s] mean +- std | planning per step [ms] | "
