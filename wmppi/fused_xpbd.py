@@ -41,23 +41,20 @@ class FusedXPBD(SolverXPBD):
         self.fused = (m.body_count > 0 and m.particle_count == 0 and m.spring_count == 0 and m.edge_count == 0
                       and m.tet_count == 0 and m.tendon_segment_count == 0 and not self._has_joint_mimics
                       and not self.enable_restitution)
-        self._deltas = None  # allocated on the first fused step, then kept zero between launches
-        self._inv_weight = None
-        self._body_f = None
-        self._impulses = None
+        self._deltas = self._inv_weight = self._body_f = None
+        if self.fused:
+            with wp.ScopedDevice(model.device):  # kept zero between launches: the apply kernel clears what it reads
+                self._deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector)
+                self._inv_weight = wp.zeros(m.body_count, dtype=float) if self.rigid_contact_con_weighting else None
+                self._body_f = wp.zeros(m.body_count, dtype=wp.spatial_vector) if m.joint_count else None
+        self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
 
-    def _buffers(self, state, contacts):
-        model = self.model
-        if self._deltas is None:
-            with wp.ScopedDevice(model.device):
-                self._deltas = wp.zeros_like(state.body_qd)
-                self._inv_weight = wp.zeros(model.body_count, dtype=float) if self.rigid_contact_con_weighting \
-                    else None
-                self._body_f = wp.zeros_like(state.body_f)
-        if contacts is not None and (self._impulses is None or self._impulses[0].shape[0] != contacts.rigid_contact_max):
-            n = contacts.rigid_contact_max
-            self._impulses = (wp.zeros(n, dtype=wp.spatial_vector, device=model.device),
-                              wp.zeros(n, dtype=wp.spatial_vector, device=model.device))
+    def _contact_impulses(self, contacts):
+        n = contacts.rigid_contact_max
+        if self._impulses is None or self._impulses[0].shape[0] != n:
+            self._impulses = (wp.zeros(n, dtype=wp.spatial_vector, device=self.model.device),
+                              wp.zeros(n, dtype=wp.spatial_vector, device=self.model.device))
+        return self._impulses
 
     def _apply_and_clear(self, state_in, state_out, dt, inv_weight):
         """Newton's ``_apply_body_deltas`` (the same ping-pong between the two states) with the fused kernel."""
@@ -89,13 +86,12 @@ class FusedXPBD(SolverXPBD):
         d = model.device
         contact_f = (observables.contact_f if observables is not None
                      and observables.is_requested(self.ObservableKind.CONTACT_F) else None)
-        self._buffers(state_in, contacts)
         inv_weight = contact_impulse = contact_impulse_iter = None
         if contacts:
             if self.rigid_contact_con_weighting:
                 inv_weight = self._inv_weight
             if contacts.force is not None or contact_f is not None:
-                contact_impulse, contact_impulse_iter = self._impulses
+                contact_impulse, contact_impulse_iter = self._contact_impulses(contacts)
                 contact_impulse.zero_()
         if control is None:
             control = model.control(clone_variables=False)

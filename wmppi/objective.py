@@ -127,6 +127,9 @@ class WeightedSumObjective(Objective):
                 for i, term in enumerate(terms):
                     self._bound[id(term)] = self._resolve(sim, term, f"{section}[{i}]")
                 self._pose_tables[section] = self._pose_table(terms)
+        # the maximal-coordinate solvers leave joint_q stale: sections with a joint term recover it first
+        self._needs_ik = {section: sim.maximal_coordinates and any(t.type in _JOINT_TERMS for t in terms)
+                          for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms))}
 
     def _pose_table(self, terms):
         """The pose terms of a section as the (terms, weights, references) arrays of ``cost_pose_terms``."""
@@ -223,8 +226,7 @@ class WeightedSumObjective(Objective):
             wp.launch(k.cost_pose_terms, dim=sim.world_count,
                       inputs=[sim.state.body_q, sim.bodies_per_world, *table, self.goal_position, self.goal_yaw,
                               column, costs], device=sim.device)
-        if sim.maximal_coordinates and any(t.type in _JOINT_TERMS for t in terms):
-            # these solvers leave joint_q stale: recover it from the bodies, once for every joint term
+        if self._needs_ik[section]:  # once for every joint term of the section
             s = sim.state
             newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
         for term in terms:
