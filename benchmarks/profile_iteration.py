@@ -1,6 +1,7 @@
 """Where one planning iteration's time goes on a GPU: every kernel and memset, grouped by who launches it.
 
     python benchmarks/profile_iteration.py --device cuda:0 --task push_box --samples 1024 [--variants ...]
+    python benchmarks/profile_iteration.py --count --device cpu --tasks push_box pick --variants default newton:fused_xpbd=false
 
 One iteration is launched eagerly under Warp's CUDA activity timer (``wp.ScopedTimer(cuda_filter=
 wp.TIMING_ALL)``), which records the device time of each kernel and memset. The same iteration replayed
@@ -9,6 +10,9 @@ cost a node adds beyond its own execution (launch latency and the gaps between d
 dominates, the iteration is latency-bound and only fewer nodes make it faster. Prints a Markdown table per
 case: the nodes and device time of the solver (Newton), the collision pipeline, and the planner's own
 kernels (wmppi), then the ten most expensive kernels.
+
+``--count`` runs on any device: it counts the launches, copies and memsets of one eager iteration (each is a
+node of the captured graph), per kernel, without timing them.
 """
 
 from __future__ import annotations
@@ -72,6 +76,52 @@ def profile(planner, device, replays):
     return timer.timing_results, graph_ms
 
 
+def count_nodes(planner) -> collections.Counter:
+    """Launches, copies and memsets of one eager ``launch_iteration``, by kernel key (``copy``, ``memset``)."""
+    m = planner.mppi
+    m.launch_iteration()  # warm: buffers that are made once exist
+    counts = collections.Counter()
+    originals = {"launch": wp.launch, "launch_tiled": wp.launch_tiled, "copy": wp.copy}
+    methods = {name: getattr(wp.array, name) for name in ("zero_", "fill_", "assign")}
+
+    def counted(name, f, key=None):
+        def wrapper(*args, **kwargs):
+            kernel = kwargs.get("kernel", args[0] if args else None)
+            counts[key or getattr(kernel, "key", name)] += 1
+            return f(*args, **kwargs)
+        return wrapper
+    try:
+        for name, f in originals.items():
+            setattr(wp, name, counted(name, f, "copy" if name == "copy" else None))
+        for name, f in methods.items():
+            setattr(wp.array, name, counted(name, f, "copy" if name == "assign" else "memset"))
+        m.launch_iteration()
+    finally:
+        for name, f in originals.items():
+            setattr(wp, name, f)
+        for name, f in methods.items():
+            setattr(wp.array, name, f)
+    return counts
+
+
+def print_counts(args) -> None:
+    from wmppi.planner import Planner
+    from wmppi.task import load_task
+
+    device = wp.get_device(args.device)
+    print(f"device {device.alias}, warp {wp.__version__}: nodes of one iteration (launches, copies, memsets)\n")
+    print("| task | variant | K | nodes | most frequent |")
+    print("|---|---|---|---|---|")
+    for task_name in args.tasks:
+        for variant, fields in map(parse_variant, args.variants):
+            for K in args.samples:
+                planner = Planner(with_simulation(load_task(task_name), fields, variant), samples=K, device=device)
+                counts = count_nodes(planner)
+                top = ", ".join(f"{k} {n}" for k, n in counts.most_common(4))
+                print(f"| {task_name} | {variant} | {K} | {sum(counts.values())} | {top} |", flush=True)
+                planner = None
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--device", default="cuda:0")
@@ -80,8 +130,12 @@ def main(argv=None):
     p.add_argument("--variants", nargs="+", default=["default"], help="NAME:FIELD=VALUE,... (see bench_planner)")
     p.add_argument("--replays", type=int, default=20)
     p.add_argument("--top", type=int, default=10)
+    p.add_argument("--count", action="store_true", help="count the nodes of one iteration (any device), no timing")
     args = p.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
+    if args.count:
+        print_counts(args)
+        return
     device = wp.get_device(args.device)
     if not device.is_cuda:
         raise SystemExit(f"profile_iteration: --device {args.device}: CUDA activity timing needs a CUDA device")

@@ -89,8 +89,10 @@ def compensate_gravity(
     gravity: wp.vec3,
     body_f: wp.array(dtype=wp.spatial_vector),
 ):
-    """``body_f += (-m g, 0)`` on the listed bodies of every world: their weight cancelled. Launch over (K, bodies)."""
+    """``body_f = (-m g, 0)`` on the listed bodies of every world: their weight cancelled. Launch over (K, bodies).
+
+    It assigns rather than adds (the same value on a cleared ``body_f``), so a rollout whose solver never writes
+    ``body_f`` need not clear it every substep. The listed bodies must be distinct."""
     w, j = wp.tid()
     b = w * bodies_per_world + bodies[j]
-    f = body_f[b]
-    body_f[b] = wp.spatial_vector(wp.spatial_top(f) - body_mass[b] * gravity, wp.spatial_bottom(f))
+    body_f[b] = wp.spatial_vector(-body_mass[b] * gravity, wp.vec3(0.0))

@@ -111,3 +111,53 @@ def test_bad_fused_xpbd_names_the_field():
     task = load_task("push_box")
     with pytest.raises(ConfigError, match="fused_xpbd"):
         _with(task, fused_xpbd="yes").simulation.validate("push_box.yaml", "simulation")
+
+
+def _pendulum_and_kinematic_body():
+    """A hinge driven by joint_f, and a kinematic body with a velocity that gravity must not change."""
+    builder = newton.ModelBuilder()
+    link = builder.add_link(xform=wp.transform((0.0, 0.0, 1.0), wp.quat_identity()))
+    builder.add_shape_box(link, hx=0.2, hy=0.05, hz=0.05)
+    builder.add_joint_revolute(-1, link, parent_xform=wp.transform((0.0, 0.0, 1.0), wp.quat_identity()),
+                               axis=(0.0, 1.0, 0.0))
+    builder.add_articulation([0])
+    mover = builder.add_body(xform=wp.transform((1.0, 0.0, 0.5), wp.quat_identity()), is_kinematic=True)
+    builder.add_shape_sphere(mover, radius=0.1)
+    model = builder.finalize(device="cpu")
+    model.body_qd.assign(np.array([[0, 0, 0, 0, 0, 0], [0.0, 0.3, 0.0, 0.0, 0.0, 0.0]], dtype=np.float32))
+    return model
+
+
+def _pendulum_states(solver_cls, **options):
+    model = _pendulum_and_kinematic_body()
+    solver = solver_cls(model, iterations=2, **options)
+    a, b, control = model.state(), model.state(), model.control()
+    control.joint_f.assign(np.array([2.0], dtype=np.float32))
+    poses = []
+    for _ in range(20):
+        a.clear_forces()
+        solver.step(a, b, control, None, 0.01)
+        a, b = b, a
+        poses.append(a.body_q.numpy().copy())
+    return np.array(poses)
+
+
+def test_joint_forces_and_kinematic_bodies_are_newtons():
+    newtons = _pendulum_states(newton.solvers.SolverXPBD)
+    assert np.abs(newtons[-1, 0, 3:] - newtons[0, 0, 3:]).max() > 1e-3  # the torque turns the hinge
+    np.testing.assert_allclose(newtons[:, 1, :3], [[1.0, 0.0, 0.5]] * 20, atol=1e-6)  # gravity leaves it alone
+    fused = FusedXPBD(_pendulum_and_kinematic_body(), iterations=2)
+    assert fused.fused and fused._kinematic
+    assert not Simulator(load_task("push_box"), 1, device="cpu").solver._kinematic
+    np.testing.assert_allclose(_pendulum_states(FusedXPBD), newtons, rtol=0, atol=1e-6)
+    # joint_forces=False is a promise that joint_f is zero: broken, the torque is not applied
+    ignored = _pendulum_states(FusedXPBD, joint_forces=False)
+    assert np.abs(ignored[-1, 0, 3:] - newtons[-1, 0, 3:]).max() > 1e-4
+
+
+def test_the_simulator_applies_joint_forces_only_for_effort_controls():
+    task = load_task("push_box")
+    assert not Simulator(task, 1, device="cpu").solver.joint_forces
+    controls = [dataclasses.replace(c, mode="effort") if i == 2 else c for i, c in enumerate(task.robot.controls)]
+    effort = dataclasses.replace(task, robots=(dataclasses.replace(task.robot, controls=tuple(controls)),))
+    assert Simulator(effort, 1, device="cpu").solver.joint_forces

@@ -7,7 +7,10 @@ counts, the contact solve, the delta application, a second memset of the deltas,
 application. It also allocates and zeroes the deltas, the contact counts and a copy of the body forces on every
 step. :class:`FusedXPBD` keeps those buffers for the solver's life and clears the deltas and the counts inside
 the kernel that applies them (:func:`wmppi.kernels.xpbd.apply_body_deltas_and_clear`), so an iteration is four
-nodes: contact solve, apply, joint solve, apply. Every other launch keeps Newton's kernel and inputs, in Newton's
+nodes: contact solve, apply, joint solve, apply. Where contact forces are observed, the per-iteration impulses are
+cleared by the kernel that accumulates them (no memset per iteration). A step also skips what cannot change the
+result: the joint-force launch and its copy of ``body_f`` where the caller promises zero joint forces
+(``joint_forces=False``), and the kinematic-state copy where the model has no kinematic body. Every other launch keeps Newton's kernel and inputs, in Newton's
 order, so the states it produces are those of ``SolverXPBD`` (``tests/test_fused_xpbd.py`` checks this).
 
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
@@ -17,27 +20,41 @@ takes Newton's own step.
 
 from __future__ import annotations
 
+import newton
 import warp as wp
 from newton.solvers import SolverXPBD
 
 from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched with Newton's inputs
-    accumulate_weighted_contact_impulse,
     apply_joint_forces,
     convert_contact_impulse_to_force,
     solve_body_contact_positions,
     solve_body_joints,
 )
-from wmppi.kernels.xpbd import apply_body_deltas_and_clear
+from wmppi.kernels.xpbd import accumulate_weighted_contact_impulse_and_clear, apply_body_deltas_and_clear
 
 __all__ = ["FusedXPBD"]
 
 
 class FusedXPBD(SolverXPBD):
-    """``newton.solvers.SolverXPBD`` with three fewer graph nodes per solver iteration; same constructor."""
+    """``newton.solvers.SolverXPBD`` with three fewer graph nodes per solver iteration.
 
-    def __init__(self, model, **options):
+    Args:
+        model: The Newton model, as for ``SolverXPBD``.
+        joint_forces: False promises that ``control.joint_f`` stays zero (no effort-controlled joint): the step
+            then skips the copy of ``body_f`` and the joint-force launch, two nodes per step, as Newton's
+            arithmetic with zero joint forces adds nothing.
+        **options: ``SolverXPBD``'s options (``iterations``, compliances, ...).
+
+    The bodies' kinematic flags are read once, here: with no kinematic body the step skips the launch that copies
+    their prescribed state.
+    """
+
+    def __init__(self, model, *, joint_forces: bool = True, **options):
         super().__init__(model, **options)
         m = model
+        self.joint_forces = bool(joint_forces)
+        self._kinematic = m.body_count > 0 and bool(
+            (m.body_flags.numpy() & int(newton.BodyFlags.KINEMATIC)).any())
         self.fused = (m.body_count > 0 and m.particle_count == 0 and m.spring_count == 0 and m.edge_count == 0
                       and m.tet_count == 0 and m.tendon_segment_count == 0 and not self._has_joint_mimics
                       and not self.enable_restitution)
@@ -46,12 +63,14 @@ class FusedXPBD(SolverXPBD):
             with wp.ScopedDevice(model.device):  # kept zero between launches: the apply kernel clears what it reads
                 self._deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector)
                 self._inv_weight = wp.zeros(m.body_count, dtype=float) if self.rigid_contact_con_weighting else None
-                self._body_f = wp.zeros(m.body_count, dtype=wp.spatial_vector) if m.joint_count else None
+                self._body_f = (wp.zeros(m.body_count, dtype=wp.spatial_vector)
+                                if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
         if self._impulses is None or self._impulses[0].shape[0] != n:
+            # the per-iteration impulses are kept zero by the kernel that reads them
             self._impulses = (wp.zeros(n, dtype=wp.spatial_vector, device=self.model.device),
                               wp.zeros(n, dtype=wp.spatial_vector, device=self.model.device))
         return self._impulses
@@ -97,7 +116,7 @@ class FusedXPBD(SolverXPBD):
             control = model.control(clone_variables=False)
 
         body_f = state_in.body_f
-        if model.joint_count:  # joint_f into a copy of body_f, as Newton (the state's body_f is left alone)
+        if model.joint_count and self.joint_forces:  # joint_f into a copy of body_f, as Newton (state's body_f kept)
             body_f = self._body_f
             wp.copy(body_f, state_in.body_f)
             wp.launch(apply_joint_forces, dim=model.joint_count,
@@ -112,8 +131,6 @@ class FusedXPBD(SolverXPBD):
         body_q, body_qd = state_out.body_q, state_out.body_qd
         for _ in range(self.iterations):
             if contacts is not None:
-                if contact_impulse_iter is not None:
-                    contact_impulse_iter.zero_()
                 wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max,
                           inputs=[body_q, body_qd, model.body_flags, model.body_com, self.body_inv_mass_effective,
                                   self.body_inv_inertia_effective, model.shape_body, contacts.rigid_contact_count,
@@ -126,7 +143,7 @@ class FusedXPBD(SolverXPBD):
                                   model.shape_material_mu_rolling, self.rigid_contact_relaxation, dt],
                           outputs=[self._deltas, inv_weight, contact_impulse_iter], device=d)
                 if contact_impulse_iter is not None:
-                    wp.launch(accumulate_weighted_contact_impulse, dim=contacts.rigid_contact_max,
+                    wp.launch(accumulate_weighted_contact_impulse_and_clear, dim=contacts.rigid_contact_max,
                               inputs=[contacts.rigid_contact_count, contact_impulse_iter, contacts.rigid_contact_shape0,
                                       contacts.rigid_contact_shape1, model.shape_body, inv_weight],
                               outputs=[contact_impulse], device=d)
@@ -157,4 +174,5 @@ class FusedXPBD(SolverXPBD):
         if body_q.ptr != state_out.body_q.ptr:
             state_out.body_q.assign(body_q)
             state_out.body_qd.assign(body_qd)
-        self.copy_kinematic_body_state(model, state_in, state_out)
+        if self._kinematic:
+            self.copy_kinematic_body_state(model, state_in, state_out)

@@ -92,6 +92,9 @@ class Simulator:
             self._resolve(world)
             self.solver = self._make_solver()
             self.states = [self.model.state(), self.model.state()]
+            # the fused XPBD step never writes State.body_f and the gravity compensation assigns its rows, so the
+            # rollout's body_f (zero at creation) needs no clearing per substep: one graph node fewer each
+            self._clear_forces = not (isinstance(self.solver, FusedXPBD) and self.solver.fused)
             self.control = self.model.control()
             self._current = self.states[0]
             self.recording = False
@@ -312,6 +315,8 @@ class Simulator:
         options = dict(self.task.simulation.solver_options)
         if name == "mujoco":
             options.setdefault("use_mujoco_contacts", False)
+        if cls is FusedXPBD:  # joint_f is written only for effort-controlled joints
+            options["joint_forces"] = any(c.mode == "effort" for c in self.task.robot.controls)
         try:
             return cls(self.model, **options)
         except TypeError as e:
@@ -457,7 +462,8 @@ class Simulator:
             return
         a, b = self.states
         for i in range(self.substeps):
-            a.clear_forces()
+            if self._clear_forces:
+                a.clear_forces()
             self._compensate_gravity(a)
             if every_substep or i == 0:
                 self.pipeline.collide(a, self.contacts)
