@@ -53,7 +53,7 @@ for part in $parts; do
              --planners ${e:-plain refined equal} ${f:+--equal-samples $f} ${REFINE_MAX_TIME:+--max-time $REFINE_MAX_TIME} > "$OUT/refine_${b}_${c}${e:+_$e}.md" 2>&1) &
         else
           [ -n "$b" ] || { echo "parallel: $job is not TASK:POSE"; continue; }
-          run_name=eval_${a}_$b${c:+_s$c}
+          run_name=$(basename "$a" .yaml); run_name=eval_${run_name}_$b${c:+_s$c}  # TASK may be a YAML path
           (timeout ${JOB_LIMIT:-560} python3 -m wmppi.cli eval $a --pose $b --device cuda:0 --seed ${c:-0} \
              --runs ${d:-${RUNS:-20}} --out "$OUT/$run_name" > "$OUT/$run_name.log" 2>&1) &
         fi

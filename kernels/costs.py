@@ -62,14 +62,21 @@ def planar_length(d: wp.vec3, planar: int) -> float:
 
 
 @wp.func
-def push_alignment(p_object: wp.vec3, p_robot: wp.vec3, goal: wp.vec3) -> float:
-    """``cos(theta) + 1``, theta the x-y angle between object->robot and object->goal (the seed's eq. 1).
+def push_alignment(p_object: wp.vec3, p_robot: wp.vec3, goal: wp.vec3, fade_radius: float) -> float:
+    """``(cos(theta) + 1) * min(1, (r / fade_radius)^2)``, theta the x-y angle between object->robot and
+    object->goal (the seed's eq. 1), r the object's x-y distance to the goal [m].
 
-    Zero when the robot is right behind the object, on the far side from the goal.
+    Zero when the robot is right behind the object, on the far side from the goal. The direction to the goal
+    turns ever faster as the object nears it (the term's slope grows like 1/r); ``fade_radius`` > 0 fades the
+    term out within that distance, so that it cannot outweigh the goal term there. 0 keeps the paper's term.
     """
     a = wp.vec2(p_robot[0] - p_object[0], p_robot[1] - p_object[1])
     b = wp.vec2(goal[0] - p_object[0], goal[1] - p_object[1])
-    return wp.dot(a, b) / (wp.length(a) * wp.length(b) + 1.0e-6) + 1.0
+    value = wp.dot(a, b) / (wp.length(a) * wp.length(b) + 1.0e-6) + 1.0
+    if fade_radius > 0.0:
+        s = wp.min(wp.length(b) / fade_radius, 1.0)
+        value = value * s * s
+    return value
 
 
 @wp.func
@@ -83,7 +90,7 @@ def roll_pitch(q_body: wp.quat, reference: wp.quat) -> float:
 
 @wp.func
 def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: int, reference: wp.quat,
-              goal: wp.vec3, goal_yaw: float) -> float:
+              goal: wp.vec3, goal_yaw: float, scale: float) -> float:
     """One unweighted pose term (see :func:`cost_pose_terms`)."""
     p = wp.transform_get_translation(x_body)
     if kind == BODY_DISTANCE:
@@ -93,7 +100,7 @@ def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: i
     if kind == GOAL_YAW:
         return wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - goal_yaw, option))
     if kind == PUSH_ALIGNMENT:
-        return push_alignment(p, wp.transform_get_translation(x_target), goal)
+        return push_alignment(p, wp.transform_get_translation(x_target), goal, scale)
     return roll_pitch(wp.transform_get_rotation(x_body), reference)
 
 
@@ -104,6 +111,7 @@ def cost_pose_terms(
     terms: wp.array(dtype=wp.vec4i),
     weights: wp.array(dtype=float),
     references: wp.array(dtype=wp.quat),
+    scales: wp.array(dtype=float),
     goal: wp.array(dtype=wp.vec3),
     goal_yaw: wp.array(dtype=float),
     column: int,
@@ -117,7 +125,7 @@ def cost_pose_terms(
     - ``GOAL_DISTANCE``: ``|p_body - goal|`` [m], in x-y when ``option`` is 1;
     - ``GOAL_YAW``: ``|yaw_body - goal_yaw|`` [rad], wrapped by the body's rotational symmetry ``option``;
     - ``PUSH_ALIGNMENT``: ``cos(theta) + 1`` with theta between object (body) -> robot (target) and
-      object -> goal, in x-y;
+      object -> goal, in x-y, faded out within ``scales[i]`` [m] of the goal when that is > 0;
     - ``ROLL_PITCH``: ``|(roll, pitch)|`` [rad] of the body relative to ``references[i]``.
 
     ``goal[0]`` and ``goal_yaw[0]`` are the goal position [m] and yaw [rad].
@@ -126,7 +134,8 @@ def cost_pose_terms(
     first = w * bodies_per_world
     for i in range(terms.shape[0]):
         t = terms[i]
-        c = pose_term(t[0], body_q[first + t[1]], body_q[first + t[2]], t[3], references[i], goal[0], goal_yaw[0])
+        c = pose_term(t[0], body_q[first + t[1]], body_q[first + t[2]], t[3], references[i], goal[0], goal_yaw[0],
+                      scales[i])
         wp.atomic_add(costs, w, column, weights[i] * c)
 
 

@@ -34,7 +34,7 @@ def _wrap(a, symmetry):
     return (a + period / 2) % period - period / 2
 
 
-def _reference_terms(p, q, row, reference, goal, goal_yaw):
+def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0):
     kind, body, target, option = row
     pb, pt = p[body], p[target]
     if kind == k.BODY_DISTANCE:
@@ -47,7 +47,8 @@ def _reference_terms(p, q, row, reference, goal, goal_yaw):
         return abs(_wrap(_yaw(q[body]) - goal_yaw, option))
     if kind == k.PUSH_ALIGNMENT:
         a, b = (pt - pb)[:2], (goal - pb)[:2]
-        return a @ b / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-6) + 1.0
+        fade = min(np.linalg.norm(b) / scale, 1.0) ** 2 if scale > 0 else 1.0
+        return (a @ b / (np.linalg.norm(a) * np.linalg.norm(b) + 1e-6) + 1.0) * fade
     inv = reference * np.array([-1, -1, -1, 1])
     x, y, z, w = _quat_mul(q[body], inv)
     roll = np.arctan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
@@ -62,20 +63,23 @@ def test_pose_terms_match_numpy():
     q = _quat_xyzw(rng, K * nb).reshape(K, nb, 4)
     rows = np.array([(k.BODY_DISTANCE, 0, 1, 1), (k.BODY_DISTANCE, 2, 0, 0), (k.GOAL_DISTANCE, 1, 1, 0),
                      (k.GOAL_DISTANCE, 2, 2, 1), (k.GOAL_YAW, 1, 1, 4), (k.GOAL_YAW, 0, 0, 1),
-                     (k.PUSH_ALIGNMENT, 1, 0, 0), (k.ROLL_PITCH, 2, 2, 0)], dtype=np.int32)
+                     (k.PUSH_ALIGNMENT, 1, 0, 0), (k.PUSH_ALIGNMENT, 2, 1, 0), (k.ROLL_PITCH, 2, 2, 0)],
+                    dtype=np.int32)
     weights = rng.uniform(0.1, 3.0, size=len(rows)).astype(np.float32)
     references = np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))
     references[-1] = [1.0, 0.0, 0.0, 0.0]  # gripper pointing down: a half turn about x
+    scales = np.zeros(len(rows))
+    scales[-2] = 1.5  # the second alignment term fades: bodies are within 1.5 m of the goal (partly faded)
     goal, goal_yaw = np.array([0.4, -0.3, 0.2]), 0.7
     costs = wp.full((K, T), 0.5, dtype=float)
     wp.launch(k.cost_pose_terms, dim=K, inputs=[
         wp.array(np.concatenate([p, q], axis=2).reshape(-1, 7).astype(np.float32), dtype=wp.transform), nb,
         wp.array(rows, dtype=wp.vec4i), wp.array(weights), wp.array(references.astype(np.float32), dtype=wp.quat),
-        wp.array(goal[None].astype(np.float32), dtype=wp.vec3), wp.array([goal_yaw], dtype=float), column, costs])
+        wp.array(scales.astype(np.float32)), wp.array(goal[None].astype(np.float32), dtype=wp.vec3), wp.array([goal_yaw], dtype=float), column, costs])
     expected = np.full((K, T), 0.5)
     for w in range(K):
-        expected[w, column] += sum(weights[i] * _reference_terms(p[w], q[w], rows[i], references[i], goal, goal_yaw)
-                                   for i in range(len(rows)))
+        expected[w, column] += sum(weights[i] * _reference_terms(p[w], q[w], rows[i], references[i], goal, goal_yaw,
+                                                                 scales[i]) for i in range(len(rows)))
     np.testing.assert_allclose(costs.numpy(), expected, rtol=2e-5, atol=2e-5)
 
 

@@ -28,7 +28,8 @@ TERMS = {
     "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link')",
     "goal_distance": "weight * |p_actor - p_goal| [m]",
     "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry",
-    "push_alignment": "weight * (cos(theta) + 1), theta between object->robot (target) and object->goal",
+    "push_alignment": "weight * (cos(theta) + 1), theta between object->robot (target) and object->goal; with "
+                      "radius > 0 [m] faded out near the goal by min(1, (|p_actor - p_goal| / radius)^2)",
     "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
     "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
                "(XPBD, MuJoCo), plus contact_ke * penetration beyond margin (every solver)",
@@ -109,6 +110,9 @@ class WeightedSumObjective(Objective):
                 if term.type == "grasp_closure" and not term.radius > 0.0:
                     raise ConfigError(f"{where}.radius': a grasp_closure term needs a radius > 0 [m], "
                                       f"got {term.radius}")
+                if term.type == "push_alignment" and not term.radius >= 0.0:
+                    raise ConfigError(f"{where}.radius': the push_alignment fade radius must be >= 0 [m] "
+                                      f"(0: no fade), got {term.radius}")
                 if term.yaw_symmetry < 1:
                     raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
 
@@ -132,8 +136,8 @@ class WeightedSumObjective(Objective):
                           for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms))}
 
     def _pose_table(self, terms):
-        """The pose terms of a section as the (terms, weights, references) arrays of ``cost_pose_terms``."""
-        rows, weights, references = [], [], []
+        """The pose terms of a section as the (terms, weights, references, scales) arrays of ``cost_pose_terms``."""
+        rows, weights, references, scales = [], [], [], []
         for term in terms:
             kind = _POSE_KINDS.get(term.type)
             if kind is None:
@@ -144,10 +148,12 @@ class WeightedSumObjective(Objective):
             rows.append((kind, r["body"], r.get("target", r["body"]), option))
             weights.append(term.weight)
             references.append(r.get("reference", wp.quat_identity()))
+            scales.append(term.radius if term.type == "push_alignment" else 0.0)
         if not rows:
             return None
         return (wp.array(np.array(rows, dtype=np.int32), dtype=wp.vec4i), wp.array(np.array(weights, dtype=np.float32)),
-                wp.array(np.array(references, dtype=np.float32).reshape(-1, 4), dtype=wp.quat))
+                wp.array(np.array(references, dtype=np.float32).reshape(-1, 4), dtype=wp.quat),
+                wp.array(np.array(scales, dtype=np.float32)))
 
     def _resolve(self, sim, term: TermConfig, where: str) -> dict:
         r = {}

@@ -114,7 +114,8 @@ class TermConfig:
         planar: measure distances in x-y only.
         reference_rpy: reference orientation (roll, pitch, yaw) [rad] of the roll-pitch term.
         joints: the robot joints of the grasp-closure term (the gripper's fingers).
-        radius: the distance scale [m] of the grasp-closure term's proximity weight.
+        radius: the distance scale [m] of the grasp-closure term's proximity weight, and the distance to the goal
+            [m] within which the push-alignment term fades out (0: it does not).
     """
 
     type: str
