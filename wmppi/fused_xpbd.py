@@ -10,8 +10,9 @@ the kernel that applies them (:func:`wmppi.kernels.xpbd.apply_body_deltas_and_cl
 nodes: contact solve, apply, joint solve, apply. Where contact forces are observed, the per-iteration impulses are
 cleared by the kernel that accumulates them (no memset per iteration). A step also skips what cannot change the
 result: the joint-force launch and its copy of ``body_f`` where the caller promises zero joint forces
-(``joint_forces=False``), and the kinematic-state copy where the model has no kinematic body. Every other launch keeps Newton's kernel and inputs, in Newton's
-order, so the states it produces are those of ``SolverXPBD`` (``tests/test_fused_xpbd.py`` checks this).
+(``joint_forces=False``), and the kinematic-state copy where the model has no kinematic body. Every other launch
+keeps Newton's kernel and inputs, in Newton's order, so the states it produces are those of ``SolverXPBD``
+(``tests/test_fused_xpbd.py`` checks this).
 
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
 or a call outside that (particles, springs, tendons, joint mimics, restitution, gradients, ``body_parent_f``)
