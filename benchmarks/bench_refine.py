@@ -72,26 +72,33 @@ def main(argv=None):
     if args.calibrate:
         return
     print("| planner | K | pose | success | time to goal [s] mean +- std | planning per step [ms] | "
-          "accepted steps per iteration |")
+          "refinement: accepted steps per iteration, mean over every step |")
     print("|---|---|---|---|---|---|---|")
     variants = [(key, name, K, ref) for key, name, K, ref in
                 (("plain", "plain", args.samples, None), ("refined", f"refined ({args.steps} steps)", args.samples, refine),
                  ("equal", "plain, equal time", matched, None)) if key in args.planners]
     for _, name, K, ref in variants:
         for pose in args.poses:
-            results, accepted = [], []
+            results, accepted, lowered = [], [], []
             for run in range(args.runs):
                 planner = Planner(task, pose=pose, samples=K, seed=run, device=device, refine=ref)
-                r = run_episode(task, pose=pose, seed=run, device=device, planner=planner, max_time=args.max_time)
+
+                def record(*_, planner=planner):  # after each step, outside its planning time
+                    if planner.refiner is not None:
+                        d = planner.refine_diagnostics()
+                        accepted.append(d.accepted_steps)
+                        if np.isfinite(d.cost_before) and d.cost_before > 0.0:
+                            lowered.append(1.0 - min(d.cost_after, d.cost_before) / d.cost_before)
+                r = run_episode(task, pose=pose, seed=run, device=device, planner=planner, max_time=args.max_time,
+                                progress=record)
                 results.append(r)
-                if planner.refiner is not None:
-                    accepted.append(planner.refine_diagnostics().accepted_steps)
                 print(f"  {name} K={K} pose {pose} run {run}: {r.success} {r.time_to_goal}", file=sys.stderr,
                       flush=True)
             ok = [r.time_to_goal for r in results if r.success]
             ttg = f"{np.mean(ok):.2f} +- {np.std(ok):.2f}" if ok else "-"
             plan = np.mean([r.plan_time_mean for r in results]) * 1e3
-            acc = f"{np.mean(accepted):.2f} (last step)" if accepted else "-"
+            acc = (f"{np.mean(accepted):.2f}; cost of U* lowered {100 * np.mean(lowered):.2f}% "
+                   f"(in {np.mean(np.array(accepted) > 0) * 100:.0f}% of steps)") if accepted else "-"
             print(f"| {name} | {K} | {pose} | {len(ok)}/{len(results)} | {ttg} | {plan:.2f} | {acc} |", flush=True)
 
 

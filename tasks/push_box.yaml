@@ -13,16 +13,21 @@ notes: >
   contact_ke also converts penetration into the contact-force estimate of the contact cost [N].
   Speed settings (issue 6): contacts once per control period (reused by the 4 substeps) and a contact buffer of
   16 per world; with the fused cost kernels they cut the launches of an iteration from 1751 to 1271, and the
-  fused XPBD step (simulation.fused_xpbd, the default) to 849 with the same physics. Two XPBD
-  iterations instead of 4 would cut them to 791 (CPU, K = 128: 113 instead of 61 iterations/s; 49 before
-  the speed work) but cost pose 2 its few successes: K = 300 on the CPU, 3/16 with 4 iterations (seeds 5 to 20)
-  against 0/15 with 2 (seeds 5 to 19; pose 1: 20/20 with 2). Success first: 4 iterations. (Measured while the
-  simulated world shared these settings; it now always collides every substep.)
+  fused XPBD step (simulation.fused_xpbd, the default) to 689 with the same physics (4 iterations).
+  Weights and iterations, by 20-run evaluations on an H100 (K = 300, benchmarks/RESULTS.md): the paper's
+  weights gave pose 2 3/20 (13 of 17 failures with the box pushed into the corner below obstacle_1). omega_Op 4
+  and omega_a 3 push the box along the line to the goal instead (CPU 15/20), but then the alignment term, whose
+  slope grows like 1/r near the goal, balanced the goal term about 5 cm out (a stall at K = 64). Its fade
+  (radius 0.2 m: the term times min(1, (r / 0.2)^2)) removes the stall: pose 1 20/20 at K = 300 and 5/5 at
+  K = 64 on the CPU. With that objective, 4 XPBD iterations: pose 1 20/20 in 4.83 +- 0.68 s, pose 2 17/20;
+  3 iterations: pose 1 20/20 in 4.53 s, pose 2 15/20 in 4.29 s, and 275 instead of 218 planning iterations/s
+  at K = 1024. 17/20 against 15/20 is within chance (Fisher p = 0.7); 2 iterations had lost pose 2 clearly
+  (0/15 against 3/16), so 3 is the fewest that keeps it. Shipped: 3 iterations.
 simulation:
   solver: xpbd
   dt: 0.04
   substeps: 4
-  solver_options: {iterations: 4}
+  solver_options: {iterations: 3}
   collide: step               # contacts found once per control period, reused by its 4 substeps
   contacts_per_world: 16       # measured at most 7.75 (mean over 64 worlds) and 9 in the world
   contact_ke: 5000.0
@@ -70,12 +75,12 @@ poses:
       obstacle_2: [2.0, -0.9, 0.0]
     goal: [1.8, 0.4, 0.5]
 default_pose: "1"
-# C_push = C_dist + C_align + C_coll (paper eq. 1 and Fig. 3)
+# C_push = C_dist + C_align + C_coll (paper eq. 1 and Fig. 3; two weights and the alignment's fade differ: notes)
 objective:
   - {type: body_distance, actor: robot, target: box, planar: true, weight: 0.2}     # omega_t
-  - {type: goal_distance, actor: box, planar: true, weight: 2.0}                    # omega_Op
+  - {type: goal_distance, actor: box, planar: true, weight: 4.0}                    # omega_Op (paper 2; notes)
   - {type: goal_yaw, actor: box, yaw_symmetry: 4, weight: 3.0}                      # omega_Or
-  - {type: push_alignment, actor: box, target: robot, weight: 0.6}                  # omega_a
+  - {type: push_alignment, actor: box, target: robot, weight: 3.0, radius: 0.2}     # omega_a (paper 0.6), faded
   - {type: contact, actors: [obstacle_1, obstacle_2], weight: 10.0}                 # omega_c
 discount: 1.0
 mppi:
