@@ -29,7 +29,7 @@ notes: >
   short); 2.5 and 3: 4/4 at K = 400 (seeds 0 to 3, 15.83 +- 0.39 s) and 2/2 at K = 200; pose 2 2/2. The window is
   narrow: 3 and 3, the robot does not turn (0.45 m short); 1.5 and 3, 2 and 5, 1 and 3, the box arrives turned
   0.43 to 0.63 rad; 2 and 3 succeeded 5/5 at K = 400 (12.1 s) but lost a pose 2 run at K = 200; a horizon of
-  24 alone changed nothing.
+  24 alone changed nothing. On an H100, 20 runs of pose 1 at K = 400: 20/20 in 14.85 +- 1.86 s (paper 18.31 s).
 simulation:
   solver: xpbd
   dt: 0.04
