@@ -53,8 +53,8 @@ def kernel_owners() -> dict[str, str]:
                 module = importlib.import_module(f"{package.__name__}.{info.name}")
             except ImportError:
                 continue
-            for value in vars(module).values():
-                if isinstance(value, wp.Kernel):
+            for value in vars(module).values():  # defined here, not imported (FusedXPBD imports Newton's)
+                if isinstance(value, wp.Kernel) and value.func.__module__.startswith(package.__name__):
                     owners.setdefault(value.key, owner)
     return owners
 
