@@ -94,6 +94,12 @@ objective:
   - {type: joint_limits, margin: 0.1, weight: 10.0}
   - {type: grasp_closure, actor: robot/panda_grasp, target: cube, joints: [panda_finger_joint1, panda_finger_joint2], radius: 0.03, weight: 6.0}
 discount: 1.0
+refine:           # off (steps 0); what gradient refinement uses when it is turned on (Planner(refine={"steps": 2}))
+  steps: 0
+  # Featherstone integrates the drives' damping explicitly: kd 100 on panda_joint7 (joint-space inertia about
+  # 0.1 kg m^2) at 10 ms substeps grows every substep (|1 - kd dt / I| > 1), and the refinement rollout was NaN by
+  # its second control step, so no step was ever accepted. 0.5 kg m^2 of armature keeps kd dt / I < 2.
+  armature: 0.5
 mppi:
   samples: 500
   horizon: 6

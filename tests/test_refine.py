@@ -114,6 +114,29 @@ def test_refinement_off_is_plain_mppi_bit_for_bit(task):
     np.testing.assert_array_equal(plans[0], plans[1])
 
 
+def test_refinement_of_pick_stays_finite_and_a_diverging_model_changes_nothing():
+    # pick's refinement model (Featherstone) needs the task's armature: without it its rollout diverges to NaN, and
+    # then the refinement must leave MPPI's plan exactly as it was (no NaN leaves the planner)
+    task = load_task("pick")
+    plans = {}
+    for name, refine in (("plain", None), ("armature", {"steps": 1}), ("diverging", {"steps": 1, "armature": 0.0})):
+        planner = Planner(task, samples=8, device="cpu", seed=1, refine=refine)
+        world = SimulatedWorld(task, device="cpu", seed=1)
+        for _ in range(2):
+            u = planner.compute_action(world.observe())
+            world.apply(u)
+            world.advance()
+        plans[name] = planner.mppi.plan_star_numpy()
+        d = planner.refine_diagnostics()
+        if name == "armature":
+            assert np.isfinite(d.cost_before) and d.accepted_steps == 1 and d.cost_after < d.cost_before
+        if name == "diverging":
+            assert not np.isfinite(d.cost_before) and d.accepted_steps == 0
+    assert np.isfinite(plans["armature"]).all()
+    np.testing.assert_array_equal(plans["diverging"], plans["plain"])
+    assert np.abs(plans["armature"] - plans["plain"]).max() > 0.0
+
+
 def test_bad_refine_options_name_the_field(task):
     with pytest.raises(ConfigError, match=r"'refine.solver'"):
         task.refine_config(solver="xpbd")
@@ -121,6 +144,10 @@ def test_bad_refine_options_name_the_field(task):
         task.refine_config(steps=-1)
     with pytest.raises(ConfigError, match=r"'refine.lr'"):
         task.refine_config(lr=0.1)
+    with pytest.raises(ConfigError, match=r"'refine.substeps'"):
+        task.refine_config(substeps=0)
+    with pytest.raises(ConfigError, match=r"'refine.armature'"):
+        task.refine_config(armature=-1.0)
 
 
 ARM_URDF = """<?xml version="1.0"?>

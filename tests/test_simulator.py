@@ -271,6 +271,18 @@ def test_control_modes_set_the_dof_target_modes():
     assert np.all(mode[sim.dof_index("robot"):sim.dof_index("robot") + 3] == newton.JointTargetMode.VELOCITY)
 
 
+def test_armature_is_added_to_the_driven_joints_only():
+    task = load_task("pick")
+    plain = Simulator(task, 1).model.joint_armature.numpy()
+    sim = Simulator(dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, armature=0.5)), 1)
+    added = sim.model.joint_armature.numpy() - plain
+    dof = {name: sim.model.joint_qd_start.numpy()[j] for name, j in sim._robot_joints.items()}
+    driven = [dof[c.joint] for c in task.robot.controls if c.joint in dof]
+    assert len(driven) == 9  # the arm's 7 joints and the 2 fingers (the base's planar DOFs are not URDF joints)
+    np.testing.assert_allclose(added[driven], 0.5)
+    np.testing.assert_allclose(np.delete(added, driven), 0.0)
+
+
 def test_differential_wheels_roll_past_pi_under_xpbd():
     """The wheel joints turn about their frame's X (XPBD's twist), the casters ride on ball joints."""
     import newton

@@ -40,6 +40,7 @@ def test_shipped_task_loads():
     (lambda d: d["simulation"].update(substeps=1.5), "simulation.substeps"),
     (lambda d: d["simulation"].update(collide="sometimes"), "simulation.collide"),
     (lambda d: d["simulation"].update(contacts_per_world=0), "simulation.contacts_per_world"),
+    (lambda d: d["simulation"].update(armature=-0.1), "simulation.armature"),
     (lambda d: d["objective"][0].update(target="tabel"), "objective[0].target"),
     (lambda d: d["poses"]["1"]["actors"].update(ghost=[0, 0, 0]), "poses.1.actors.ghost"),
     (lambda d: d["mppi"].update(samplez=3), "samplez"),

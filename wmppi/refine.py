@@ -41,6 +41,10 @@ class RefineConfig:
         solver_options: its constructor's keyword arguments.
         plans: ``mean`` (U* alone) or ``best`` (U* and the ``best_count - 1`` lowest-cost samples in parallel worlds).
         best_count: number of plans differentiated with ``plans: best``.
+        substeps: solver steps per control step of the refinement rollout (default: the task's).
+        armature: joint armature of the refinement model's driven joints [kg m^2] (default: the task's
+            ``simulation.armature``). Featherstone integrates a drive's damping kd explicitly, stable only while
+            kd * dt / substeps < 2 I: a light distal link driven stiffly needs more substeps or armature.
     """
 
     steps: int = 0
@@ -51,6 +55,8 @@ class RefineConfig:
     solver_options: dict[str, Any] = dataclasses.field(default_factory=dict)
     plans: str = "mean"
     best_count: int = 4
+    substeps: int | None = None
+    armature: float | None = None
 
     def validate(self, source: str = "RefineConfig", path: str = "refine"):
         check(self.steps >= 0, source, f"{path}.steps", f"must be >= 0, got {self.steps}")
@@ -62,6 +68,10 @@ class RefineConfig:
         check(self.plans in ("mean", "best"), source, f"{path}.plans", f"must be 'mean' or 'best', got {self.plans!r}")
         check(self.best_count >= 2 or self.plans == "mean", source, f"{path}.best_count",
               f"must be >= 2 with plans: best, got {self.best_count}")
+        check(self.substeps is None or (type(self.substeps) is int and self.substeps >= 1), source,
+              f"{path}.substeps", f"must be an integer >= 1 (or absent: the task's), got {self.substeps!r}")
+        check(self.armature is None or self.armature >= 0.0, source, f"{path}.armature",
+              f"must be >= 0 [kg m^2] (or absent: the task's), got {self.armature!r}")
 
 
 
@@ -104,7 +114,10 @@ class TapeRefiner:
         self.gamma = float(gamma)
         self.horizon = horizon
         plans = 1 if config.plans == "mean" else config.best_count
-        sim_config = dataclasses.replace(task.simulation, solver=config.solver, solver_options=config.solver_options)
+        sim_config = dataclasses.replace(task.simulation, solver=config.solver, solver_options=config.solver_options,
+                                         substeps=config.substeps or task.simulation.substeps,
+                                         armature=task.simulation.armature if config.armature is None
+                                         else config.armature)
         self.task = dataclasses.replace(task, simulation=sim_config)
         self.sim = Simulator(self.task, plans, pose=pose, device=device, requires_grad=True)
         self.sim.enable_recording(horizon)

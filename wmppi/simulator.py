@@ -183,6 +183,7 @@ class Simulator:
             dof = b.joint_qd_start[j]
             b.joint_target_ke[dof] = c.gain if c.mode == "position" else 0.0
             b.joint_target_kd[dof] = c.gain if c.mode == "velocity" else (c.damping if c.mode == "position" else 0.0)
+            b.joint_armature[dof] += self.task.simulation.armature
             # the actuator MuJoCo installs (XPBD, Featherstone, SemiImplicit read only the gains)
             b.joint_target_mode[dof] = int(_TARGET_MODES[c.mode])
         if robot.differential is not None:

@@ -50,6 +50,10 @@ class SimulationConfig:
             simulated world (:mod:`wmppi.world`) always finds contacts every substep, in Newton's own buffer.
         fused_xpbd: XPBD only: step with :class:`wmppi.fused_xpbd.FusedXPBD`, Newton's arithmetic in fewer graph
             nodes (false: Newton's ``SolverXPBD`` itself).
+        armature: added to the joint-space inertia of every driven robot joint [kg m^2, or kg for a prismatic
+            joint]. The explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd
+            stably only while kd * dt / substeps < 2 I; armature raises I where a light distal link is driven
+            stiffly. XPBD's drives are implicit and need none.
     """
 
     solver: str = "semi_implicit"
@@ -64,12 +68,13 @@ class SimulationConfig:
     collide: str = "substep"
     contacts_per_world: int | None = None
     fused_xpbd: bool = True
+    armature: float = 0.0
 
     def validate(self, source, path):
         check(self.solver in SOLVERS, source, f"{path}.solver", f"must be one of {SOLVERS}, got {self.solver!r}")
         check(self.dt > 0.0, source, f"{path}.dt", f"must be > 0 [s], got {self.dt}")
         check(self.substeps >= 1, source, f"{path}.substeps", f"must be >= 1, got {self.substeps}")
-        for name in ("contact_ke", "contact_kd", "contact_kf", "contact_gap", "ground_friction"):
+        for name in ("contact_ke", "contact_kd", "contact_kf", "contact_gap", "ground_friction", "armature"):
             check(getattr(self, name) >= 0.0, source, f"{path}.{name}", f"must be >= 0, got {getattr(self, name)}")
         check(self.collide in ("substep", "step"), source, f"{path}.collide",
               f"must be 'substep' or 'step', got {self.collide!r}")
