@@ -97,8 +97,11 @@ def main(argv=None):
             ok = [r.time_to_goal for r in results if r.success]
             ttg = f"{np.mean(ok):.2f} +- {np.std(ok):.2f}" if ok else "-"
             plan = np.mean([r.plan_time_mean for r in results]) * 1e3
-            acc = (f"{np.mean(accepted):.2f}; cost of U* lowered {100 * np.mean(lowered):.2f}% "
-                   f"(in {np.mean(np.array(accepted) > 0) * 100:.0f}% of steps)") if accepted else "-"
+            # the cost lowered is averaged over the steps whose starting cost is finite and positive
+            acc = (f"{np.mean(accepted):.2f}; cost of U* lowered "
+                   f"{100 * np.mean(lowered) if lowered else float('nan'):.2f}% (over {len(lowered)} of "
+                   f"{len(accepted)} steps; steps accepted in {np.mean(np.array(accepted) > 0) * 100:.0f}%)"
+                   ) if accepted else "-"
             print(f"| {name} | {K} | {pose} | {len(ok)}/{len(results)} | {ttg} | {plan:.2f} | {acc} |", flush=True)
 
 

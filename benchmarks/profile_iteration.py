@@ -82,7 +82,7 @@ def count_nodes(planner) -> collections.Counter:
     m.launch_iteration()  # warm: buffers that are made once exist
     counts = collections.Counter()
     originals = {"launch": wp.launch, "launch_tiled": wp.launch_tiled, "copy": wp.copy}
-    methods = {name: getattr(wp.array, name) for name in ("zero_", "fill_", "assign")}
+    methods = {name: getattr(wp.array, name) for name in ("zero_", "fill_")}  # assign goes through wp.copy
 
     def counted(name, f, key=None):
         def wrapper(*args, **kwargs):
@@ -94,7 +94,7 @@ def count_nodes(planner) -> collections.Counter:
         for name, f in originals.items():
             setattr(wp, name, counted(name, f, "copy" if name == "copy" else None))
         for name, f in methods.items():
-            setattr(wp.array, name, counted(name, f, "copy" if name == "assign" else "memset"))
+            setattr(wp.array, name, counted(name, f, "memset"))
         m.launch_iteration()
     finally:
         for name, f in originals.items():

@@ -13,7 +13,7 @@ notes: >
   contact_ke also converts penetration into the contact-force estimate of the contact cost [N].
   Speed settings (issue 6): contacts once per control period (reused by the 4 substeps) and a contact buffer of
   16 per world; with the fused cost kernels they cut the launches of an iteration from 1751 to 1271, and the
-  fused XPBD step (simulation.fused_xpbd, the default) to 689 with the same physics (4 iterations).
+  fused XPBD step (simulation.fused_xpbd, the default) to 689 with the same physics (4 iterations; 553 with 3).
   Weights and iterations, by 20-run evaluations on an H100 (K = 300, benchmarks/RESULTS.md): the paper's
   weights gave pose 2 3/20 (13 of 17 failures with the box pushed into the corner below obstacle_1). omega_Op 4
   and omega_a 3 push the box along the line to the goal instead (CPU 15/20), but then the alignment term, whose

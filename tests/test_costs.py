@@ -157,7 +157,7 @@ def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():
     s = sim.initial_state.copy()
     b = sim.coord_index("box")
     s.joint_q[0:3] = (0.1, -0.2, 0.4)
-    s.joint_q[b:b + 2] = (0.9, 0.25)
+    s.joint_q[b:b + 2] = (1.9, 0.22)  # 0.13 m from the goal: inside the alignment term's fade radius
     s.joint_q[b + 3:b + 7] = (0.0, 0.0, np.sin(0.6), np.cos(0.6))  # yaw 1.2 rad: 4-fold symmetry wraps it to -0.37
     sim.set_world_state(s)
     sim.reset()
@@ -170,10 +170,13 @@ def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():
     goal = np.array([task.pose("1").goal[0], task.pose("1").goal[1], 0.0])
     goal_yaw = task.pose("1").goal[2]
     weights = {t.type: t.weight for t in task.objective}
+    radius = next(t.radius for t in task.objective if t.type == "push_alignment")
     a, g = (robot[:3] - box[:3])[:2], (goal - box[:3])[:2]
+    assert 0.0 < np.linalg.norm(g) < radius
+    fade = (np.linalg.norm(g) / radius) ** 2
     expected = (weights["body_distance"] * np.linalg.norm((robot[:3] - box[:3])[:2])
                 + weights["goal_distance"] * np.linalg.norm((box[:3] - goal)[:2])
                 + weights["goal_yaw"] * abs(_wrap(_yaw(box[3:]) - goal_yaw, 4))
-                + weights["push_alignment"] * (a @ g / (np.linalg.norm(a) * np.linalg.norm(g) + 1e-6) + 1.0))
+                + weights["push_alignment"] * (a @ g / (np.linalg.norm(a) * np.linalg.norm(g) + 1e-6) + 1.0) * fade)
     # the obstacles are far: the contact term adds nothing
     np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-4)

@@ -142,7 +142,9 @@ def _pendulum_states(solver_cls, **options):
     return np.array(poses)
 
 
-def test_joint_forces_and_kinematic_bodies_are_newtons():
+def test_joint_forces_beside_a_kinematic_body_are_newtons():
+    # (the kinematic copy the fused step skips without kinematic bodies changes nothing here either: integration
+    # already leaves a kinematic body alone; the test guards the flag and the joint forces)
     newtons = _pendulum_states(newton.solvers.SolverXPBD)
     assert np.abs(newtons[-1, 0, 3:] - newtons[0, 0, 3:]).max() > 1e-3  # the torque turns the hinge
     np.testing.assert_allclose(newtons[:, 1, :3], [[1.0, 0.0, 0.5]] * 20, atol=1e-6)  # gravity leaves it alone

@@ -115,7 +115,7 @@ def test_refinement_off_is_plain_mppi_bit_for_bit(task):
 
 
 def test_refinement_of_pick_stays_finite_and_a_diverging_model_changes_nothing():
-    # pick's refinement model (Featherstone) needs the task's armature: without it its rollout diverges to NaN, and
+    # pick's refinement model (Featherstone) needs its refine section's armature: without it the rollout diverges, and
     # then the refinement must leave MPPI's plan exactly as it was (no NaN leaves the planner)
     task = load_task("pick")
     plans = {}
@@ -135,6 +135,14 @@ def test_refinement_of_pick_stays_finite_and_a_diverging_model_changes_nothing()
     assert np.isfinite(plans["armature"]).all()
     np.testing.assert_array_equal(plans["diverging"], plans["plain"])
     assert np.abs(plans["armature"] - plans["plain"]).max() > 0.0
+
+
+def test_refinement_model_takes_its_own_substeps_and_armature(task):
+    planner = Planner(task, samples=8, device="cpu", refine={"steps": 1, "substeps": 6, "armature": 0.25})
+    sim = planner.refiner.sim
+    assert sim.substeps == 6 and planner.rollout.sim.substeps == task.simulation.substeps
+    assert len(sim.step_solvers) == 6 * planner.config.horizon
+    assert sim.task.simulation.armature == 0.25 and planner.rollout.sim.task.simulation.armature == 0.0
 
 
 def test_bad_refine_options_name_the_field(task):

@@ -29,7 +29,8 @@ TERMS = {
     "goal_distance": "weight * |p_actor - p_goal| [m]",
     "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry",
     "push_alignment": "weight * (cos(theta) + 1), theta between object->robot (target) and object->goal; with "
-                      "radius > 0 [m] faded out near the goal by min(1, (|p_actor - p_goal| / radius)^2)",
+                      "radius > 0 [m] faded out near the goal by min(1, (r / radius)^2), r the x-y distance "
+                      "|p_actor - p_goal|",
     "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
     "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
                "(XPBD, MuJoCo), plus contact_ke * penetration beyond margin (every solver)",
