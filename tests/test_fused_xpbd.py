@@ -163,3 +163,6 @@ def test_the_simulator_applies_joint_forces_only_for_effort_controls():
     controls = [dataclasses.replace(c, mode="effort") if i == 2 else c for i, c in enumerate(task.robot.controls)]
     effort = dataclasses.replace(task, robots=(dataclasses.replace(task.robot, controls=tuple(controls)),))
     assert Simulator(effort, 1, device="cpu").solver.joint_forces
+    from wmppi.config import ConfigError
+    with pytest.raises(ConfigError, match=r"'simulation.solver_options.joint_forces'"):
+        Simulator(_with(task, solver_options={"iterations": 3, "joint_forces": False}), 1, device="cpu")

@@ -317,6 +317,9 @@ class Simulator:
         if name == "mujoco":
             options.setdefault("use_mujoco_contacts", False)
         if cls is FusedXPBD:  # joint_f is written only for effort-controlled joints
+            if "joint_forces" in options:
+                raise ConfigError(f"{self.task.source}: field 'simulation.solver_options.joint_forces': set by the "
+                                  "simulator from the controls' modes (true where a control is effort-driven)")
             options["joint_forces"] = any(c.mode == "effort" for c in self.task.robot.controls)
         try:
             return cls(self.model, **options)
