@@ -62,7 +62,8 @@ def with_simulation(task, fields, variant="default"):
     known = {f.name for f in dataclasses.fields(SimulationConfig)}
     for key in fields:
         if not key.startswith("solver_options.") and key not in known:
-            raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} (known: {', '.join(sorted(known))})")
+            raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} "
+                             f"(known: {', '.join(sorted(known))})")
     sim = task.simulation
     options = dict(sim.solver_options)
     plain = {}

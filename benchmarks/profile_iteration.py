@@ -78,8 +78,12 @@ def profile(planner, device, replays):
 
 def count_nodes(planner) -> collections.Counter:
     """Launches, copies and memsets of one eager ``launch_iteration``, by kernel key (``copy``, ``memset``)."""
-    m = planner.mppi
-    m.launch_iteration()  # warm: buffers that are made once exist
+    planner.mppi.launch_iteration()  # warm: buffers that are made once exist
+    return count_launches(planner.mppi.launch_iteration)
+
+
+def count_launches(work) -> collections.Counter:
+    """Launches, copies and memsets that ``work()`` issues (each one node of a captured graph), by kernel key."""
     counts = collections.Counter()
     originals = {"launch": wp.launch, "launch_tiled": wp.launch_tiled, "copy": wp.copy}
     methods = {name: getattr(wp.array, name) for name in ("zero_", "fill_")}  # assign goes through wp.copy
@@ -95,7 +99,7 @@ def count_nodes(planner) -> collections.Counter:
             setattr(wp, name, counted(name, f, "copy" if name == "copy" else None))
         for name, f in methods.items():
             setattr(wp.array, name, counted(name, f, "memset"))
-        m.launch_iteration()
+        work()
     finally:
         for name, f in originals.items():
             setattr(wp, name, f)

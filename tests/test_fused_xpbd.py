@@ -1,6 +1,8 @@
 """FusedXPBD: Newton's XPBD states and contact forces from fewer launches; Newton's own step where it can't."""
 
 import dataclasses
+import sys
+from pathlib import Path
 
 import newton
 import numpy as np
@@ -10,6 +12,9 @@ import warp as wp
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.simulator import Simulator
 from wmppi.task import load_task
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+from profile_iteration import count_launches  # noqa: E402  (the node count the benchmark publishes)
 
 
 def _with(task, **fields):
@@ -61,27 +66,14 @@ def test_pick_states_are_newtons():
     np.testing.assert_allclose(fused, plain, rtol=0, atol=1e-6)
 
 
-def test_an_iteration_costs_four_nodes_instead_of_seven(monkeypatch):
+def test_an_iteration_costs_four_nodes_instead_of_seven():
     task = load_task("push_box")
     counts = {}
     for fused in (False, True):
         sim = Simulator(_with(task, fused_xpbd=fused), 2, device="cpu")
         sim.reset()
         sim.launch_steps(0)  # warm: the fused buffers exist
-        n = [0]
-        launch, zero, copy = wp.launch, wp.array.zero_, wp.copy
-
-        def count(f):
-            def counted(*args, **kwargs):
-                n[0] += 1
-                return f(*args, **kwargs)
-            return counted
-        monkeypatch.setattr(wp, "launch", count(launch))
-        monkeypatch.setattr(wp.array, "zero_", count(zero))
-        monkeypatch.setattr(wp, "copy", count(copy))
-        sim.launch_steps(0)
-        monkeypatch.undo()
-        counts[fused] = n[0]
+        counts[fused] = sum(count_launches(lambda: sim.launch_steps(0)).values())
     print(f"launches, memsets and copies of one push_box control step: Newton {counts[False]}, fused {counts[True]}")
     sim_cfg = task.simulation
     iterations = sim_cfg.solver_options.get("iterations", 2)

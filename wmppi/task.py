@@ -51,9 +51,10 @@ class SimulationConfig:
         fused_xpbd: XPBD only: step with :class:`wmppi.fused_xpbd.FusedXPBD`, Newton's arithmetic in fewer graph
             nodes (false: Newton's ``SolverXPBD`` itself).
         armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
-            prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd
-            stably only while kd * dt / substeps < 2 I; armature raises I where a light distal link is driven
-            stiffly. XPBD's drives are implicit and need none.
+            prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
+            explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
+            kd * dt / substeps < 2 I; armature raises I where a light distal link is driven stiffly. XPBD's drives
+            are implicit and need none.
     """
 
     solver: str = "semi_implicit"
