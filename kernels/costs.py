@@ -51,6 +51,7 @@ GOAL_DISTANCE = wp.constant(1)
 GOAL_YAW = wp.constant(2)
 PUSH_ALIGNMENT = wp.constant(3)
 ROLL_PITCH = wp.constant(4)
+YAW_ALIGNMENT = wp.constant(5)
 
 
 @wp.func
@@ -101,6 +102,9 @@ def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: i
         return wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - goal_yaw, option))
     if kind == PUSH_ALIGNMENT:
         return push_alignment(p, wp.transform_get_translation(x_target), goal, scale)
+    if kind == YAW_ALIGNMENT:
+        yaw_body = yaw_of(wp.transform_get_rotation(x_body))
+        return wp.abs(wrap_symmetric(yaw_body - yaw_of(wp.transform_get_rotation(x_target)), option))
     return roll_pitch(wp.transform_get_rotation(x_body), reference)
 
 
@@ -126,7 +130,9 @@ def cost_pose_terms(
     - ``GOAL_YAW``: ``|yaw_body - goal_yaw|`` [rad], wrapped by the body's rotational symmetry ``option``;
     - ``PUSH_ALIGNMENT``: ``cos(theta) + 1`` with theta between object (body) -> robot (target) and
       object -> goal, in x-y, faded out within ``scales[i]`` [m] of the goal when that is > 0;
-    - ``ROLL_PITCH``: ``|(roll, pitch)|`` [rad] of the body relative to ``references[i]``.
+    - ``ROLL_PITCH``: ``|(roll, pitch)|`` [rad] of the body relative to ``references[i]``;
+    - ``YAW_ALIGNMENT``: ``|yaw_body - yaw_target|`` [rad], wrapped by the target's rotational symmetry
+      ``option`` (yaw: the heading of a body's x axis, so a gripper pointing down keeps its yaw).
 
     ``goal[0]`` and ``goal_yaw[0]`` are the goal position [m] and yaw [rad].
     """
@@ -230,13 +236,14 @@ def cost_grasp_closure(
     column: int,
     costs: wp.array2d(dtype=float),
 ):
-    """``weight * ((1 - s) * max_j c_j^2 - s * min_j c_j)``: away from the object the gripper is held at its
+    """``weight * ((1 - s) * max_j c_j^2 - s * max(0, min_j c_j))``: away from the object the gripper is held at its
     opening; near it, closing pays once every finger closes.
 
     ``c_j = (opening_j - q_j) / (opening_j - lower_j)`` is the closure of finger coordinate ``j`` (0 at the
     opening, 1 shut, negative when opened wider); ``s = exp(-(|p_a - p_b| / radius)^2)`` the proximity of the
-    end-effector point ``a`` to the object ``b``. A gripper at its opening costs nothing anywhere, so the term
-    never repels the hand from the object; near it only the least closed finger counts, so one finger pushing
+    end-effector point ``a`` to the object ``b``. A gripper at or beyond its opening costs nothing near the object,
+    so the term never repels the hand from it (a gripper held wider than its opening made the approach cost
+    ``weight * s * |c|`` and the hand hovered above the cube); near it only the least closed finger counts, so one finger pushing
     the object alone earns nothing. The hold term is quadratic so that the fingers' sampling noise, away from
     the object, does not outweigh the other terms.
     """
@@ -249,6 +256,6 @@ def cost_grasp_closure(
     for j in range(coords.shape[0]):
         q = joint_q[w * coords_per_world + coords[j]]
         c = wp.min((opening[j] - q) / (opening[j] - lower[j]), 1.0)
-        least = wp.min(least, c)
+        least = wp.min(least, wp.max(c, 0.0))  # opened wider than the opening earns and costs nothing near it
         most = wp.max(most, c * c)
     wp.atomic_add(costs, w, column, weight * ((1.0 - s) * most - s * least))

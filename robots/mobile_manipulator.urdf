@@ -261,13 +261,16 @@
     <axis xyz="0 1 0"/>
     <limit lower="0.0" upper="0.04" effort="20" velocity="0.2"/>
   </joint>
-  <!-- Independent of finger 1 (no <mimic>): command both to the same opening. -->
+  <!-- Coupled to finger 1, as the Panda's gripper: without the coupling two equal squeezing forces leave the
+       fingers and a held cube free to slide together along the finger axis, and a carried cube drifted until one
+       finger met its limit and the cube fell. -->
   <joint name="panda_finger_joint2" type="prismatic">
     <parent link="panda_hand"/>
     <child link="panda_rightfinger"/>
     <origin xyz="0 0 0.0584" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0.0" upper="0.04" effort="20" velocity="0.2"/>
+    <mimic joint="panda_finger_joint1" multiplier="1" offset="0"/>
   </joint>
   <joint name="panda_grasp_joint" type="fixed">
     <parent link="panda_hand"/>

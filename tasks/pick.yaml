@@ -35,7 +35,7 @@ simulation:
   solver: xpbd
   dt: 0.04
   substeps: 4
-  solver_options: {iterations: 8, rigid_contact_relaxation: 1.0, joint_linear_relaxation: 1.0}
+  solver_options: {iterations: 12, rigid_contact_relaxation: 1.0, joint_linear_relaxation: 1.0}
   contact_ke: 5000.0
   contact_kd: 30.0
   contact_kf: 100.0
@@ -64,8 +64,8 @@ robots:
       - {joint: panda_joint5, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
       - {joint: panda_joint6, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
       - {joint: panda_joint7, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
-      - {joint: panda_finger_joint1, mode: velocity, lower: -0.1, upper: 0.1, noise_sigma: 0.05, gain: 100.0}
-      - {joint: panda_finger_joint2, mode: velocity, lower: -0.1, upper: 0.1, noise_sigma: 0.05, gain: 100.0}
+      - {joint: panda_finger_joint1, mode: effort, lower: -10.0, upper: 10.0, noise_sigma: 5.0}
+      - {joint: panda_finger_joint2, mode: effort, lower: -10.0, upper: 10.0, noise_sigma: 5.0}
 objects:
   - name: cube
     shape: box
@@ -90,6 +90,7 @@ objective:
   - {type: body_distance, actor: robot/panda_grasp, target: cube, weight: 8.0}       # omega_t
   - {type: goal_distance, actor: cube, weight: 2.0}                                  # omega_Op
   - {type: roll_pitch, actor: robot/panda_grasp, reference_rpy: [3.14159265, 0.0, 0.0], weight: 1.0}  # omega_ee
+  - {type: yaw_alignment, actor: robot/panda_grasp, target: cube, yaw_symmetry: 4, weight: 1.0}  # our addition
   - {type: contact, actors: [table], weight: 0.1}                                    # omega_c
   - {type: joint_limits, margin: 0.1, weight: 10.0}
   - {type: grasp_closure, actor: robot/panda_grasp, target: cube, joints: [panda_finger_joint1, panda_finger_joint2], radius: 0.03, weight: 6.0}

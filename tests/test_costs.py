@@ -45,6 +45,8 @@ def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0):
         return np.linalg.norm(d[:2] if option else d)
     if kind == k.GOAL_YAW:
         return abs(_wrap(_yaw(q[body]) - goal_yaw, option))
+    if kind == k.YAW_ALIGNMENT:
+        return abs(_wrap(_yaw(q[body]) - _yaw(q[target]), option))
     if kind == k.PUSH_ALIGNMENT:
         a, b = (pt - pb)[:2], (goal - pb)[:2]
         fade = min(np.linalg.norm(b) / scale, 1.0) ** 2 if scale > 0 else 1.0
@@ -63,6 +65,7 @@ def test_pose_terms_match_numpy():
     q = _quat_xyzw(rng, K * nb).reshape(K, nb, 4)
     rows = np.array([(k.BODY_DISTANCE, 0, 1, 1), (k.BODY_DISTANCE, 2, 0, 0), (k.GOAL_DISTANCE, 1, 1, 0),
                      (k.GOAL_DISTANCE, 2, 2, 1), (k.GOAL_YAW, 1, 1, 4), (k.GOAL_YAW, 0, 0, 1),
+                     (k.YAW_ALIGNMENT, 0, 2, 4), (k.YAW_ALIGNMENT, 1, 0, 1),
                      (k.PUSH_ALIGNMENT, 1, 0, 0), (k.PUSH_ALIGNMENT, 2, 1, 0), (k.ROLL_PITCH, 2, 2, 0)],
                     dtype=np.int32)
     weights = rng.uniform(0.1, 3.0, size=len(rows)).astype(np.float32)
@@ -126,7 +129,7 @@ def test_grasp_closure_matches_numpy_and_rewards_closing_only_near_the_object():
     c = np.minimum((opening - joint_q[:, coords]) / (opening - lower), 1.0)
     d = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
     s = np.exp(-(d / radius) ** 2)
-    expected = weight * ((1 - s) * np.maximum(0.0, (c ** 2).max(axis=1)) - s * np.minimum(1.0, c.min(axis=1)))
+    expected = weight * ((1 - s) * np.maximum(0.0, (c ** 2).max(axis=1)) - s * np.maximum(0.0, c.min(axis=1)))
     np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-4, atol=1e-6)
     assert costs.numpy()[5, 0] == 0.0  # an open gripper costs nothing, even at the object
 
@@ -144,6 +147,9 @@ def test_grasp_closure_matches_numpy_and_rewards_closing_only_near_the_object():
 
     assert cost_at(0.0, 0.8) < cost_at(0.0, 0.2) < 0.0  # at the object, closing pays
     assert cost_at(0.3, 0.8) > cost_at(0.3, 0.2) > 0.0  # far from it, closing costs
+    # opened wider than the opening (closure < 0): nothing near the object, so approaching it never costs
+    assert cost_at(0.0, -0.05) == 0.0
+    assert cost_at(0.0, -0.05) < cost_at(0.02, -0.05) < cost_at(0.3, -0.05)
 
 
 def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():

@@ -7,7 +7,8 @@ counts, the contact solve, the delta application, a second memset of the deltas,
 application. It also allocates and zeroes the deltas, the contact counts and a copy of the body forces on every
 step. :class:`FusedXPBD` keeps those buffers for the solver's life and clears the deltas and the counts inside
 the kernel that applies them (:func:`wmppi.kernels.xpbd.apply_body_deltas_and_clear`), so an iteration is four
-nodes: contact solve, apply, joint solve, apply. Where contact forces are observed, the per-iteration impulses are
+nodes: contact solve, apply, joint solve, apply (five where joints mimic others: Newton's mimic solve writes the
+same deltas before they are applied). Where contact forces are observed, the per-iteration impulses are
 cleared by the kernel that accumulates them (no memset per iteration). A step also skips what cannot change the
 result: the joint-force launch and its copy of ``body_f`` where the caller promises zero joint forces
 (``joint_forces=False``), and the kinematic-state copy where the model has no kinematic body. Every other launch
@@ -15,7 +16,7 @@ keeps Newton's kernel and inputs, in Newton's order, so the states it produces a
 (``tests/test_fused_xpbd.py`` checks this).
 
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
-or a call outside that (particles, springs, tendons, joint mimics, restitution, gradients, ``body_parent_f``)
+or a call outside that (particles, springs, tendons, restitution, gradients, ``body_parent_f``)
 takes Newton's own step.
 """
 
@@ -30,6 +31,7 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     convert_contact_impulse_to_force,
     solve_body_contact_positions,
     solve_body_joints,
+    solve_joint_mimics,
 )
 from wmppi.kernels.xpbd import accumulate_weighted_contact_impulse_and_clear, apply_body_deltas_and_clear
 
@@ -57,7 +59,7 @@ class FusedXPBD(SolverXPBD):
         self._kinematic = m.body_count > 0 and bool(
             (m.body_flags.numpy() & int(newton.BodyFlags.KINEMATIC)).any())
         self.fused = (m.body_count > 0 and m.particle_count == 0 and m.spring_count == 0 and m.edge_count == 0
-                      and m.tet_count == 0 and m.tendon_segment_count == 0 and not self._has_joint_mimics
+                      and m.tet_count == 0 and m.tendon_segment_count == 0
                       and not self.enable_restitution)
         self._deltas = self._inv_weight = self._body_f = None
         if self.fused:
@@ -160,6 +162,15 @@ class FusedXPBD(SolverXPBD):
                                   model.joint_target_kd, self.joint_linear_compliance, self.joint_angular_compliance,
                                   self.joint_angular_relaxation, self.joint_linear_relaxation, dt],
                           outputs=[self._deltas, None], device=d)
+                if self._has_joint_mimics:  # into the same deltas, before they are applied (as Newton)
+                    wp.launch(solve_joint_mimics, dim=model.joint_count,
+                              inputs=[body_q, model.body_com, self.body_inv_mass_effective,
+                                      self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
+                                      model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
+                                      model.joint_qd_start, model.joint_dof_dim, model.joint_axis,
+                                      model.joint_mimic_joint, model.joint_mimic_coeffs, self.joint_angular_relaxation,
+                                      self.joint_linear_relaxation, dt],
+                              outputs=[self._deltas, None], device=d)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, None)
 
         self._contact_impulse = contact_impulse

@@ -32,12 +32,14 @@ TERMS = {
                       "radius > 0 [m] faded out near the goal by min(1, (r / radius)^2), r the x-y distance "
                       "|p_actor - p_goal|",
     "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
+    "yaw_alignment": "weight * |yaw_actor - yaw_target| [rad], modulo the target's symmetry (yaw_symmetry: 4 "
+                     "turns a gripper square to a box's faces)",
     "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
                "(XPBD, MuJoCo), plus contact_ke * penetration beyond margin (every solver)",
     "control_effort": "weight * |u_t|^2",
     "joint_limits": "weight * squared violation [rad^2 or m^2] of the robot's joint limits, the revolute ones "
                     "shrunk by margin [rad]",
-    "grasp_closure": "weight * ((1 - s) * max_j c_j^2 - s * min_j c_j), c_j the closure of the named joints (0 at "
+    "grasp_closure": "weight * ((1 - s) * max_j c_j^2 - s * max(0, min_j c_j)), c_j the closure of the named joints (0 at "
                      "their initial opening, 1 at the lower limit), s = exp(-(|p_actor - p_target| / radius)^2): "
                      "away from the target the gripper is held at its opening, near it closing pays once every "
                      "finger closes",
@@ -45,7 +47,8 @@ TERMS = {
 
 
 _POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANCE, "goal_yaw": k.GOAL_YAW,
-               "push_alignment": k.PUSH_ALIGNMENT, "roll_pitch": k.ROLL_PITCH}
+               "push_alignment": k.PUSH_ALIGNMENT, "roll_pitch": k.ROLL_PITCH,
+               "yaw_alignment": k.YAW_ALIGNMENT}
 _JOINT_TERMS = ("joint_limits", "grasp_closure")  # terms that read joint_q
 
 
@@ -100,7 +103,7 @@ class WeightedSumObjective(Objective):
                     raise ConfigError(f"{where}.type': unknown term {term.type!r} (terms: {', '.join(TERMS)})")
                 needs = {"body_distance": ("actor", "target"), "goal_distance": ("actor",), "goal_yaw": ("actor",),
                          "push_alignment": ("actor", "target"), "roll_pitch": ("actor",),
-                         "grasp_closure": ("actor", "target")}.get(term.type, ())
+                         "grasp_closure": ("actor", "target"), "yaw_alignment": ("actor", "target")}.get(term.type, ())
                 for field in needs:
                     if getattr(term, field) is None:
                         raise ConfigError(f"{where}.{field}': required by a {term.type} term")
@@ -144,7 +147,7 @@ class WeightedSumObjective(Objective):
             if kind is None:
                 continue
             r = self._bound[id(term)]
-            option = term.yaw_symmetry if term.type == "goal_yaw" else int(term.planar)
+            option = term.yaw_symmetry if term.type in ("goal_yaw", "yaw_alignment") else int(term.planar)
             # push_alignment's body is the object (the term's actor) and its target the robot
             rows.append((kind, r["body"], r.get("target", r["body"]), option))
             weights.append(term.weight)

@@ -113,8 +113,8 @@ class TermConfig:
         actor: the actor the term is about.
         target: the other actor (distance and alignment terms).
         actors: the actors whose contacts are penalised.
-        yaw_symmetry: order of the rotational symmetry of the actor about Z (4 for a square box): yaw errors
-            are taken modulo ``2 pi / yaw_symmetry``.
+        yaw_symmetry: order of the rotational symmetry about Z (4 for a square box) of the actor (goal_yaw) or
+            of the target (yaw_alignment): yaw errors are taken modulo ``2 pi / yaw_symmetry``.
         margin: safety distance of the contact penalty [m], or of the joint-limit term on revolute joints [rad]
             (prismatic limits are kept as they are).
         planar: measure distances in x-y only.
