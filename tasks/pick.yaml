@@ -2,35 +2,23 @@
 name: pick
 description: An omnidirectional base with a Panda-like arm and a two-finger gripper moves a 5 cm cube from a table to a goal in the air.
 notes: >
-  All 12 DOF (base x, y, yaw; 7 arm joints; 2 fingers) are sampled at once as velocity commands; there are no
-  scripted approach or grasp phases and no attachment: the cube is held by contact and friction alone.
-  Cost (paper eq. for C_pick): omega_t |p_EE - p_O| + omega_Op |p_G - p_O| + omega_ee |(roll, pitch)| of the
-  gripper against pointing down + C_coll on the table (paper weights 8, 2, 1, 0.1), with a joint-limit term that
-  keeps joint 4 away from -pi (XPBD wraps joint angles at +-pi; its margin applies to revolute joints only) and
-  a grasp_closure term (our addition, weight 6, radius 0.03 m): closing the fingers costs away from the cube and
-  pays within about 2.5 cm of it, counting only the less closed finger. Without it nothing in C_pick rewards
-  closing: the fingers take 0.3 s to reach a 5 cm cube from 8 cm open, longer than the 0.24 s horizon, and a lift
-  pays only after the grasp holds. XPBD needs gravity compensation on the arm (its drives are soft) and the
-  uncollapsed grasp frame for the end-effector point. Success: the cube's centre within 5 cm of the goal.
-  Grasp physics, measured in one world with the cube placed between the pads in the air and both fingers
-  commanded shut: as first shipped (fingers 0.015 kg, 4 XPBD iterations, 0.05 m/s) each pad pressed 0.2 N,
-  friction saturated (tangential = normal) and the cube fell; a blocked velocity-driven finger's force grows
-  with its mass and with the iterations, not with the gain (gain 100 or 1000: the same). 0.3 kg fingers at 4
-  iterations: 0.5 N per pad, the cube fell. 0.3 kg, 8 iterations, contact and joint relaxation 1.0: 1.8 N
-  normal, 0.65 N tangential per pad, the cube held but slid 1.1 cm in 1.2 s (16 iterations: 4 mm); raising mu
-  from 1 to 10 hardly changed the slide, so it is XPBD's convergence, not Coulomb's limit.
-  rigid_contact_con_weighting false made the squeeze eject the cube. Hence 0.3 kg fingers (URDF), 8
-  iterations, relaxations 1.0, the finger speed limit raised to 0.1 m/s (the URDF's is 0.2) and an initial
-  opening of 0.038 m per finger (just inside the 0.04 limit, where the hold term has a slope; 7.6 cm takes the
-  5 cm cube at up to about 40 deg of yaw). A closed-loop step at K = 128 on the 2-core CPU took 210 to 230 ms
-  with 8 iterations against 152 ms with 4.
-  Closed loop (K = 128, CPU, wmppi eval --runs 2, seeds 0 and 1): 0/2; final cube distances 1.023 m (the cube
-  left the table and was dragged across the floor) and 0.435 m. A traced seed-0 episode (one world, same
-  settings) grasped, lifted the cube 4 cm and carried it 0.2 m towards the goal (t = 14.0 to 14.8 s, the cube
-  8 mm from the grasp point throughout), then lowered the hand and opened the fingers at 14.84 s: the cube
-  fell to the floor. Open problems: the release (the hold part of grasp_closure pays for opening once the
-  rollouts lose the cube); without that part the fingers shut before they straddle the cube; with a quarter
-  of it one episode flung the cube off the table at 0.1 m/s closing speed (XPBD squeeze ejection).
+  All 12 DOF are sampled at once: base x, y, yaw and the 7 arm joints as velocity commands, the two fingers as
+  forces [N]. There are no scripted approach or grasp phases and no attachment: the cube is held by contact and
+  friction alone. Cost: the paper's C_pick (omega_t 8, omega_Op 4 where the paper has 2, omega_ee 1, omega_c 0.1
+  on the table), a joint-limit term that keeps joint 4 away from -pi (XPBD wraps joint angles at +-pi), and two
+  terms of ours: grasp_closure (weight 6, radius 0.03 m: closing the fingers costs away from the cube and pays
+  within about 2.5 cm of it) and yaw_alignment (weight 1: the fingers square to the cube's faces; the 7.6 cm
+  opening takes the 5 cm cube only within about 25 deg of square, and unsquared pads landed on its top edges).
+  XPBD needs gravity compensation on the arm (its drives are soft) and the uncollapsed grasp frame for the
+  end-effector point. Success: the cube's centre within 5 cm of the goal.
+  Why the grip is built this way (CPU, one world, benchmarks/pick_physics.py; RESULTS.md, "pick: a grip that
+  holds"): 16 randomized trials place the cube between the pads in the air, squeeze, hold, lift and carry it. A
+  velocity-driven finger in XPBD presses with a force set by its mass and the solver's iterations, not by its
+  gain: 0 of 16 carried. Fingers pushed with 10 N: 7 of 16 at 8 XPBD iterations, 16 of 16 at 12 (20 N squeezes
+  the cube out: 3 of 16). The fingers mimic each other, as the Panda's do: without the coupling two equal forces
+  leave the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until
+  one finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube
+  loose. omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal.
 simulation:
   solver: xpbd
   dt: 0.04
@@ -54,8 +42,8 @@ robots:
     initial_joints: {panda_joint2: -0.785, panda_joint4: -2.356, panda_joint6: 1.571, panda_joint7: 0.785,
                      panda_finger_joint1: 0.038, panda_finger_joint2: 0.038}
     controls:
-      - {joint: base_x, mode: velocity, lower: -0.3, upper: 0.3, noise_sigma: 0.15}
-      - {joint: base_y, mode: velocity, lower: -0.3, upper: 0.3, noise_sigma: 0.15}
+      - {joint: base_x, mode: velocity, lower: -0.15, upper: 0.15, noise_sigma: 0.08}
+      - {joint: base_y, mode: velocity, lower: -0.15, upper: 0.15, noise_sigma: 0.08}
       - {joint: base_yaw, mode: velocity, lower: -0.5, upper: 0.5, noise_sigma: 0.2}
       - {joint: panda_joint1, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
       - {joint: panda_joint2, mode: velocity, lower: -1.0, upper: 1.0, noise_sigma: 0.5, gain: 100.0}
@@ -88,7 +76,7 @@ poses:
 default_pose: "1"
 objective:
   - {type: body_distance, actor: robot/panda_grasp, target: cube, weight: 8.0}       # omega_t
-  - {type: goal_distance, actor: cube, weight: 2.0}                                  # omega_Op
+  - {type: goal_distance, actor: cube, weight: 4.0}                                  # omega_Op (paper 2)
   - {type: roll_pitch, actor: robot/panda_grasp, reference_rpy: [3.14159265, 0.0, 0.0], weight: 1.0}  # omega_ee
   - {type: yaw_alignment, actor: robot/panda_grasp, target: cube, yaw_symmetry: 4, weight: 1.0}  # our addition
   - {type: contact, actors: [table], weight: 0.1}                                    # omega_c

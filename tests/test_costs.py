@@ -186,3 +186,27 @@ def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():
                 + weights["push_alignment"] * (a @ g / (np.linalg.norm(a) * np.linalg.norm(g) + 1e-6) + 1.0) * fade)
     # the obstacles are far: the contact term adds nothing
     np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-4)
+
+
+def test_pick_yaw_alignment_reaches_the_kernel_as_the_task_declares():
+    """pick's gripper-to-cube yaw term: its bodies and the cube's 4-fold symmetry, against NumPy on the sim's poses."""
+    from wmppi.objective import WeightedSumObjective
+    from wmppi.simulator import Simulator
+    from wmppi.task import load_task
+
+    task = load_task("pick")
+    (term,) = [t for t in task.objective if t.type == "yaw_alignment"]
+    sim = Simulator(task, 1)
+    s = sim.initial_state.copy()
+    c = sim.coord_index("cube")
+    s.joint_q[c + 3:c + 7] = (0.0, 0.0, np.sin(0.6), np.cos(0.6))  # yaw 1.2 rad: 4-fold symmetry wraps it to -0.37
+    sim.set_world_state(s)
+    sim.reset()
+    objective = WeightedSumObjective([term])
+    objective.bind(sim)
+    costs = wp.zeros((1, 1), dtype=float)
+    objective.running(sim, None, 0, costs)
+    grasp, cube = sim.body_poses(term.actor)[0], sim.body_poses("cube")[0]
+    error = _wrap(_yaw(grasp[3:]) - _yaw(cube[3:]), 4)
+    assert 0.1 < abs(error) < np.pi / 4
+    np.testing.assert_allclose(costs.numpy()[0, 0], term.weight * abs(error), rtol=1e-4)

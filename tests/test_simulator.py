@@ -267,7 +267,7 @@ def test_control_modes_set_the_dof_target_modes():
     assert mode[dof["panda_joint1"]] == newton.JointTargetMode.POSITION
     assert mode[dof["panda_joint2"]] == newton.JointTargetMode.EFFORT
     assert mode[dof["panda_joint3"]] == newton.JointTargetMode.VELOCITY
-    assert mode[dof["panda_finger_joint1"]] == newton.JointTargetMode.VELOCITY
+    assert mode[dof["panda_finger_joint1"]] == newton.JointTargetMode.EFFORT  # pick's fingers are force-driven
     assert np.all(mode[sim.dof_index("robot"):sim.dof_index("robot") + 3] == newton.JointTargetMode.VELOCITY)
 
 
