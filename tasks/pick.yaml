@@ -10,7 +10,8 @@ notes: >
   within about 2.5 cm of it) and yaw_alignment (weight 1: the fingers square to the cube's faces; the 7.6 cm
   opening takes the 5 cm cube only within about 25 deg of square, and unsquared pads landed on its top edges).
   XPBD needs gravity compensation on the arm (its drives are soft) and the uncollapsed grasp frame for the
-  end-effector point. Success: the cube's centre within 5 cm of the goal.
+  end-effector point. Success: the cube's centre within 5 cm of the goal for 0.2 s (a thrown cube that
+  passes through the goal does not count); the time to goal is when it arrived.
   Why the grip is built this way (CPU, one world, benchmarks/pick_physics.py; RESULTS.md, "pick: a grip that
   holds"): 16 randomized trials place the cube between the pads in the air, squeeze, hold, lift and carry it. A
   velocity-driven finger in XPBD presses with a force set by its mass and the solver's iterations, not by its
@@ -99,7 +100,8 @@ mppi:
   beta: 0.1
   beta_min: 1.0e-5
   beta_max: 1.0e4
-success:
+success:           # the cube's centre within 5 cm of the goal for 0.2 s: a cube thrown through the goal fails
   actor: cube
   position_tolerance: 0.05
+  hold_time: 0.2
   max_time: 30.0

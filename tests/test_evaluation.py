@@ -128,3 +128,58 @@ def test_evaluate_names_the_argument_in_its_errors():
     assert check_arguments(task, None, 1) == list(task.poses)
     assert check_arguments(task, ["2", "1", "2"], 1) == ["2", "1"]
     assert check_arguments(task, 1, 1) == ["1"]
+
+
+class _ScriptedPlanner:
+    """Stands in for the planner: no planning, a fixed diagnostics record."""
+
+    def compute_action(self, observation):
+        return np.zeros(1)
+
+    def diagnostics(self):
+        return type("D", (), {"min_cost": 0.0, "eta": 1.0})()
+
+
+class _ScriptedWorld:
+    """A world whose object follows a given path of x positions, one per control step (y = 0, z = 0)."""
+
+    def __init__(self, xs, dt):
+        self.xs, self.dt, self.step, self.time = xs, dt, 0, 0.0
+        self.touched_forbidden, self.real_time_factor = False, 1.0
+
+    def observe(self):
+        return None
+
+    def apply(self, command):
+        pass
+
+    def advance(self):
+        self.step += 1
+        self.time += self.dt
+
+    def pose_of(self, actor):
+        return np.array([self.xs[min(self.step, len(self.xs) - 1)], 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("hold_time, expected", [(0.0, 3), (0.2, 10)])
+def test_success_must_hold_for_the_hold_time(hold_time, expected):
+    """An object that passes through the goal for two steps succeeds only without a hold time; with 0.2 s (five
+    steps) the episode succeeds when the object arrives to stay, and its time to goal is the arrival."""
+    import dataclasses
+
+    from wmppi.episode import run_episode
+
+    task = load_task("push_box")
+    goal_x = task.pose("1").goal[0]
+    task = dataclasses.replace(task, success=dataclasses.replace(task.success, hold_time=hold_time))
+    dt = task.simulation.dt
+    # the object at the goal after steps 3 and 4, away, then at the goal from step 10 on (the goal moved to y = 0)
+    xs = [goal_x + 1.0] * 3 + [goal_x] * 2 + [goal_x + 1.0] * 5 + [goal_x] * 20
+    world = _ScriptedWorld(xs, dt)
+    shifted = dataclasses.replace(task, poses={name: dataclasses.replace(p, goal=(p.goal[0], 0.0, p.goal[2]))
+                                               for name, p in task.poses.items()})
+    result = run_episode(shifted, pose="1", planner=_ScriptedPlanner(), world=world, max_time=2.0)
+    assert result.success
+    assert result.time_to_goal == pytest.approx(expected * dt)
+    if hold_time > 0.0:
+        assert result.steps == expected + 5  # it waited out the hold

@@ -48,8 +48,8 @@ class EpisodeResult:
     """What one episode did.
 
     Attributes:
-        success: the criterion was met before ``max_time``.
-        time_to_goal: simulated time when it was met [s] (None on failure).
+        success: the criterion was met, and held for the task's ``hold_time``, before ``max_time``.
+        time_to_goal: simulated time when it began to hold [s] (None on failure).
         steps: control steps taken.
         plan_time_mean: mean wall time of one planning iteration [s].
         final_distance: the object's distance to the goal at the end [m].
@@ -90,6 +90,7 @@ def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | Non
     costs, etas, plan_times = [], [], []
     steps = int(round(max_time / task.simulation.dt))
     success, time_to_goal = False, None
+    entered = None  # when the criterion began to hold without a break
     for _ in range(steps):
         t0 = time.perf_counter()
         command = planner.compute_action(world.observe())
@@ -105,8 +106,12 @@ def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | Non
         if progress is not None:
             progress(world.time, dist, yaw, 1.0 / max(plan_times[-1], 1e-9))
         if is_success(task, pose, pose_now, touched_forbidden=world.touched_forbidden):
-            success, time_to_goal = True, world.time
-            break
+            entered = world.time if entered is None else entered
+            if world.time - entered >= task.success.hold_time - 1e-9:
+                success, time_to_goal = True, entered
+                break
+        else:
+            entered = None
         if world.touched_forbidden:
             break
     final = world.pose_of(actor)

@@ -148,6 +148,8 @@ class SuccessConfig:
         yaw_symmetry: as in :class:`TermConfig`.
         forbidden_contacts: actors the robot and the object must not touch during the episode.
         max_time: simulated time after which the episode fails [s].
+        hold_time: how long the criterion must hold without a break [s]; the time to goal is when it began. A
+            carried object that merely passes the goal (thrown or dropped through it) does not succeed.
     """
 
     actor: str
@@ -156,6 +158,7 @@ class SuccessConfig:
     yaw_symmetry: int = 1
     forbidden_contacts: tuple[str, ...] = ()
     max_time: float = 30.0
+    hold_time: float = 0.0
 
     def validate(self, source, path):
         check(self.position_tolerance > 0.0, source, f"{path}.position_tolerance",
@@ -164,6 +167,8 @@ class SuccessConfig:
               f"must be > 0 [rad], got {self.yaw_tolerance}")
         check(self.yaw_symmetry >= 1, source, f"{path}.yaw_symmetry", f"must be >= 1, got {self.yaw_symmetry}")
         check(self.max_time > 0.0, source, f"{path}.max_time", f"must be > 0 [s], got {self.max_time}")
+        check(0.0 <= self.hold_time < self.max_time, source, f"{path}.hold_time",
+              f"must be >= 0 and < max_time={self.max_time} [s], got {self.hold_time}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
