@@ -92,7 +92,7 @@ refine:           # off (steps 0); what gradient refinement uses when it is turn
   armature: 0.5
 mppi:
   samples: 500
-  horizon: 6
+  horizon: 10        # the paper has 6; 10 (0.4 s) lets the rollouts see a lift pay (RESULTS: 5/6 against 2/6 on the CPU)
   n_knots: 3
   spline_degree: 2
   eta_lower: 5.0
