@@ -20,6 +20,8 @@ notes: >
   leave the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until
   one finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube
   loose. omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal.
+  Closed loop on the 2-core CPU at K = 128 (a quarter of the paper's K), 20 s limit: 10 of 12 seeds succeeded,
+  in 6.50 +- 4.67 s; with the paper's T = 6, 2 of 6. Not yet run on a GPU.
 simulation:
   solver: xpbd
   dt: 0.04
