@@ -181,7 +181,7 @@ def main():
     args = p.parse_args()
     wp.config.quiet = True
     base = load_task(args.task)
-    print(f"| check | fingers | XPBD iterations | result |\n|---|---|---|---|")
+    print("| check | fingers | XPBD iterations | result |\n|---|---|---|---|")
     for fingers in args.fingers:
         for iterations in args.iterations:
             task, close = _variant(base, iterations, fingers)

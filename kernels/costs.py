@@ -243,9 +243,9 @@ def cost_grasp_closure(
     opening, 1 shut, negative when opened wider); ``s = exp(-(|p_a - p_b| / radius)^2)`` the proximity of the
     end-effector point ``a`` to the object ``b``. A gripper at or beyond its opening costs nothing near the object,
     so the term never repels the hand from it (a gripper held wider than its opening made the approach cost
-    ``weight * s * |c|`` and the hand hovered above the cube); near it only the least closed finger counts, so one finger pushing
-    the object alone earns nothing. The hold term is quadratic so that the fingers' sampling noise, away from
-    the object, does not outweigh the other terms.
+    ``weight * s * |c|`` and the hand hovered above the cube); near it only the least closed finger counts, so one
+    finger pushing the object alone earns nothing. The hold term is quadratic so that the fingers' sampling noise,
+    away from the object, does not outweigh the other terms.
     """
     w = wp.tid()
     d = wp.length(wp.transform_get_translation(body_q[w * bodies_per_world + body_a]) - wp.transform_get_translation(

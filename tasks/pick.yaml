@@ -8,20 +8,22 @@ notes: >
   on the table), a joint-limit term that keeps joint 4 away from -pi (XPBD wraps joint angles at +-pi), and two
   terms of ours: grasp_closure (weight 6, radius 0.03 m: closing the fingers costs away from the cube and pays
   within about 2.5 cm of it) and yaw_alignment (weight 1: the fingers square to the cube's faces; the 7.6 cm
-  opening takes the 5 cm cube only within about 25 deg of square, and unsquared pads landed on its top edges).
+  opening leaves 13 mm a side for the square 5 cm cube, 2.7 mm for its 7.07 cm diagonal at 45 deg).
   XPBD needs gravity compensation on the arm (its drives are soft) and the uncollapsed grasp frame for the
   end-effector point. Success: the cube's centre within 5 cm of the goal for 0.2 s (a thrown cube that
   passes through the goal does not count); the time to goal is when it arrived.
   Why the grip is built this way (CPU, one world, benchmarks/pick_physics.py; RESULTS.md, "pick: a grip that
-  holds"): 16 randomized trials place the cube between the pads in the air, squeeze, hold, lift and carry it. A
-  velocity-driven finger in XPBD presses with a force set by its mass and the solver's iterations, not by its
-  gain: 0 of 16 carried. Fingers pushed with 10 N: 7 of 16 at 8 XPBD iterations, 16 of 16 at 12 (20 N squeezes
-  the cube out: 3 of 16). The fingers mimic each other, as the Panda's do: without the coupling two equal forces
+  holds"): 16 randomized trials place the cube between the pads in the air, squeeze, hold, lift and carry it.
+  Fingers pushed with 5 or 10 N: 12 and 7 of 16 at 8 XPBD iterations, 16 of 16 at 12 (20 N squeezes the cube
+  out: 3 of 16). Velocity-driven fingers press with a force set by their mass and the iterations, not by their
+  gain (measured before, with gains 100 and 1000), and before the coupling below they carried 0 of 8 where 10 N
+  carried 6 of 8 (a throwaway script); with the coupling, velocity drives fight it. The fingers mimic each other, as the Panda's do: without the coupling two equal forces
   leave the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until
   one finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube
   loose. omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal.
-  Closed loop on the 2-core CPU at K = 128 (a quarter of the paper's K), 20 s limit: 10 of 12 seeds succeeded,
-  in 6.50 +- 4.67 s; with the paper's T = 6, 2 of 6. Not yet run on a GPU.
+  Closed loop on the 2-core CPU at K = 128 (a quarter of the paper's K), 20 s limit: 10 of 12 seeds (6 to 17)
+  succeeded, in 4.97 +- 1.63 s; on seeds 0 to 5 (success at the first step within 5 cm) T = 10 succeeded in 5
+  of 6 where the paper's T = 6 succeeded in 2. Not yet run on a GPU.
 simulation:
   solver: xpbd
   dt: 0.04

@@ -183,3 +183,17 @@ def test_success_must_hold_for_the_hold_time(hold_time, expected):
     assert result.time_to_goal == pytest.approx(expected * dt)
     if hold_time > 0.0:
         assert result.steps == expected + 5  # it waited out the hold
+
+
+def test_a_hold_time_is_recorded_and_bounds_the_time_limit():
+    import dataclasses
+
+    result = dataclasses.replace(_result([_record("1", 0, True, 4.0)], ["1"], 1), hold_time=0.2)
+    assert result.to_dict()["hold_time"] == 0.2
+    assert "a success held 0.2 s" in markdown_table(result)
+    assert "held" not in markdown_table(dataclasses.replace(result, hold_time=0.0))
+    task = load_task("pick")
+    assert task.success.hold_time == 0.2
+    with pytest.raises(ValueError, match="max_time.*hold_time"):
+        check_arguments(task, max_time=0.2)
+    check_arguments(task, max_time=0.5)

@@ -53,14 +53,14 @@ def test_push_box_states_and_contact_forces_are_newtons():
 
 
 def test_pick_states_are_newtons():
-    # the 12-DOF arm with gravity compensation, 8 iterations, joint limits and the fingers' mimic coupling
+    # the 12-DOF arm with gravity compensation, 12 iterations, joint limits and the fingers' mimic coupling
     task = load_task("pick")
     steps, nu = 8, len(task.robot.controls)
     rng = np.random.default_rng(0)
     lo = np.array([c.lower for c in task.robot.controls])
     hi = np.array([c.upper for c in task.robot.controls])
     commands = rng.uniform(lo, hi, size=(2, steps, nu))
-    # the fingers pushed apart: finger 1 opening, finger 2 (which mimics it) closing at full speed
+    # the fingers pushed apart: finger 1 opening, finger 2 (which mimics it) closing, with full force
     names = [c.joint for c in task.robot.controls]
     commands[:, :, names.index("panda_finger_joint1")] = hi[names.index("panda_finger_joint1")]
     commands[:, :, names.index("panda_finger_joint2")] = lo[names.index("panda_finger_joint2")]
@@ -70,14 +70,21 @@ def test_pick_states_are_newtons():
     np.testing.assert_allclose(fused, plain, rtol=0, atol=1e-6)
     sim = Simulator(task, 2, device="cpu")
     assert sim.solver.fused and sim.solver._has_joint_mimics  # the mimic solve runs inside the fused step
-    # the coupling holds: both pads stay equally far from the hand, though their commands are opposite
+    # the coupling holds: both fingers stand equally open (their offsets along the hand's y axis), though their
+    # commands are opposite
     hand, left, right = (sim.body_index(f"robot/{link}") for link in ("panda_hand", "panda_leftfinger",
                                                                         "panda_rightfinger"))
     per_world = sim.bodies_per_world
     for w in range(2):
-        p = fused[-1, w * per_world:(w + 1) * per_world, :3]
-        gap_left, gap_right = np.linalg.norm(p[left] - p[hand]), np.linalg.norm(p[right] - p[hand])
-        assert abs(gap_left - gap_right) < 1e-3, (gap_left, gap_right)
+        x = fused[-1, w * per_world:(w + 1) * per_world]
+        (qx, qy, qz, qw), origin = x[hand, 3:], x[hand, :3]
+        u = -np.array([qx, qy, qz])  # the hand's inverse rotation
+        def in_hand(point):
+            d = point - origin
+            t = 2.0 * np.cross(u, d)
+            return d + qw * t + np.cross(u, t)
+        opening_left, opening_right = in_hand(x[left, :3])[1], -in_hand(x[right, :3])[1]
+        assert 0.0 < opening_left < 0.045 and abs(opening_left - opening_right) < 1e-3, (opening_left, opening_right)
 
 
 def test_an_iteration_costs_four_nodes_instead_of_seven():

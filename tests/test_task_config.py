@@ -51,6 +51,7 @@ def test_shipped_task_loads():
     (lambda d: d["success"].update(yaw_symmetry=0), "success.yaw_symmetry"),
     (lambda d: d["success"].update(max_time=0.0), "success.max_time"),
     (lambda d: d["success"].update(hold_time=-0.1), "success.hold_time"),
+    (lambda d: d["success"].update(hold_time=30.0, max_time=30.0), "success.hold_time"),
     (lambda d: d["mppi"].update(samples=4), "eta_lower"),
 ])
 def test_bad_task_names_file_and_field(tmp_path, edit, field):

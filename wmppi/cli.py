@@ -119,9 +119,11 @@ def main(argv=None) -> int:
     if tty:
         print()
     outcome = "success" if r.success else "failure"
+    held = task.success.hold_time > 0.0 and r.final_distance <= task.success.position_tolerance
     reached = f"time to goal {r.time_to_goal:.2f} s" if r.success else \
         f"not reached in {r.steps * task.simulation.dt:.2f} s (distance {r.final_distance:.3f} m, " \
-        f"yaw error {r.final_yaw_error:.3f} rad{', touched an obstacle' if r.touched_forbidden else ''})"
+        f"yaw error {r.final_yaw_error:.3f} rad{', touched an obstacle' if r.touched_forbidden else ''}" \
+        f"{f', not held for {task.success.hold_time:g} s' if held else ''})"
     print(f"{outcome}: {reached}; mean planning time {r.plan_time_mean * 1e3:.2f} ms per step", flush=True)
     return 0 if r.success else 1
 

@@ -45,8 +45,8 @@ class EpisodeRecord:
     Attributes:
         pose: the problem configuration.
         seed: the episode's seed (noise, world and rollout randomization).
-        success: the task's criterion was met before the time limit.
-        time_to_goal: simulated time when it was met [s]; None on failure.
+        success: the task's criterion was met, and held for its ``hold_time``, before the time limit.
+        time_to_goal: simulated time when it began to hold [s]; None on failure.
         steps: control steps taken.
         plan_time_mean: mean wall time of one planning iteration [s].
         final_distance: the object's distance to the goal at the end [m].
@@ -132,6 +132,7 @@ class EvaluationResult:
         commit: ``git rev-parse HEAD`` of the code, None when unknown.
         wall_time: wall time of the whole evaluation [s].
         task: the task configuration (for the goals and obstacles of the plot); None for a hand-made result.
+        hold_time: how long the success criterion had to hold [s] (the task's ``success.hold_time``).
     """
 
     task_name: str
@@ -147,6 +148,7 @@ class EvaluationResult:
     commit: str | None = None
     wall_time: float = 0.0
     task: TaskConfig | None = dataclasses.field(default=None, repr=False)
+    hold_time: float = 0.0
 
     def summaries(self) -> list[PoseSummary]:
         """One :class:`PoseSummary` per pose, in :attr:`poses` order."""
@@ -162,6 +164,7 @@ class EvaluationResult:
             "samples": self.samples,
             "seed": self.seed,
             "max_time": self.max_time,
+            "hold_time": self.hold_time,
             "dt": self.dt,
             "runs": self.runs,
             "poses": list(self.poses),
@@ -324,6 +327,9 @@ def check_arguments(task: TaskConfig, poses=None, runs: int = 20, samples: int |
         raise ValueError(f"{names['samples']}: must be an integer >= 2, got {samples!r}")
     if max_time is not None and not (math.isfinite(max_time) and max_time > 0.0):
         raise ValueError(f"{names['max_time']}: must be > 0 [s], got {max_time!r}")
+    if max_time is not None and max_time <= task.success.hold_time:
+        raise ValueError(f"{names['max_time']}: must exceed the task's success.hold_time "
+                         f"({task.success.hold_time:g} s), got {max_time!r}")
     if poses is None:
         selected = list(task.poses)
     else:
@@ -394,7 +400,7 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
     return EvaluationResult(task_name=task.name, device=str(dev.alias), device_name=str(dev.name), samples=int(k),
                             seed=int(seed), max_time=limit, dt=float(task.simulation.dt), poses=selected,
                             runs=int(runs), episodes=episodes, commit=git_commit(),
-                            wall_time=time.perf_counter() - t0, task=task)
+                            wall_time=time.perf_counter() - t0, task=task, hold_time=task.success.hold_time)
 
 
 def _fmt_time(summary: PoseSummary) -> str:
@@ -423,7 +429,8 @@ def markdown_table(result: EvaluationResult) -> str:
     commit = f", commit {result.commit[:12]}" if result.commit else ""
     lines += ["", f"Device: {result.device} ({result.device_name}), K = {result.samples}, "
               f"time limit {result.max_time:g} s, seeds {result.seed}..{result.seed + result.runs - 1} per pose"
-              f"{commit}. Time to goal: mean ± std over the successful runs."]
+              f"{commit}. Time to goal: mean ± std over the successful runs"
+              + (f"; a success held {result.hold_time:g} s." if result.hold_time > 0.0 else ".")]
     return "\n".join(lines) + "\n"
 
 

@@ -39,8 +39,9 @@ TERMS = {
     "control_effort": "weight * |u_t|^2",
     "joint_limits": "weight * squared violation [rad^2 or m^2] of the robot's joint limits, the revolute ones "
                     "shrunk by margin [rad]",
-    "grasp_closure": "weight * ((1 - s) * max_j c_j^2 - s * max(0, min_j c_j)), c_j the closure of the named joints (0 at "
-                     "their initial opening, 1 at the lower limit), s = exp(-(|p_actor - p_target| / radius)^2): "
+    "grasp_closure": "weight * ((1 - s) * max_j c_j^2 - s * max(0, min_j c_j)), c_j the closure of the named "
+                     "joints (0 at their initial opening, 1 at the lower limit), s = exp(-(|p_actor - p_target| / "
+                     "radius)^2): "
                      "away from the target the gripper is held at its opening, near it closing pays once every "
                      "finger closes",
 }
@@ -226,9 +227,10 @@ class WeightedSumObjective(Objective):
                                                           r["upper"], term.weight, column, costs],
                       device=d)
         elif t == "grasp_closure":
-            wp.launch(k.cost_grasp_closure, dim=K, inputs=[s.body_q, sim.bodies_per_world, r["body"], r["target"], s.joint_q,
-                                                           sim.coords_per_world, r["coords"], r["lower"], r["opening"],
-                                                           term.radius, term.weight, column, costs], device=d)
+            wp.launch(k.cost_grasp_closure, dim=K,
+                      inputs=[s.body_q, sim.bodies_per_world, r["body"], r["target"], s.joint_q, sim.coords_per_world,
+                              r["coords"], r["lower"], r["opening"], term.radius, term.weight, column, costs],
+                      device=d)
 
     def _launch_section(self, sim, section, terms, controls, step, column, costs):
         table = self._pose_tables[section]
