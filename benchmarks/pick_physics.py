@@ -27,6 +27,7 @@ import numpy as np
 import warp as wp
 
 from wmppi.actors import ControlConfig
+from wmppi.episode import yaw_of
 from wmppi.robot import RobotDescription
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
@@ -52,11 +53,6 @@ def _variant(task, iterations, fingers):
     return dataclasses.replace(task, simulation=sim, robots=(robot, *task.robots[1:])), close
 
 
-def _yaw(q):
-    x, y, z, w = q
-    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
-
-
 def grip_trial(task, close, seed) -> bool:
     world = SimulatedWorld(task, seed=seed, device="cpu")
     sim, rng = world.sim, np.random.default_rng(seed)
@@ -65,7 +61,7 @@ def grip_trial(task, close, seed) -> bool:
     q = s.joint_q.copy()
     grasp = world.pose_of("robot/panda_grasp")
     c = sim.coord_index("cube")
-    yaw = _yaw(grasp[3:]) + rng.uniform(-0.35, 0.35)
+    yaw = yaw_of(grasp[3:]) + rng.uniform(-0.35, 0.35)
     q[c:c + 3] = grasp[:3] + np.array([*rng.uniform(-0.005, 0.005, 2), 0.0])
     q[c + 3:c + 7] = (0.0, 0.0, np.sin(yaw / 2), np.cos(yaw / 2))
     for f in FINGERS:  # the pads just touching the cube
@@ -128,7 +124,7 @@ def scripted(task, close, seed, speed, max_time=20.0):
             jac[:3, k] = (p2 - p) / 1e-5
             jac[3:, k] = rotation_error(r, r2) / 1e-5
         hand_yaw = np.arctan2(r[1, 0], r[0, 0])
-        dyaw = (_yaw(cube_pose[3:]) - hand_yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4
+        dyaw = (yaw_of(cube_pose[3:]) - hand_yaw + np.pi / 4) % (np.pi / 2) - np.pi / 4
         yd = hand_yaw + dyaw
         down = np.array([[np.cos(yd), -np.sin(yd), 0.0], [np.sin(yd), np.cos(yd), 0.0], [0.0, 0.0, 1.0]]) @ np.diag(
             [1.0, -1.0, -1.0])

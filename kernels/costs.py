@@ -98,13 +98,13 @@ def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: i
         return planar_length(p - wp.transform_get_translation(x_target), option)
     if kind == GOAL_DISTANCE:
         return planar_length(p - goal, option)
-    if kind == GOAL_YAW:
-        return wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - goal_yaw, option))
+    if kind == GOAL_YAW or kind == YAW_ALIGNMENT:  # the yaw error to the goal's yaw or to the target's
+        reference_yaw = float(goal_yaw)
+        if kind == YAW_ALIGNMENT:
+            reference_yaw = yaw_of(wp.transform_get_rotation(x_target))
+        return wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - reference_yaw, option))
     if kind == PUSH_ALIGNMENT:
         return push_alignment(p, wp.transform_get_translation(x_target), goal, scale)
-    if kind == YAW_ALIGNMENT:
-        yaw_body = yaw_of(wp.transform_get_rotation(x_body))
-        return wp.abs(wrap_symmetric(yaw_body - yaw_of(wp.transform_get_rotation(x_target)), option))
     return roll_pitch(wp.transform_get_rotation(x_body), reference)
 
 

@@ -86,7 +86,7 @@ def main(argv=None) -> int:
 
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.config import ConfigError
-    from wmppi.episode import run_episode
+    from wmppi.episode import run_episode, within_tolerance
     from wmppi.task import load_task
 
     try:
@@ -119,7 +119,7 @@ def main(argv=None) -> int:
     if tty:
         print()
     outcome = "success" if r.success else "failure"
-    held = task.success.hold_time > 0.0 and r.final_distance <= task.success.position_tolerance
+    held = task.success.hold_time > 0.0 and within_tolerance(task, r.final_distance, r.final_yaw_error)
     reached = f"time to goal {r.time_to_goal:.2f} s" if r.success else \
         f"not reached in {r.steps * task.simulation.dt:.2f} s (distance {r.final_distance:.3f} m, " \
         f"yaw error {r.final_yaw_error:.3f} rad{', touched an obstacle' if r.touched_forbidden else ''}" \

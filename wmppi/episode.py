@@ -13,10 +13,11 @@ from wmppi.planner import Planner
 from wmppi.task import TaskConfig
 from wmppi.world import SimulatedWorld
 
-__all__ = ["EpisodeResult", "goal_errors", "is_success", "run_episode"]
+__all__ = ["EpisodeResult", "goal_errors", "is_success", "run_episode", "within_tolerance", "yaw_of"]
 
 
-def _yaw(q) -> float:
+def yaw_of(q) -> float:
+    """Yaw (rotation about world Z) of an xyzw quaternion [rad]."""
     x, y, z, w = q
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
@@ -31,16 +32,19 @@ def goal_errors(task: TaskConfig, pose_name: str | None, object_pose) -> tuple[f
     else:
         dist = float(np.hypot(p[0] - gx, p[1] - gy))
     period = 2.0 * math.pi / task.success.yaw_symmetry
-    e = (_yaw(p[3:7]) - gyaw + 0.5 * period) % period - 0.5 * period
+    e = (yaw_of(p[3:7]) - gyaw + 0.5 * period) % period - 0.5 * period
     return dist, abs(e)
 
 
 def is_success(task: TaskConfig, pose_name: str | None, object_pose, *, touched_forbidden: bool = False) -> bool:
     """The task's success criterion on the success actor's pose (and no forbidden contact so far)."""
-    dist, yaw = goal_errors(task, pose_name, object_pose)
+    return not touched_forbidden and within_tolerance(task, *goal_errors(task, pose_name, object_pose))
+
+
+def within_tolerance(task: TaskConfig, distance: float, yaw_error: float) -> bool:
+    """Whether goal errors (:func:`goal_errors`: distance [m], |yaw error| [rad]) are within the task's tolerances."""
     s = task.success
-    return (not touched_forbidden and dist <= s.position_tolerance
-            and (s.yaw_tolerance is None or yaw <= s.yaw_tolerance))
+    return distance <= s.position_tolerance and (s.yaw_tolerance is None or yaw_error <= s.yaw_tolerance)
 
 
 @dataclasses.dataclass
@@ -105,7 +109,7 @@ def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | Non
         dist, yaw = goal_errors(task, pose, pose_now)
         if progress is not None:
             progress(world.time, dist, yaw, 1.0 / max(plan_times[-1], 1e-9))
-        if is_success(task, pose, pose_now, touched_forbidden=world.touched_forbidden):
+        if not world.touched_forbidden and within_tolerance(task, dist, yaw):  # is_success, errors known
             entered = world.time if entered is None else entered
             if world.time - entered >= task.success.hold_time - 1e-9:
                 success, time_to_goal = True, entered
