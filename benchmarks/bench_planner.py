@@ -9,7 +9,8 @@ replayed from its own captured graph, and the whole iteration (sampling, rollout
 shift) replayed from the planner's graph, each timed over back-to-back replays with one synchronisation;
 their ratio; iterations per second; and the device memory the planner holds (Warp's memory pool on a GPU).
 Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation`` fields (``collide``,
-``substeps``, ``contacts_per_world``, ``solver_options.KEY``; values in YAML) on top of each task's file;
+``substeps``, ``contacts_per_world``, ``solver_options.KEY``) and ``mppi.KEY`` options (``mppi.horizon=6``),
+values in YAML, on top of each task's file;
 ``default`` is the task as it is.
 """
 
@@ -60,10 +61,12 @@ def with_simulation(task, fields, variant="default"):
     from wmppi.task import SimulationConfig
 
     known = {f.name for f in dataclasses.fields(SimulationConfig)}
+    mppi = {key.split(".", 1)[1]: value for key, value in fields.items() if key.startswith("mppi.")}
+    fields = {key: value for key, value in fields.items() if not key.startswith("mppi.")}
     for key in fields:
         if not key.startswith("solver_options.") and key not in known:
             raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} "
-                             f"(known: {', '.join(sorted(known))})")
+                             f"(known: {', '.join(sorted(known))}, solver_options.KEY, mppi.KEY)")
     sim = task.simulation
     options = dict(sim.solver_options)
     plain = {}
@@ -77,7 +80,12 @@ def with_simulation(task, fields, variant="default"):
         sim.validate(f"--variants {variant}", "simulation")
     except ConfigError as e:
         raise SystemExit(f"bench_planner: {e}") from None
-    return dataclasses.replace(task, simulation=sim)
+    task = dataclasses.replace(task, simulation=sim, mppi={**task.mppi, **mppi})
+    try:
+        task.mppi_config()
+    except ConfigError as e:
+        raise SystemExit(f"bench_planner: --variants {variant}: {e}") from None
+    return task
 
 
 def memory_mb(device):
