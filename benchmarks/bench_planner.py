@@ -9,14 +9,16 @@ replayed from its own captured graph, and the whole iteration (sampling, rollout
 shift) replayed from the planner's graph, each timed over back-to-back replays with one synchronisation;
 their ratio; iterations per second; and the device memory the planner holds (Warp's memory pool on a GPU).
 Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation`` fields (``collide``,
-``substeps``, ``contacts_per_world``, ``solver_options.KEY``) and ``mppi.KEY`` options (``mppi.horizon=6``),
-values in YAML, on top of each task's file;
+``substeps``, ``contacts_per_world``, ``solver_options.KEY``), ``mppi.KEY`` options (``mppi.horizon=6``) and
+the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch), values
+in YAML, on top of each task's file;
 ``default`` is the task as it is.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import gc
 import os
@@ -55,6 +57,30 @@ def parse_variant(text):
     return name, fields
 
 
+# switches of the library's classes a variant may set (``concurrent_mimics=true``), held while its planner is
+# built and timed: they are read when the planner's graphs are captured
+SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD")}
+
+
+@contextlib.contextmanager
+def switches(fields):
+    """Sets the ``SWITCHES`` a variant names on their classes, and restores them on exit."""
+    import importlib
+
+    saved = []
+    try:
+        for key, value in fields.items():
+            if key in SWITCHES:
+                module, name = SWITCHES[key]
+                cls = getattr(importlib.import_module(module), name)
+                saved.append((cls, key, getattr(cls, key)))
+                setattr(cls, key, bool(value))
+        yield
+    finally:
+        for cls, key, value in reversed(saved):
+            setattr(cls, key, value)
+
+
 def with_simulation(task, fields, variant="default"):
     """The task with its ``simulation`` section's fields replaced (``solver_options.KEY`` sets one option)."""
     from wmppi.config import ConfigError
@@ -62,11 +88,11 @@ def with_simulation(task, fields, variant="default"):
 
     known = {f.name for f in dataclasses.fields(SimulationConfig)}
     mppi = {key.split(".", 1)[1]: value for key, value in fields.items() if key.startswith("mppi.")}
-    fields = {key: value for key, value in fields.items() if not key.startswith("mppi.")}
+    fields = {key: value for key, value in fields.items() if not key.startswith("mppi.") and key not in SWITCHES}
     for key in fields:
         if not key.startswith("solver_options.") and key not in known:
             raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} "
-                             f"(known: {', '.join(sorted(known))}, solver_options.KEY, mppi.KEY)")
+                             f"(known: {', '.join(sorted(known))}, solver_options.KEY, mppi.KEY, {', '.join(SWITCHES)})")
     sim = task.simulation
     options = dict(sim.solver_options)
     plain = {}
@@ -131,12 +157,12 @@ def main(argv=None):
                                                                                solver_options=options))
             for (variant, fields), K in ((v, K) for v in variants for K in args.samples):
                 before = memory_mb(device)
-                planner = Planner(with_simulation(task, fields, variant), samples=K, device=device)
-                held = memory_mb(device) - before
-                m = planner.mppi
-                body = lambda: planner.rollout.rollout(m.controls, m.step_costs, m.terminal_costs)  # noqa: E731
-                with wp.ScopedCapture(device=device) as cap:
-                    body()
+                with switches(fields):
+                    planner = Planner(with_simulation(task, fields, variant), samples=K, device=device)
+                    held = memory_mb(device) - before
+                    m = planner.mppi
+                    with wp.ScopedCapture(device=device) as cap:
+                        planner.rollout.rollout(m.controls, m.step_costs, m.terminal_costs)
                 rollout = replay_ms(device, cap.graph, args.replays)
                 iteration = replay_ms(device, m._graph, args.replays)
                 print(f"| {task_name} | {solver} | {variant} | {K} | {planner.config.horizon} | {rollout:.3f} | {iteration:.3f} | "

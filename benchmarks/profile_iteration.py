@@ -26,7 +26,7 @@ from pathlib import Path
 import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_planner import parse_variant, replay_ms, with_simulation  # noqa: E402
+from bench_planner import parse_variant, replay_ms, switches, with_simulation  # noqa: E402
 
 
 def kernel_key(name: str) -> str:
@@ -119,8 +119,9 @@ def print_counts(args) -> None:
     for task_name in args.tasks:
         for variant, fields in map(parse_variant, args.variants):
             for K in args.samples:
-                planner = Planner(with_simulation(load_task(task_name), fields, variant), samples=K, device=device)
-                counts = count_nodes(planner)
+                with switches(fields):
+                    planner = Planner(with_simulation(load_task(task_name), fields, variant), samples=K, device=device)
+                    counts = count_nodes(planner)
                 top = ", ".join(f"{k} {n}" for k, n in counts.most_common(4))
                 print(f"| {task_name} | {variant} | {K} | {sum(counts.values())} | {top} |", flush=True)
                 planner = None
@@ -151,8 +152,9 @@ def main(argv=None):
     for task_name in args.tasks:
         for variant, fields in map(parse_variant, args.variants):
             for K in args.samples:
-                planner = Planner(with_simulation(load_task(task_name), fields, variant), samples=K, device=device)
-                results, graph_ms = profile(planner, device, args.replays)
+                with switches(fields):
+                    planner = Planner(with_simulation(load_task(task_name), fields, variant), samples=K, device=device)
+                    results, graph_ms = profile(planner, device, args.replays)
                 groups = collections.defaultdict(lambda: [0, 0.0])
                 kernels = collections.defaultdict(lambda: [0, 0.0])
                 for r in results:

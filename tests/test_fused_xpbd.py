@@ -21,11 +21,11 @@ def _with(task, **fields):
     return dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, **fields))
 
 
-def _rollout(task, fused, commands, worlds=2):
+def _rollout(task, fused, commands, worlds=2, device="cpu"):
     """Body poses and contact forces after each control step under ``commands`` (worlds, steps, nu)."""
-    sim = Simulator(_with(task, fused_xpbd=fused), worlds, device="cpu")
+    sim = Simulator(_with(task, fused_xpbd=fused), worlds, device=device)
     assert type(sim.solver) is (FusedXPBD if fused else newton.solvers.SolverXPBD)
-    controls = wp.array(commands.astype(np.float32), dtype=float, device="cpu")
+    controls = wp.array(commands.astype(np.float32), dtype=float, device=device)
     sim.reset()
     poses, forces = [], []
     for step in range(commands.shape[1]):
@@ -52,18 +52,23 @@ def test_push_box_states_and_contact_forces_are_newtons():
     np.testing.assert_allclose(fused_f, plain_f, rtol=1e-5, atol=1e-4)
 
 
-def test_pick_states_are_newtons():
-    # the 12-DOF arm with gravity compensation, 12 iterations, joint limits and the fingers' mimic coupling
-    task = load_task("pick")
-    steps, nu = 8, len(task.robot.controls)
+def _pick_commands(task, steps=8):
+    """Random commands within the limits, the fingers pushed apart: finger 1 opening, finger 2 (which mimics it)
+    closing, with full force."""
     rng = np.random.default_rng(0)
     lo = np.array([c.lower for c in task.robot.controls])
     hi = np.array([c.upper for c in task.robot.controls])
-    commands = rng.uniform(lo, hi, size=(2, steps, nu))
-    # the fingers pushed apart: finger 1 opening, finger 2 (which mimics it) closing, with full force
+    commands = rng.uniform(lo, hi, size=(2, steps, len(lo)))
     names = [c.joint for c in task.robot.controls]
     commands[:, :, names.index("panda_finger_joint1")] = hi[names.index("panda_finger_joint1")]
     commands[:, :, names.index("panda_finger_joint2")] = lo[names.index("panda_finger_joint2")]
+    return commands
+
+
+def test_pick_states_are_newtons():
+    # the 12-DOF arm with gravity compensation, 12 iterations, joint limits and the fingers' mimic coupling
+    task = load_task("pick")
+    commands = _pick_commands(task)
     plain, _ = _rollout(task, False, commands)
     fused, _ = _rollout(task, True, commands)
     assert np.abs(plain[-1] - plain[0]).max() > 0.01
@@ -85,6 +90,28 @@ def test_pick_states_are_newtons():
             return d + qw * t + np.cross(u, t)
         opening_left, opening_right = in_hand(x[left, :3])[1], -in_hand(x[right, :3])[1]
         assert 0.0 < opening_left < 0.045 and abs(opening_left - opening_right) < 1e-3, (opening_left, opening_right)
+
+
+@pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")
+def test_concurrent_mimics_give_the_serial_states_on_cuda(monkeypatch):
+    # the mimic solve on its own stream, eagerly and replayed from a captured graph, against the serial step
+    task = load_task("pick")
+    commands = _pick_commands(task)
+    serial, _ = _rollout(task, True, commands, device="cuda:0")
+    monkeypatch.setattr(FusedXPBD, "concurrent_mimics", True)
+    concurrent, _ = _rollout(task, True, commands, device="cuda:0")
+    assert np.abs(serial[-1] - serial[0]).max() > 0.01
+    np.testing.assert_allclose(concurrent, serial, rtol=0, atol=1e-5)
+    sim = Simulator(task, 2, device="cuda:0")
+    assert sim.solver._mimic_stream is not None
+    controls = wp.array(commands.astype(np.float32), dtype=float, device="cuda:0")
+    with wp.ScopedCapture(device="cuda:0") as capture:  # the reset is device work too: the graph starts from it
+        sim.reset()
+        for step in range(commands.shape[1]):
+            sim.apply_controls(controls, step)
+            sim.launch_steps(step)
+    wp.capture_launch(capture.graph)
+    np.testing.assert_allclose(sim.state.body_q.numpy(), serial[-1], rtol=0, atol=1e-5)
 
 
 def test_an_iteration_costs_four_nodes_instead_of_seven():

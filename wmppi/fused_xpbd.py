@@ -50,7 +50,15 @@ class FusedXPBD(SolverXPBD):
 
     The bodies' kinematic flags are read once, here: with no kinematic body the step skips the launch that copies
     their prescribed state.
+
+    Attributes:
+        concurrent_mimics: on a CUDA device, launch the mimic solve on a second stream beside the joint solve (both
+            read the same poses and add to the same deltas), so that a captured graph runs them as parallel
+            branches; the class default, read at every step. The sum of the two solves' deltas is the same up to
+            the order of their atomic additions.
     """
+
+    concurrent_mimics: bool = False
 
     def __init__(self, model, *, joint_forces: bool = True, **options):
         super().__init__(model, **options)
@@ -69,6 +77,9 @@ class FusedXPBD(SolverXPBD):
                 self._body_f = (wp.zeros(m.body_count, dtype=wp.spatial_vector)
                                 if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
+        # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph)
+        self._mimic_stream = (wp.Stream(model.device) if self.fused and model.device.is_cuda
+                              and self._has_joint_mimics else None)
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
@@ -152,6 +163,9 @@ class FusedXPBD(SolverXPBD):
                               outputs=[contact_impulse], device=d)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, inv_weight)
             if model.joint_count:
+                side = self._mimic_stream if self._has_joint_mimics and self.concurrent_mimics else None
+                if side is not None:  # fork: the mimic solve reads what the joint solve reads, on a second stream
+                    side.wait_stream(wp.get_stream(d))
                 wp.launch(solve_body_joints, dim=model.joint_count,
                           inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
                                   self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
@@ -163,7 +177,7 @@ class FusedXPBD(SolverXPBD):
                                   self.joint_angular_relaxation, self.joint_linear_relaxation, dt],
                           outputs=[self._deltas, None], device=d)
                 if self._has_joint_mimics:  # into the same deltas, before they are applied (as Newton)
-                    wp.launch(solve_joint_mimics, dim=model.joint_count,
+                    wp.launch(solve_joint_mimics, dim=model.joint_count, stream=side,
                               inputs=[body_q, model.body_com, self.body_inv_mass_effective,
                                       self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                                       model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
@@ -171,6 +185,8 @@ class FusedXPBD(SolverXPBD):
                                       model.joint_mimic_joint, model.joint_mimic_coeffs, self.joint_angular_relaxation,
                                       self.joint_linear_relaxation, dt],
                               outputs=[self._deltas, None], device=d)
+                if side is not None:  # join: the deltas are applied once both solves have added theirs
+                    wp.get_stream(d).wait_stream(side)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, None)
 
         self._contact_impulse = contact_impulse
