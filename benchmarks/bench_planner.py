@@ -10,8 +10,8 @@ shift) replayed from the planner's graph, each timed over back-to-back replays w
 their ratio; iterations per second; and the device memory the planner holds (Warp's memory pool on a GPU).
 Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation`` fields (``collide``,
 ``substeps``, ``contacts_per_world``, ``solver_options.KEY``), ``mppi.KEY`` options (``mppi.horizon=6``) and
-the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch), values
-in YAML, on top of each task's file;
+the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
+``concurrent_collision=true``: the collision beside the integration), values in YAML, on top of each task's file;
 ``default`` is the task as it is.
 """
 
@@ -59,7 +59,8 @@ def parse_variant(text):
 
 # switches of the library's classes a variant may set (``concurrent_mimics=true``), held while its planner is
 # built and timed: they are read when the planner's graphs are captured
-SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD")}
+SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "concurrent_collision": ("wmppi.simulator", "Simulator")}
 
 
 @contextlib.contextmanager

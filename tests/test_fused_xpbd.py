@@ -93,17 +93,23 @@ def test_pick_states_are_newtons():
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")
-def test_concurrent_mimics_give_the_serial_states_on_cuda(monkeypatch):
-    # the mimic solve on its own stream, eagerly and replayed from a captured graph, against the serial step
+@pytest.mark.parametrize("switch", ["concurrent_mimics", "concurrent_collision", "both"])
+def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, switch):
+    # the mimic solve and the collision on their own streams, eagerly and replayed from a captured graph, against
+    # the serial step (pick collides every substep; the fingers are coupled by a mimic)
     task = load_task("pick")
     commands = _pick_commands(task)
-    serial, _ = _rollout(task, True, commands, device="cuda:0")
-    monkeypatch.setattr(FusedXPBD, "concurrent_mimics", True)
-    concurrent, _ = _rollout(task, True, commands, device="cuda:0")
+    serial, serial_f = _rollout(task, True, commands, device="cuda:0")
+    if switch in ("concurrent_mimics", "both"):
+        monkeypatch.setattr(FusedXPBD, "concurrent_mimics", True)
+    if switch in ("concurrent_collision", "both"):
+        monkeypatch.setattr(Simulator, "concurrent_collision", True)
+    concurrent, concurrent_f = _rollout(task, True, commands, device="cuda:0")
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
     np.testing.assert_allclose(concurrent, serial, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(concurrent_f, serial_f, rtol=1e-4, atol=1e-3)
     sim = Simulator(task, 2, device="cuda:0")
-    assert sim.solver._mimic_stream is not None
+    assert sim.solver._mimic_stream is not None and sim._collide_stream is not None
     controls = wp.array(commands.astype(np.float32), dtype=float, device="cuda:0")
     with wp.ScopedCapture(device="cuda:0") as capture:  # the reset is device work too: the graph starts from it
         sim.reset()

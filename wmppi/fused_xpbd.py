@@ -103,11 +103,18 @@ class FusedXPBD(SolverXPBD):
                   outputs=[new_q, new_qd], device=model.device)
         return new_q, new_qd
 
-    def step(self, state_in, state_out, control, contacts, dt, *, observables=None):
-        """Advance by ``dt`` [s]; see ``SolverXPBD.step``."""
+    def step(self, state_in, state_out, control, contacts, dt, *, observables=None, join=None):
+        """Advance by ``dt`` [s]; see ``SolverXPBD.step``.
+
+        ``join``: a CUDA stream still writing ``contacts`` (the collision of this substep, see
+        ``Simulator.concurrent_collision``); the step waits for it before the first contact solve, after the
+        bodies are integrated.
+        """
         parent_f = observables is not None and observables.is_requested(self.ObservableKind.BODY_PARENT_F)
         if (not self.fused or state_in.requires_grad or parent_f or state_out.body_parent_f is not None
                 or self._compute_body_velocity_from_position_delta):
+            if join is not None:
+                wp.get_stream(self.model.device).wait_stream(join)
             return super().step(state_in, state_out, control, contacts, dt, observables=observables)
         self._ensure_restitution_module_options()
         self._apply_module_options()
@@ -142,6 +149,8 @@ class FusedXPBD(SolverXPBD):
         self.integrate_bodies(model, state_in, state_out, dt, self.angular_damping)
         state_in.body_f = saved
 
+        if join is not None:  # the contacts are complete from here on
+            wp.get_stream(d).wait_stream(join)
         body_q, body_qd = state_out.body_q, state_out.body_qd
         for _ in range(self.iterations):
             if contacts is not None:

@@ -8,6 +8,7 @@ x [m], y [m], yaw [rad]; its rates), then each free object's ``(px, py, pz, qx, 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 
@@ -61,7 +62,15 @@ class Simulator:
         pose: the problem configuration (placement of obstacles and start poses); default the task's.
         device: the Warp device.
         requires_grad: build a differentiable model.
+
+    Attributes:
+        concurrent_collision: on a CUDA device, find each substep's contacts on a second stream while the solver
+            integrates the bodies (gravity compensation, joint forces and integration read nothing the collision
+            writes), so that a captured graph runs them as parallel branches; the solver waits for the contacts
+            before its first contact solve. The class default, read at every step; the states are the same.
     """
+
+    concurrent_collision: bool = False
 
     def __init__(self, task: TaskConfig, world_count: int, *, pose: str | None = None, device=None,
                  requires_grad: bool = False):
@@ -101,6 +110,7 @@ class Simulator:
             self.recording_horizon = 0
             capacity = None if sim.contacts_per_world is None else sim.contacts_per_world * world_count
             self.pipeline = newton.CollisionPipeline(self.model, rigid_contact_max=capacity)
+            self._collide_stream = wp.Stream(self.device) if self.device.is_cuda else None
             self.contacts = self.pipeline.contacts()
             self.observables = None
             if "contact_f" in getattr(self.solver, "supported_observables", ()):
@@ -465,16 +475,26 @@ class Simulator:
             self.contact_distance = self.step_distance[step]
             return
         a, b = self.states
+        side = self._collide_stream if self.concurrent_collision else None
+        fused = isinstance(self.solver, FusedXPBD)
         for i in range(self.substeps):
             if self._clear_forces:
                 a.clear_forces()
-            self._compensate_gravity(a)
+            join = None
             if every_substep or i == 0:
-                self.pipeline.collide(a, self.contacts)
+                if side is not None:  # fork: the collision reads the poses the step starts from
+                    side.wait_stream(wp.get_stream(self.device))
+                    join = side
+                with wp.ScopedStream(side, sync_enter=False) if side is not None else contextlib.nullcontext():
+                    self.pipeline.collide(a, self.contacts)
+            self._compensate_gravity(a)
+            if join is not None and not fused:  # join here: only the fused step can wait inside
+                wp.get_stream(self.device).wait_stream(join)
+                join = None
+            options = {"join": join} if fused else {}
             if self.observables is not None and i == self.substeps - 1:  # the contact cost reads the last substep
-                self.solver.step(a, b, self.control, self.contacts, dt, observables=self.observables)
-            else:
-                self.solver.step(a, b, self.control, self.contacts, dt)
+                options["observables"] = self.observables
+            self.solver.step(a, b, self.control, self.contacts, dt, **options)
             a, b = b, a
         if self.substeps % 2 == 1:
             self.states[0].assign(a)
