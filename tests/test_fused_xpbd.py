@@ -36,14 +36,19 @@ def _rollout(task, fused, commands, worlds=2, device="cpu"):
     return np.array(poses), np.array(forces)
 
 
-def test_push_box_states_and_contact_forces_are_newtons():
-    # the base drives into the box and pushes it: ground, box and robot contacts, the planar joint, 4 iterations
-    task = load_task("push_box")
-    steps, nu = 30, len(task.robot.controls)
-    commands = np.zeros((2, steps, nu))
+def _push_commands(task, steps=30):
+    """The base drives into the box and pushes it (world 0 straight, world 1 turning)."""
+    commands = np.zeros((2, steps, len(task.robot.controls)))
     commands[0, :, 0] = 0.5
     commands[1, :, :2] = [0.4, 0.1]
     commands[1, :, 2] = 0.3
+    return commands
+
+
+def test_push_box_states_and_contact_forces_are_newtons():
+    # the base drives into the box and pushes it: ground, box and robot contacts, the planar joint, 4 iterations
+    task = load_task("push_box")
+    commands = _push_commands(task)
     plain, plain_f = _rollout(task, False, commands)
     fused, fused_f = _rollout(task, True, commands)
     assert np.abs(plain[-1] - plain[0]).max() > 0.3  # something moved a lot
@@ -93,12 +98,17 @@ def test_pick_states_are_newtons():
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")
-@pytest.mark.parametrize("switch", ["concurrent_mimics", "concurrent_collision", "both"])
-def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, switch):
+@pytest.mark.parametrize("case", ["pick:concurrent_mimics", "pick:concurrent_collision", "pick:both",
+                                  "push_box:concurrent_collision"])
+def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     # the mimic solve and the collision on their own streams, eagerly and replayed from a captured graph, against
-    # the serial step (pick collides every substep; the fingers are coupled by a mimic)
-    task = load_task("pick")
-    commands = _pick_commands(task)
+    # the serial step. Each branch matters to its case: without the mimic solve pick's fingers end 3 cm elsewhere,
+    # and push_box collided once per step instead of every substep ends 1 cm elsewhere (CPU)
+    name, switch = case.split(":")
+    task = load_task(name)
+    if name == "push_box":
+        task = _with(task, collide="substep")
+    commands = _pick_commands(task) if name == "pick" else _push_commands(task)
     serial, serial_f = _rollout(task, True, commands, device="cuda:0")
     if switch in ("concurrent_mimics", "both"):
         monkeypatch.setattr(FusedXPBD, "concurrent_mimics", True)
@@ -106,11 +116,11 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, switch)
         monkeypatch.setattr(Simulator, "concurrent_collision", True)
     concurrent, concurrent_f = _rollout(task, True, commands, device="cuda:0")
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
-    # atomic additions on a GPU come in any order, serial or not: a lost branch moves the fingers by millimetres
+    # atomic additions on a GPU come in any order, serial or not
     np.testing.assert_allclose(concurrent, serial, rtol=0, atol=1e-4)
     np.testing.assert_allclose(concurrent_f, serial_f, rtol=1e-3, atol=1e-2)
     sim = Simulator(task, 2, device="cuda:0")
-    assert sim.solver._mimic_stream is not None and sim._collide_stream is not None
+    assert sim._collide_stream is not None
     controls = wp.array(commands.astype(np.float32), dtype=float, device="cuda:0")
     with wp.ScopedCapture(device="cuda:0") as capture:  # the reset is device work too: the graph starts from it
         sim.reset()
