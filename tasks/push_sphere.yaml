@@ -6,11 +6,13 @@ notes: >
   cost keeps the robot near it (omega_t) and behind it (omega_a) with a weak pull to the goal (omega_Op);
   the walls are penalised weakly (omega_c), as in the paper. Success: the ball's centre within 5 cm of the goal.
   Rolling resistance: with Newton's default (1e-4 m) a pushed ball rolls on for metres; over 20 runs at K = 300
-  (CPU) 12 of 40 episodes failed with the ball 8.7 to 12.8 m away, having passed the goal at speed. A real ball on
-  a floor has a rolling-resistance coefficient of a hundredth or more: 0.005 m on the ball, which XPBD averages
-  with the ground's 1e-4 m to 0.00255 m (0.017 at r = 0.15 m; IsaacGym, the paper's simulator, damps rigid
-  bodies' angular velocity by default). Pose 2, seeds 3 to 6: 3/4 with it,
-  1/4 without.
+  (CPU) 12 of 40 episodes failed with the ball 8.7 to 12.8 m away, having passed the goal at speed. 0.005 m on the
+  ball then left pose 2 at 12/20: the ball rolled 2 to 9 cm past the goal, the robot stood on its far side, and
+  getting behind the ball again lies beyond the 0.32 s horizon (traced: the robot stood still for 25 s). 0.02 m
+  on the ball, which XPBD averages with the ground's 1e-4 m to 0.01 m (a rolling-resistance coefficient of 0.067
+  at r = 0.15 m, a ball on carpet: rolling at 0.5 m/s it stops within 0.26 m and 1 s, against 1.04 m and 4 s
+  with 0.005 m) gave pose 2 39/40 and pose 1 39/40 (CPU, K = 300, seeds 0 to 39; RESULTS.md), against 12/20
+  and 20/20 with 0.005 m.
 simulation:
   solver: xpbd
   dt: 0.04
@@ -42,7 +44,7 @@ objects:
     size: [0.15]
     mass: 1.0
     friction: 0.5
-    rolling_friction: 0.005      # [m]; XPBD averages it with the ground's 1e-4: 0.00255 m, c_rr 0.017 at r 0.15 m
+    rolling_friction: 0.02       # [m]; XPBD averages it with the ground's 1e-4: 0.01 m, c_rr 0.067 at r 0.15 m
     color: [0.9, 0.2, 0.2]
     randomize: {mass: 0.3, friction: 0.3, size_sigma: 0.005}
   - {name: wall_1, shape: box, size: [2.0, 0.1, 0.4], fixed: true, color: [0.5, 0.5, 0.5]}
