@@ -58,7 +58,7 @@ def parse_variant(text):
 
 
 # switches of the library's classes a variant may set (``concurrent_mimics=true``), held while its planner is
-# built and timed: they are read when the planner's graphs are captured
+# built and its graphs captured (they are read at capture; the replays need them no more)
 SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 
@@ -72,6 +72,8 @@ def switches(fields):
     try:
         for key, value in fields.items():
             if key in SWITCHES:
+                if not isinstance(value, bool):
+                    raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write true or false")
                 module, name = SWITCHES[key]
                 cls = getattr(importlib.import_module(module), name)
                 saved.append((cls, key, getattr(cls, key)))

@@ -99,13 +99,14 @@ def test_pick_states_are_newtons():
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")
 @pytest.mark.parametrize("case", ["pick:concurrent_mimics", "pick:concurrent_collision", "pick:both",
-                                  "push_box:concurrent_collision"])
+                                  "push_box:concurrent_collision", "push_box_step:concurrent_collision"])
 def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     # the mimic solve and the collision on their own streams, eagerly and replayed from a captured graph, against
     # the serial step. Each branch matters to its case: without the mimic solve pick's fingers end 3 cm elsewhere,
-    # and push_box collided once per step instead of every substep ends 1 cm elsewhere (CPU)
+    # and push_box collided once per step instead of every substep ends 1 cm elsewhere (CPU); push_box_step is
+    # push_box as shipped (collide: step, only the first substep forks)
     name, switch = case.split(":")
-    task = load_task(name)
+    task = load_task(name.removesuffix("_step"))
     if name == "push_box":
         task = _with(task, collide="substep")
     commands = _pick_commands(task) if name == "pick" else _push_commands(task)
@@ -114,7 +115,31 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
         monkeypatch.setattr(FusedXPBD, "concurrent_mimics", True)
     if switch in ("concurrent_collision", "both"):
         monkeypatch.setattr(Simulator, "concurrent_collision", True)
+    # where the branch's work went: the stream of each mimic launch and of each collision
+    mimic_streams, collide_streams = [], []
+    launch, collide = wp.launch, newton.CollisionPipeline.collide
+
+    def spy_launch(kernel, *args, **kwargs):
+        if getattr(kernel, "key", "") == "solve_joint_mimics":
+            mimic_streams.append(kwargs.get("stream"))
+        return launch(kernel, *args, **kwargs)
+
+    def spy_collide(self, *args, **kwargs):
+        collide_streams.append(wp.get_stream("cuda:0"))
+        return collide(self, *args, **kwargs)
+
+    monkeypatch.setattr(wp, "launch", spy_launch)
+    monkeypatch.setattr(newton.CollisionPipeline, "collide", spy_collide)
     concurrent, concurrent_f = _rollout(task, True, commands, device="cuda:0")
+    monkeypatch.setattr(wp, "launch", launch)
+    monkeypatch.setattr(newton.CollisionPipeline, "collide", collide)
+    if switch in ("concurrent_mimics", "both"):
+        assert mimic_streams and all(s is not None for s in mimic_streams)
+    else:
+        assert all(s is None for s in mimic_streams)
+    default = wp.get_stream("cuda:0")
+    assert collide_streams and all((s != default) == (switch in ("concurrent_collision", "both"))
+                                   for s in collide_streams)
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
     # atomic additions on a GPU come in any order, serial or not
     np.testing.assert_allclose(concurrent, serial, rtol=0, atol=1e-4)

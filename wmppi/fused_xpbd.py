@@ -13,7 +13,7 @@ cleared by the kernel that accumulates them (no memset per iteration). A step al
 result: the joint-force launch and its copy of ``body_f`` where the caller promises zero joint forces
 (``joint_forces=False``), and the kinematic-state copy where the model has no kinematic body. Every other launch
 keeps Newton's kernel and inputs, in Newton's order, so the states it produces are those of ``SolverXPBD``
-(``tests/test_fused_xpbd.py`` checks this).
+(``tests/test_fused_xpbd.py`` checks this; with ``concurrent_mimics`` the mimic and joint solves run side by side).
 
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
 or a call outside that (particles, springs, tendons, restitution, gradients, ``body_parent_f``)
@@ -55,7 +55,7 @@ class FusedXPBD(SolverXPBD):
         concurrent_mimics: on a CUDA device, launch the mimic solve on a second stream beside the joint solve (both
             read the same poses and add to the same deltas), so that a captured graph runs them as parallel
             branches; the class default, read at every step. The sum of the two solves' deltas is the same up to
-            the order of their atomic additions.
+            the order of their atomic additions. Ignored in Warp's deterministic mode.
     """
 
     concurrent_mimics: bool = False
@@ -77,9 +77,11 @@ class FusedXPBD(SolverXPBD):
                 self._body_f = (wp.zeros(m.body_count, dtype=wp.spatial_vector)
                                 if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
-        # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph)
-        self._mimic_stream = (wp.Stream(model.device) if self.fused and model.device.is_cuda
-                              and self._has_joint_mimics else None)
+        # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
+        # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
+        deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
+        self._mimic_stream = (wp.Stream(model.device) if self.fused and model.device.is_cuda and not deterministic
+                              and self._has_joint_mimics and not model.requires_grad else None)
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
@@ -106,9 +108,10 @@ class FusedXPBD(SolverXPBD):
     def step(self, state_in, state_out, control, contacts, dt, *, observables=None, join=None):
         """Advance by ``dt`` [s]; see ``SolverXPBD.step``.
 
-        ``join``: a CUDA stream still writing ``contacts`` (the collision of this substep, see
-        ``Simulator.concurrent_collision``); the step waits for it before the first contact solve, after the
-        bodies are integrated.
+        ``join``: a CUDA stream still writing ``contacts`` and reading ``state_in``'s poses (the collision of this
+        substep, see ``Simulator.concurrent_collision``); the step waits for it after the bodies are integrated,
+        before the first contact solve and the first delta application (which writes ``state_in.body_q``), and
+        Newton's own step waits for it before it starts.
         """
         parent_f = observables is not None and observables.is_requested(self.ObservableKind.BODY_PARENT_F)
         if (not self.fused or state_in.requires_grad or parent_f or state_out.body_parent_f is not None

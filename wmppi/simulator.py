@@ -8,7 +8,6 @@ x [m], y [m], yaw [rad]; its rates), then each free object's ``(px, py, pz, qx, 
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 
@@ -66,8 +65,10 @@ class Simulator:
     Attributes:
         concurrent_collision: on a CUDA device, find each substep's contacts on a second stream while the solver
             integrates the bodies (gravity compensation, joint forces and integration read nothing the collision
-            writes), so that a captured graph runs them as parallel branches; the solver waits for the contacts
-            before its first contact solve. The class default, read at every step; the states are the same.
+            writes), so that a captured graph runs them as parallel branches; the fused XPBD step waits for the
+            contacts before its first contact solve, other solvers before their step (then only the gravity
+            compensation runs beside the collision). With ``collide: step`` only the first substep collides. The
+            class default, read at every step; the states are the same up to the order of atomic additions.
     """
 
     concurrent_collision: bool = False
@@ -482,11 +483,9 @@ class Simulator:
                 a.clear_forces()
             join = None
             if every_substep or i == 0:
-                if side is not None:  # fork: the collision reads the poses the step starts from
-                    side.wait_stream(wp.get_stream(self.device))
-                    join = side
-                with wp.ScopedStream(side, sync_enter=False) if side is not None else contextlib.nullcontext():
+                with wp.ScopedStream(side):  # the fork (a no-op for None): the side waits for what main issued
                     self.pipeline.collide(a, self.contacts)
+                join = side
             self._compensate_gravity(a)
             if join is not None and not fused:  # join here: only the fused step can wait inside
                 wp.get_stream(self.device).wait_stream(join)
