@@ -21,9 +21,11 @@ notes: >
   leave the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until
   one finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube
   loose. omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal.
-  Closed loop on the 2-core CPU at K = 128 (a quarter of the paper's K), 20 s limit: 10 of 12 seeds (6 to 17)
-  succeeded, in 4.97 +- 1.63 s; on seeds 0 to 5 (success at the first step within 5 cm) T = 10 succeeded in 5
-  of 6 where the paper's T = 6 succeeded in 2. Not yet run on a GPU.
+  Closed loop on the 2-core CPU, 20 s limit: at the paper's K = 500, 19 of 20 seeds (0 to 19) succeeded, in
+  2.85 +- 1.23 s (the failure dropped the cube mid-carry); at K = 128, 10 of 12 (seeds 6 to 17) in 4.97 +- 1.63
+  s; on seeds 0 to 5 at K = 128 (success at the first step within 5 cm) T = 10 succeeded in 5 of 6 where the
+  paper's T = 6 succeeded in 2. The rollouts find contacts every substep: once per step (collide: step) the picks
+  took twice as long (RESULTS.md). Not yet run on a GPU.
 simulation:
   solver: xpbd
   dt: 0.04
