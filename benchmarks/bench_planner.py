@@ -77,7 +77,7 @@ def switches(fields):
                 module, name = SWITCHES[key]
                 cls = getattr(importlib.import_module(module), name)
                 saved.append((cls, key, getattr(cls, key)))
-                setattr(cls, key, bool(value))
+                setattr(cls, key, value)
         yield
     finally:
         for cls, key, value in reversed(saved):

@@ -175,7 +175,7 @@ class FusedXPBD(SolverXPBD):
                               outputs=[contact_impulse], device=d)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, inv_weight)
             if model.joint_count:
-                side = self._mimic_stream if self._has_joint_mimics and self.concurrent_mimics else None
+                side = self._mimic_stream if self.concurrent_mimics else None  # None without mimics
                 if side is not None:  # fork: the mimic solve reads what the joint solve reads, on a second stream
                     side.wait_stream(wp.get_stream(d))
                 wp.launch(solve_body_joints, dim=model.joint_count,
