@@ -6,29 +6,30 @@ notes: >
   forces [N]. There are no scripted approach or grasp phases and no attachment: the cube is held by contact and
   friction alone. Cost: the paper's C_pick (omega_t 8, omega_Op 4 where the paper has 2, omega_ee 1, omega_c 0.1
   on the table), a joint-limit term that keeps joint 4 away from -pi (XPBD wraps joint angles at +-pi), and two
-  terms of ours: grasp_closure (weight 6, radius 0.05 m: closing the fingers costs away from the cube and pays
-  within about 4 cm of it) and yaw_alignment (weight 1: the fingers square to the cube's faces; the 7.6 cm
-  opening leaves 13 mm a side for the square 5 cm cube, 2.7 mm for its 7.07 cm diagonal at 45 deg).
-  XPBD needs gravity compensation on the arm (its drives are soft) and the uncollapsed grasp frame for the
-  end-effector point. Success: the cube's centre within 5 cm of the goal for 0.2 s (a thrown cube that
-  passes through the goal does not count); the time to goal is when it arrived.
-  Why the grip is built this way (CPU, one world, benchmarks/pick_physics.py; RESULTS.md, "pick: a grip that
-  holds"): 16 randomized trials place the cube between the pads in the air, squeeze, hold, lift and carry it.
-  Fingers pushed with 5 or 10 N: 12 and 7 of 16 at 8 XPBD iterations, 16 of 16 at 12 (20 N squeezes the cube
-  out: 3 of 16). Velocity-driven fingers press with a force set by their mass and the iterations, not by their
-  gain (measured before, with gains 100 and 1000), and before the coupling below they carried 0 of 8 where 10 N
-  carried 6 of 8 (a throwaway script); with the coupling, velocity drives fight it. The fingers mimic each other, as the Panda's do: without the coupling two equal forces
-  leave the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until
-  one finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube
-  loose. omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal.
-  Closed loop on the 2-core CPU, 20 s limit, at the paper's K = 500, seeds 0 to 19: grasp_closure's radius 0.05
-  m succeeded in 20 of 20, in 4.09 +- 2.29 s (2.04 to 8.60); 0.03 m in 19 of 20, in 2.85 +- 1.23 s, and its
-  failure (seed 17) opened the fingers mid-carry with the cube 3 cm below the grasp point, where with 0.03 m
-  holding had almost stopped paying (it pays while exp(-(d / radius)^2) > c / (1 + c), c the closure: d < 3.5
-  cm). Shipped 0.05 m: no failure in 20, and the paper's mean time is 8.19 s. At K = 128 (radius 0.03), 10
-  of 12 (seeds 6 to 17) in 4.97 +- 1.63 s; on seeds 0 to 5 at K = 128 (success at the first step within 5 cm) T = 10 succeeded in 5 of 6 where the
-  paper's T = 6 succeeded in 2. The rollouts find contacts every substep: once per step (collide: step) the picks
-  took twice as long (RESULTS.md). Not yet run on a GPU.
+  terms of ours: grasp_closure (weight 6, radius 0.03 m: closing the fingers costs away from the cube and pays
+  within about 2.5 cm of it) and yaw_alignment (weight 1: the fingers square to the cube's faces; the 7.6 cm
+  opening leaves 13 mm a side for the square 5 cm cube, 2.7 mm for its 7.07 cm diagonal at 45 deg). XPBD needs
+  gravity compensation on the arm (its drives are soft) and the uncollapsed grasp frame for the end-effector
+  point. Success: the cube's centre within 5 cm of the goal for 0.2 s (a thrown cube that passes through the goal
+  does not count); the time to goal is when it arrived. Why the grip is built this way (CPU, one world,
+  benchmarks/pick_physics.py; RESULTS.md, "pick: a grip that holds"): 16 randomized trials place the cube between
+  the pads in the air, squeeze, hold, lift and carry it. Fingers pushed with 5 or 10 N: 12 and 7 of 16 at 8 XPBD
+  iterations, 16 of 16 at 12 (20 N squeezes the cube out: 3 of 16). Velocity-driven fingers press with a force set
+  by their mass and the iterations, not by their gain (measured before, with gains 100 and 1000), and before the
+  coupling below they carried 0 of 8 where 10 N carried 6 of 8 (a throwaway script); with the coupling, velocity
+  drives fight it. The fingers mimic each other, as the Panda's do: without the coupling two equal forces leave
+  the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until one
+  finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube loose.
+  omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal. Closed loop at
+  the paper's K = 500: on an H100, 59 of 60 seeds (0 to 59) succeeded, in 3.11 +- 2.43 s (seeds 0 to 19: 20 of 20,
+  3.55 +- 2.23 s); on the 2-core CPU (20 s limit) 19 of 20 (seeds 0 to 19) in 2.85 +- 1.23 s (the failure dropped
+  the cube mid-carry). grasp_closure's radius 0.05 m instead of 0.03 gave 20 of 20 on the CPU but 56 of 60 on the
+  H100 (RESULTS.md), so 0.03 stays. At K = 128, 10 of 12 (seeds 6 to 17) in 4.97 +- 1.63 s; on seeds 0 to 5 at K =
+  128 (success at the first step within 5 cm) T = 10 succeeded in 5 of 6 where the paper's T = 6 succeeded in 2.
+  The rollouts find contacts every substep: once per step (collide: step) the picks took twice as long
+  (RESULTS.md). The rollouts' contact buffer: 48 per world (a traced K = 128 episode had at most 23.1 per world,
+  the mean over the worlds at a horizon's last step, with the cube between the fingers, and 23 in the world;
+  Newton's estimate is 210): 1.15x faster on the CPU, the same on the H100.
 simulation:
   solver: xpbd
   dt: 0.04
@@ -39,6 +40,7 @@ simulation:
   contact_kf: 100.0
   contact_gap: 0.01
   ground_friction: 0.5
+  contacts_per_world: 48       # measured at most 23.1 (mean over 128 worlds, carrying the cube) and 23 in the world
 robots:
   - name: robot
     urdf: mobile_manipulator.urdf
@@ -91,7 +93,7 @@ objective:
   - {type: yaw_alignment, actor: robot/panda_grasp, target: cube, yaw_symmetry: 4, weight: 1.0}  # our addition
   - {type: contact, actors: [table], weight: 0.1}                                    # omega_c
   - {type: joint_limits, margin: 0.1, weight: 10.0}
-  - {type: grasp_closure, actor: robot/panda_grasp, target: cube, joints: [panda_finger_joint1, panda_finger_joint2], radius: 0.05, weight: 6.0}
+  - {type: grasp_closure, actor: robot/panda_grasp, target: cube, joints: [panda_finger_joint1, panda_finger_joint2], radius: 0.03, weight: 6.0}
 discount: 1.0
 refine:           # off (steps 0); what gradient refinement uses when it is turned on (Planner(refine={"steps": 2}))
   steps: 0
