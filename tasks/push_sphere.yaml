@@ -12,7 +12,10 @@ notes: >
   on the ball, which XPBD averages with the ground's 1e-4 m to 0.01 m (a rolling-resistance coefficient of 0.067
   at r = 0.15 m, a ball on carpet: rolling at 0.5 m/s it stops within 0.26 m and 1 s, against 1.04 m and 4 s
   with 0.005 m) gave pose 2 39/40 and pose 1 39/40 (CPU, K = 300, seeds 0 to 39; RESULTS.md), against 12/20
-  and 20/20 with 0.005 m.
+  and 20/20 with 0.005 m. On an H100 (K = 300, seeds 0 to 39): pose 1 39/40, pose 2 37/40. Every failure is a
+  ball at rest 5 to 9 cm from the goal with the robot behind it: the last push gains less cost than the robot
+  term changes as the base turns. A stronger goal weight and a dead zone on the robot term were tried and did
+  worse (RESULTS.md).
 simulation:
   solver: xpbd
   dt: 0.04
