@@ -12,13 +12,13 @@ from wmppi.evaluation import (EpisodeRecord, EvaluationResult, ProgressBar, chec
 from wmppi.task import load_task
 
 EPISODE_FIELDS = {"pose", "seed", "success", "time_to_goal", "steps", "plan_time_mean", "final_distance",
-                  "final_yaw_error", "touched_forbidden", "real_time_factor"}
+                  "final_yaw_error", "touched_forbidden", "real_time_factor", "peak_speed"}
 
 
 def _record(pose, seed, success, time_to_goal=None):
     return EpisodeRecord(pose=pose, seed=seed, success=success, time_to_goal=time_to_goal, steps=10,
                          plan_time_mean=0.01, final_distance=0.02 if success else 0.8, final_yaw_error=0.05,
-                         touched_forbidden=False, real_time_factor=2.0)
+                         touched_forbidden=False, real_time_factor=2.0, peak_speed=0.3)
 
 
 def _result(episodes, poses, runs):
@@ -183,6 +183,21 @@ def test_success_must_hold_for_the_hold_time(hold_time, expected):
     assert result.time_to_goal == pytest.approx(expected * dt)
     if hold_time > 0.0:
         assert result.steps == expected + 5  # it waited out the hold
+    assert result.peak_speed == pytest.approx(1.0 / dt)  # its 1 m jumps between two steps
+
+
+def test_the_peak_speed_is_the_fastest_step_of_the_objects_path():
+    """A thrown object stands out: 1 cm a step, then one step of 0.5 m, is a peak of 0.5 m / dt."""
+    from wmppi.episode import run_episode
+
+    task = load_task("push_box")
+    dt = task.simulation.dt
+    xs = [0.01 * i for i in range(10)]
+    slow = run_episode(task, pose="1", planner=_ScriptedPlanner(), world=_ScriptedWorld(xs, dt), max_time=0.2)
+    assert not slow.success and slow.peak_speed == pytest.approx(0.01 / dt)
+    thrown = run_episode(task, pose="1", planner=_ScriptedPlanner(),
+                         world=_ScriptedWorld(xs[:3] + [x + 0.5 for x in xs[3:]], dt), max_time=0.2)
+    assert thrown.peak_speed == pytest.approx(0.51 / dt)
 
 
 def test_a_hold_time_is_recorded_and_bounds_the_time_limit():

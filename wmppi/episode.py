@@ -63,6 +63,9 @@ class EpisodeResult:
         costs: minimum rollout cost per step.
         etas: eta per step.
         real_time_factor: of the world simulation alone.
+        peak_speed: the object's largest mean speed over one control step [m/s]. A glitch of the world's
+            physics (an object thrown at tens of m/s by a contact) shows here; a carried or pushed object
+            moves at the robot's speed.
     """
 
     success: bool
@@ -76,6 +79,7 @@ class EpisodeResult:
     costs: np.ndarray
     etas: np.ndarray
     real_time_factor: float
+    peak_speed: float
 
 
 def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | None = None, seed: int = 0,
@@ -120,7 +124,10 @@ def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | Non
             break
     final = world.pose_of(actor)
     dist, yaw = goal_errors(task, pose, final)
+    path = np.array(path)
+    steps_moved = np.linalg.norm(np.diff(path, axis=0), axis=1)
     return EpisodeResult(success=success, time_to_goal=time_to_goal, steps=len(plan_times),
                          plan_time_mean=float(np.mean(plan_times)), final_distance=dist, final_yaw_error=yaw,
-                         touched_forbidden=world.touched_forbidden, path=np.array(path), costs=np.array(costs),
-                         etas=np.array(etas), real_time_factor=world.real_time_factor)
+                         touched_forbidden=world.touched_forbidden, path=path, costs=np.array(costs),
+                         etas=np.array(etas), real_time_factor=world.real_time_factor,
+                         peak_speed=float(steps_moved.max() / task.simulation.dt) if steps_moved.size else 0.0)

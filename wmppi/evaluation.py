@@ -35,7 +35,7 @@ __all__ = ["EpisodeRecord", "PoseSummary", "EvaluationResult", "ProgressBar", "c
 
 _PY_NAMES = {"runs": "runs", "samples": "samples", "max_time": "max_time", "poses": "poses"}
 _RECORD_FIELDS = ("pose", "seed", "success", "time_to_goal", "steps", "plan_time_mean", "final_distance",
-                  "final_yaw_error", "touched_forbidden", "real_time_factor")
+                  "final_yaw_error", "touched_forbidden", "real_time_factor", "peak_speed")
 
 
 @dataclasses.dataclass
@@ -53,6 +53,7 @@ class EpisodeRecord:
         final_yaw_error: the object's yaw error at the end [rad].
         touched_forbidden: a forbidden contact happened.
         real_time_factor: of the world simulation alone.
+        peak_speed: the object's largest mean speed over one control step [m/s] (a physics glitch shows here).
         path: ``(steps + 1, 3)`` positions of the object [m] (not written to JSON).
         costs: minimum rollout cost per step (not written to JSON).
         etas: eta per step (not written to JSON).
@@ -68,6 +69,7 @@ class EpisodeRecord:
     final_yaw_error: float
     touched_forbidden: bool
     real_time_factor: float
+    peak_speed: float
     path: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 3)), repr=False)
     costs: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0), repr=False)
     etas: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0), repr=False)
@@ -282,7 +284,8 @@ class ProgressBar:
         outcome = f"success in {record.time_to_goal:.2f} s" if record.success else \
             f"failure{' (forbidden contact)' if record.touched_forbidden else ''}"
         text = (f"{self._bar()}  {self.label}  {outcome}, distance {record.final_distance:.3f} m, "
-                f"yaw error {record.final_yaw_error:.3f} rad, {record.plan_time_mean * 1e3:.1f} ms/step"
+                f"yaw error {record.final_yaw_error:.3f} rad, {record.plan_time_mean * 1e3:.1f} ms/step, "
+                f"peak speed {record.peak_speed:.2f} m/s"
                 f"  ({self._successes} successes so far)")
         if self.tty:
             self._draw(text)
