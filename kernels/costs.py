@@ -23,6 +23,8 @@ __all__ = [
     "GOAL_YAW",
     "PUSH_ALIGNMENT",
     "ROLL_PITCH",
+    "YAW_ALIGNMENT",
+    "CLEARANCE",
     "cost_pose_terms",
     "cost_contact",
     "cost_control_effort",
@@ -52,6 +54,7 @@ GOAL_YAW = wp.constant(2)
 PUSH_ALIGNMENT = wp.constant(3)
 ROLL_PITCH = wp.constant(4)
 YAW_ALIGNMENT = wp.constant(5)
+CLEARANCE = wp.constant(6)
 
 
 @wp.func
@@ -105,6 +108,8 @@ def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: i
         return wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - reference_yaw, option))
     if kind == PUSH_ALIGNMENT:
         return push_alignment(p, wp.transform_get_translation(x_target), goal, scale)
+    if kind == CLEARANCE:  # how far the body is inside ``scale`` of the target
+        return wp.max(scale - planar_length(p - wp.transform_get_translation(x_target), option), 0.0)
     return roll_pitch(wp.transform_get_rotation(x_body), reference)
 
 
@@ -118,12 +123,14 @@ def cost_pose_terms(
     scales: wp.array(dtype=float),
     goal: wp.array(dtype=wp.vec3),
     goal_yaw: wp.array(dtype=float),
+    fixed_targets: wp.array(dtype=wp.transform),
     column: int,
     costs: wp.array2d(dtype=float),
 ):
     """Every pose term of an objective in one launch: ``costs[w, column] += sum_i weights[i] * term_i``.
 
-    Row ``i`` of ``terms`` is (kind, body, target, option), bodies indexed within a world:
+    Row ``i`` of ``terms`` is (kind, body, target, option), bodies indexed within a world; a target of -1 is a
+    fixed actor (an obstacle), whose pose is ``fixed_targets[i]``:
 
     - ``BODY_DISTANCE``: ``|p_body - p_target|`` [m], in x-y when ``option`` is 1;
     - ``GOAL_DISTANCE``: ``|p_body - goal|`` [m], in x-y when ``option`` is 1;
@@ -131,6 +138,7 @@ def cost_pose_terms(
     - ``PUSH_ALIGNMENT``: ``cos(theta) + 1`` with theta between object (body) -> robot (target) and
       object -> goal, in x-y, faded out within ``scales[i]`` [m] of the goal when that is > 0;
     - ``ROLL_PITCH``: ``|(roll, pitch)|`` [rad] of the body relative to ``references[i]``;
+    - ``CLEARANCE``: ``max(0, scales[i] - |p_body - p_target|)`` [m], in x-y when ``option`` is 1;
     - ``YAW_ALIGNMENT``: ``|yaw_body - yaw_target|`` [rad], wrapped by the target's rotational symmetry
       ``option`` (yaw: the heading of a body's x axis, so a gripper pointing down keeps its yaw).
 
@@ -140,8 +148,10 @@ def cost_pose_terms(
     first = w * bodies_per_world
     for i in range(terms.shape[0]):
         t = terms[i]
-        c = pose_term(t[0], body_q[first + t[1]], body_q[first + t[2]], t[3], references[i], goal[0], goal_yaw[0],
-                      scales[i])
+        x_target = fixed_targets[i]
+        if t[2] >= 0:
+            x_target = body_q[first + t[2]]
+        c = pose_term(t[0], body_q[first + t[1]], x_target, t[3], references[i], goal[0], goal_yaw[0], scales[i])
         wp.atomic_add(costs, w, column, weights[i] * c)
 
 

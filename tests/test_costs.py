@@ -34,9 +34,13 @@ def _wrap(a, symmetry):
     return (a + period / 2) % period - period / 2
 
 
-def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0):
+def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0, fixed=None):
     kind, body, target, option = row
-    pb, pt = p[body], p[target]
+    pb = p[body]
+    pt, qt = (p[target], q[target]) if target >= 0 else (fixed[:3], fixed[3:])
+    if kind == k.CLEARANCE:
+        d = pb - pt
+        return max(scale - np.linalg.norm(d[:2] if option else d), 0.0)
     if kind == k.BODY_DISTANCE:
         d = pb - pt
         return np.linalg.norm(d[:2] if option else d)
@@ -46,7 +50,7 @@ def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0):
     if kind == k.GOAL_YAW:
         return abs(_wrap(_yaw(q[body]) - goal_yaw, option))
     if kind == k.YAW_ALIGNMENT:
-        return abs(_wrap(_yaw(q[body]) - _yaw(q[target]), option))
+        return abs(_wrap(_yaw(q[body]) - _yaw(qt), option))
     if kind == k.PUSH_ALIGNMENT:
         a, b = (pt - pb)[:2], (goal - pb)[:2]
         fade = min(np.linalg.norm(b) / scale, 1.0) ** 2 if scale > 0 else 1.0
@@ -66,24 +70,35 @@ def test_pose_terms_match_numpy():
     rows = np.array([(k.BODY_DISTANCE, 0, 1, 1), (k.BODY_DISTANCE, 2, 0, 0), (k.GOAL_DISTANCE, 1, 1, 0),
                      (k.GOAL_DISTANCE, 2, 2, 1), (k.GOAL_YAW, 1, 1, 4), (k.GOAL_YAW, 0, 0, 1),
                      (k.YAW_ALIGNMENT, 0, 2, 4), (k.YAW_ALIGNMENT, 1, 0, 1),
-                     (k.PUSH_ALIGNMENT, 1, 0, 0), (k.PUSH_ALIGNMENT, 2, 1, 0), (k.ROLL_PITCH, 2, 2, 0)],
+                     (k.PUSH_ALIGNMENT, 1, 0, 0), (k.PUSH_ALIGNMENT, 2, 1, 0),
+                     (k.CLEARANCE, 0, 1, 1), (k.CLEARANCE, 2, -1, 0), (k.BODY_DISTANCE, 1, -1, 1),
+                     (k.YAW_ALIGNMENT, 2, -1, 1), (k.ROLL_PITCH, 2, 2, 0)],
                     dtype=np.int32)
+    # rows with target -1 measure to a fixed pose (an obstacle): one pose per row, identity for the others
+    fixed = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (len(rows), 1))
+    fixed[rows[:, 2] < 0] = [0.3, -0.2, 0.1, 0.0, 0.0, np.sin(0.4), np.cos(0.4)]
     weights = rng.uniform(0.1, 3.0, size=len(rows)).astype(np.float32)
     references = np.tile([0.0, 0.0, 0.0, 1.0], (len(rows), 1))
     references[-1] = [1.0, 0.0, 0.0, 0.0]  # gripper pointing down: a half turn about x
     scales = np.zeros(len(rows))
-    scales[-2] = 1.5  # the second alignment term fades: bodies are within 1.5 m of the goal (partly faded)
+    scales[9] = 1.5  # the second alignment term fades: bodies are within 1.5 m of the goal (partly faded)
+    scales[10:12] = 0.6, 0.9  # clearances: some pairs of bodies lie within these, some beyond
     goal, goal_yaw = np.array([0.4, -0.3, 0.2]), 0.7
     costs = wp.full((K, T), 0.5, dtype=float)
     wp.launch(k.cost_pose_terms, dim=K, inputs=[
         wp.array(np.concatenate([p, q], axis=2).reshape(-1, 7).astype(np.float32), dtype=wp.transform), nb,
         wp.array(rows, dtype=wp.vec4i), wp.array(weights), wp.array(references.astype(np.float32), dtype=wp.quat),
         wp.array(scales.astype(np.float32)), wp.array(goal[None].astype(np.float32), dtype=wp.vec3),
-        wp.array([goal_yaw], dtype=float), column, costs])
+        wp.array([goal_yaw], dtype=float), wp.array(fixed.astype(np.float32), dtype=wp.transform), column, costs])
     expected = np.full((K, T), 0.5)
+    clearances = []
     for w in range(K):
-        expected[w, column] += sum(weights[i] * _reference_terms(p[w], q[w], rows[i], references[i], goal, goal_yaw,
-                                                                 scales[i]) for i in range(len(rows)))
+        terms = [_reference_terms(p[w], q[w], rows[i], references[i], goal, goal_yaw, scales[i], fixed[i])
+                 for i in range(len(rows))]
+        clearances.append(terms[10:12])
+        expected[w, column] += sum(weights[i] * terms[i] for i in range(len(rows)))
+    clearances = np.array(clearances)
+    assert (clearances > 0).any() and (clearances == 0).any()  # both sides of the radius are exercised
     np.testing.assert_allclose(costs.numpy(), expected, rtol=2e-5, atol=2e-5)
 
 
@@ -210,3 +225,28 @@ def test_pick_yaw_alignment_reaches_the_kernel_as_the_task_declares():
     error = _wrap(_yaw(grasp[3:]) - _yaw(cube[3:]), 4)
     assert 0.1 < abs(error) < np.pi / 4
     np.testing.assert_allclose(costs.numpy()[0, 0], term.weight * abs(error), rtol=1e-4)
+
+
+def test_clearance_to_an_obstacle_costs_only_within_its_radius():
+    """push_box's box against obstacle_1, a fixed actor: weight * max(0, radius - |p_box - p_obstacle|) in x-y."""
+    from wmppi.objective import WeightedSumObjective
+    from wmppi.simulator import Simulator
+    from wmppi.task import TermConfig, load_task
+
+    task = load_task("push_box")
+    term = TermConfig(type="clearance", actor="box", target="obstacle_1", planar=True, weight=5.0, radius=0.55)
+    sim = Simulator(task, 1)
+    obstacle = np.array(task.pose("1").actors["obstacle_1"][:2])
+    b = sim.coord_index("box")
+    found = []
+    for offset in (0.4, 0.7):  # below the obstacle: 0.4 m (inside the radius), then 0.7 m (outside)
+        s = sim.initial_state.copy()
+        s.joint_q[b:b + 2] = obstacle - (0.0, offset)
+        sim.set_world_state(s)
+        sim.reset()
+        objective = WeightedSumObjective([term])
+        objective.bind(sim)
+        costs = wp.zeros((1, 1), dtype=float)
+        objective.running(sim, None, 0, costs)
+        found.append(costs.numpy()[0, 0])
+    np.testing.assert_allclose(found, [5.0 * (0.55 - 0.4), 0.0], rtol=1e-4, atol=1e-6)

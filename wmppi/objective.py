@@ -32,6 +32,8 @@ TERMS = {
                       "radius > 0 [m] faded out near the goal by min(1, (r / radius)^2), r the x-y distance "
                       "|p_actor - p_goal|",
     "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
+    "clearance": "weight * max(0, radius - |p_actor - p_target|) [m]: keeps an actor (an object, the robot) "
+                 "radius away from another (an obstacle), before the two touch",
     "yaw_alignment": "weight * |yaw_actor - yaw_target| [rad], modulo the target's symmetry (yaw_symmetry: 4 "
                      "turns a gripper square to a box's faces)",
     "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
@@ -49,7 +51,7 @@ TERMS = {
 
 _POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANCE, "goal_yaw": k.GOAL_YAW,
                "push_alignment": k.PUSH_ALIGNMENT, "roll_pitch": k.ROLL_PITCH,
-               "yaw_alignment": k.YAW_ALIGNMENT}
+               "yaw_alignment": k.YAW_ALIGNMENT, "clearance": k.CLEARANCE}
 _JOINT_TERMS = ("joint_limits", "grasp_closure")  # terms that read joint_q
 
 
@@ -104,7 +106,8 @@ class WeightedSumObjective(Objective):
                     raise ConfigError(f"{where}.type': unknown term {term.type!r} (terms: {', '.join(TERMS)})")
                 needs = {"body_distance": ("actor", "target"), "goal_distance": ("actor",), "goal_yaw": ("actor",),
                          "push_alignment": ("actor", "target"), "roll_pitch": ("actor",),
-                         "grasp_closure": ("actor", "target"), "yaw_alignment": ("actor", "target")}.get(term.type, ())
+                         "grasp_closure": ("actor", "target"), "yaw_alignment": ("actor", "target"),
+                         "clearance": ("actor", "target")}.get(term.type, ())
                 for field in needs:
                     if getattr(term, field) is None:
                         raise ConfigError(f"{where}.{field}': required by a {term.type} term")
@@ -115,6 +118,8 @@ class WeightedSumObjective(Objective):
                 if term.type == "grasp_closure" and not term.radius > 0.0:
                     raise ConfigError(f"{where}.radius': a grasp_closure term needs a radius > 0 [m], "
                                       f"got {term.radius}")
+                if term.type == "clearance" and not term.radius > 0.0:
+                    raise ConfigError(f"{where}.radius': a clearance term needs a radius > 0 [m], got {term.radius}")
                 if term.type == "push_alignment" and not term.radius >= 0.0:
                     raise ConfigError(f"{where}.radius': the push_alignment fade radius must be >= 0 [m] "
                                       f"(0: no fade), got {term.radius}")
@@ -141,8 +146,9 @@ class WeightedSumObjective(Objective):
                           for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms))}
 
     def _pose_table(self, terms):
-        """The pose terms of a section as the (terms, weights, references, scales) arrays of ``cost_pose_terms``."""
-        rows, weights, references, scales = [], [], [], []
+        """The pose terms of a section as the (terms, weights, references, scales, fixed targets) arrays of
+        ``cost_pose_terms``."""
+        rows, weights, references, scales, fixed_targets = [], [], [], [], []
         for term in terms:
             kind = _POSE_KINDS.get(term.type)
             if kind is None:
@@ -153,19 +159,25 @@ class WeightedSumObjective(Objective):
             rows.append((kind, r["body"], r.get("target", r["body"]), option))
             weights.append(term.weight)
             references.append(r.get("reference", wp.quat_identity()))
-            scales.append(term.radius if term.type == "push_alignment" else 0.0)
+            scales.append(term.radius if term.type in ("push_alignment", "clearance") else 0.0)
+            fixed_targets.append(r.get("target_pose", wp.transform_identity()))
         if not rows:
             return None
         return (wp.array(np.array(rows, dtype=np.int32), dtype=wp.vec4i), wp.array(np.array(weights, dtype=np.float32)),
                 wp.array(np.array(references, dtype=np.float32).reshape(-1, 4), dtype=wp.quat),
-                wp.array(np.array(scales, dtype=np.float32)))
+                wp.array(np.array(scales, dtype=np.float32)),
+                wp.array(np.array(fixed_targets, dtype=np.float32).reshape(-1, 7), dtype=wp.transform))
 
     def _resolve(self, sim, term: TermConfig, where: str) -> dict:
         r = {}
         if term.actor is not None:
             r["body"] = sim.body_index(term.actor, f"{where}.actor")
         if term.target is not None:
-            r["target"] = sim.body_index(term.target, f"{where}.target")
+            fixed = sim.fixed_pose(term.target) if term.type in _POSE_KINDS else None
+            if fixed is not None:  # a pose term may measure to a fixed actor: its pose, constant
+                r["target"], r["target_pose"] = -1, fixed
+            else:
+                r["target"] = sim.body_index(term.target, f"{where}.target")
         if term.type == "contact":
             r["group"] = sim.contact_group(term.actors)
         if term.type == "roll_pitch":
@@ -236,8 +248,8 @@ class WeightedSumObjective(Objective):
         table = self._pose_tables[section]
         if table is not None:
             wp.launch(k.cost_pose_terms, dim=sim.world_count,
-                      inputs=[sim.state.body_q, sim.bodies_per_world, *table, self.goal_position, self.goal_yaw,
-                              column, costs], device=sim.device)
+                      inputs=[sim.state.body_q, sim.bodies_per_world, *table[:4], self.goal_position, self.goal_yaw,
+                              table[4], column, costs], device=sim.device)
         if self._needs_ik[section]:  # once for every joint term of the section
             s = sim.state
             newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)

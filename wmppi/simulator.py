@@ -138,6 +138,7 @@ class Simulator:
         cfg.ke, cfg.kd, cfg.kf, cfg.mu = sim.contact_ke, sim.contact_kd, sim.contact_kf, 0.5
         self._ground_filtered = []
         self._actor_bodies: dict[str, list[int]] = {}
+        self._fixed_poses: dict[str, wp.transform] = {}  # the fixed actors' poses in this pose (world frame)
         self._actor_shapes: dict[str, list[int]] = {}
         self._actor_root_joint: dict[str, int] = {}
         self._robot_joint_start = {}
@@ -226,6 +227,8 @@ class Simulator:
         rest = wp.transform((x, y, z), _quat_yaw(yaw))
         if obj.fixed or obj.goal_marker:
             body, xform = -1, rest
+            if obj.fixed and not obj.goal_marker:
+                self._fixed_poses[obj.name] = rest
             if obj.goal_marker:
                 cfg.has_shape_collision = False
                 cfg.has_particle_collision = False
@@ -354,6 +357,10 @@ class Simulator:
             raise ConfigError(f"{self.task.source}: field '{field}': actor {name!r} has no body "
                               "(a fixed, goal-marker or unknown actor)")
         return bodies[0]
+
+    def fixed_pose(self, name: str) -> wp.transform | None:
+        """The world pose of a fixed actor (an obstacle) in this simulator's pose; None for any other name."""
+        return self._fixed_poses.get(name)
 
     def joint_index(self, name: str, field: str = "joint") -> int:
         """Index within a world of a robot joint named in the URDF (``field`` is named in the error)."""
