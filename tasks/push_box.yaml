@@ -22,7 +22,12 @@ notes: >
   K = 64 on the CPU. With that objective, 4 XPBD iterations: pose 1 20/20 in 4.83 +- 0.68 s, pose 2 17/20;
   3 iterations: pose 1 20/20 in 4.53 s, pose 2 15/20 in 4.29 s, and 275 instead of 218 planning iterations/s
   at K = 1024. 17/20 against 15/20 is within chance (Fisher p = 0.7); 2 iterations had lost pose 2 clearly
-  (0/15 against 3/16), so 3 is the fewest that keeps it. Shipped: 3 iterations.
+  (0/15 against 3/16), so 3 is the fewest that keeps it. Shipped: 3 iterations. Pose 2 then failed 6 of 20 on
+  an H100 and 11 of the next 20 seeds: the box was turned early, pushed above the line to the goal, and stopped
+  below obstacle_1, where every push towards the goal brings box or robot against the obstacle. The clearance
+  terms (ours: 5 per metre that the box's centre comes within 0.55 m of an obstacle's, in x-y; the straight
+  lines to the goals pass 0.62 m and more from them) keep the box off that corner before the contact term can
+  see it: pose 2 38/40 (CPU, K = 300, seeds 0 to 39), pose 1 20/20 (seeds 0 to 19; RESULTS.md).
 simulation:
   solver: xpbd
   dt: 0.04
@@ -75,13 +80,15 @@ poses:
       obstacle_2: [2.0, -0.9, 0.0]
     goal: [1.8, 0.4, 0.5]
 default_pose: "1"
-# C_push = C_dist + C_align + C_coll (paper eq. 1 and Fig. 3; two weights and the alignment's fade differ: notes)
+# C_push = C_dist + C_align + C_coll (paper eq. 1 and Fig. 3; two weights, the alignment's fade and the clearance differ: notes)
 objective:
   - {type: body_distance, actor: robot, target: box, planar: true, weight: 0.2}     # omega_t
   - {type: goal_distance, actor: box, planar: true, weight: 4.0}                    # omega_Op (paper 2; notes)
   - {type: goal_yaw, actor: box, yaw_symmetry: 4, weight: 3.0}                      # omega_Or
   - {type: push_alignment, actor: box, target: robot, weight: 3.0, radius: 0.2}     # omega_a (paper 0.6), faded
   - {type: contact, actors: [obstacle_1, obstacle_2], weight: 10.0}                 # omega_c
+  - {type: clearance, actor: box, target: obstacle_1, planar: true, radius: 0.55, weight: 5.0}   # ours (notes)
+  - {type: clearance, actor: box, target: obstacle_2, planar: true, radius: 0.55, weight: 5.0}
 discount: 1.0
 mppi:
   samples: 300
