@@ -27,7 +27,7 @@ notes: >
   below obstacle_1, where every push towards the goal brings box or robot against the obstacle. The clearance
   terms (ours: 5 per metre that the box's centre comes within 0.55 m of an obstacle's, in x-y; the straight
   lines to the goals pass 0.62 m and more from them) keep the box off that corner before the contact term can
-  see it: pose 2 38/40 (CPU, K = 300, seeds 0 to 39), pose 1 20/20 (seeds 0 to 19; RESULTS.md).
+  see it: pose 2 38/40 against 25/40 (CPU, K = 300, seeds 0 to 39), pose 1 20/20 (seeds 0 to 19; RESULTS.md).
 simulation:
   solver: xpbd
   dt: 0.04
