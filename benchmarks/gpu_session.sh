@@ -19,10 +19,11 @@ parts=${*:-tests kernels pushbox}
 for part in $parts; do
   case $part in
     tests)   # the payload carries no CPU compiler: only the cuda parametrisations run here
-      # test_fused_xpbd.py first: its CUDA cases (the graph branches) exist nowhere else; -rA names every result
-      timeout ${TESTS_LIMIT:-300} python3 -m pytest -q -rA -k "cuda" tests/test_fused_xpbd.py \
+      # test_fused_xpbd.py first: its CUDA cases (the graph branches) exist nowhere else; -rfEp names each result,
+      # the whole log comes back in tests_full.txt
+      timeout ${TESTS_LIMIT:-300} python3 -m pytest -q -rfEp -k "cuda" tests/test_fused_xpbd.py \
         tests/test_sampling.py tests/test_weighting.py tests/test_update.py tests/test_mppi.py tests/test_refine.py \
-        2>&1 | grep -v '^Module' | tail -80 | tee "$OUT/tests.txt" ;;
+        2>&1 | grep -v '^Module' | tee "$OUT/tests_full.txt" | tail -40 | tee "$OUT/tests.txt" ;;
     kernels)
       timeout 400 python3 benchmarks/bench_kernels.py --device cuda:0 --repeats 10 2>&1 | grep -v '^Module' | tee "$OUT/kernels.md" ;;
     planner)

@@ -121,9 +121,9 @@ def cost_pose_terms(
     weights: wp.array(dtype=float),
     references: wp.array(dtype=wp.quat),
     scales: wp.array(dtype=float),
+    fixed_targets: wp.array(dtype=wp.transform),
     goal: wp.array(dtype=wp.vec3),
     goal_yaw: wp.array(dtype=float),
-    fixed_targets: wp.array(dtype=wp.transform),
     column: int,
     costs: wp.array2d(dtype=float),
 ):

@@ -88,8 +88,8 @@ def test_pose_terms_match_numpy():
     wp.launch(k.cost_pose_terms, dim=K, inputs=[
         wp.array(np.concatenate([p, q], axis=2).reshape(-1, 7).astype(np.float32), dtype=wp.transform), nb,
         wp.array(rows, dtype=wp.vec4i), wp.array(weights), wp.array(references.astype(np.float32), dtype=wp.quat),
-        wp.array(scales.astype(np.float32)), wp.array(goal[None].astype(np.float32), dtype=wp.vec3),
-        wp.array([goal_yaw], dtype=float), wp.array(fixed.astype(np.float32), dtype=wp.transform), column, costs])
+        wp.array(scales.astype(np.float32)), wp.array(fixed.astype(np.float32), dtype=wp.transform),
+        wp.array(goal[None].astype(np.float32), dtype=wp.vec3), wp.array([goal_yaw], dtype=float), column, costs])
     expected = np.full((K, T), 0.5)
     clearances = []
     for w in range(K):
@@ -98,7 +98,7 @@ def test_pose_terms_match_numpy():
         clearances.append(terms[10:12])
         expected[w, column] += sum(weights[i] * terms[i] for i in range(len(rows)))
     clearances = np.array(clearances)
-    assert (clearances > 0).any() and (clearances == 0).any()  # both sides of the radius are exercised
+    assert (clearances > 0).any(0).all() and (clearances == 0).any(0).all()  # each row on both sides of its radius
     np.testing.assert_allclose(costs.numpy(), expected, rtol=2e-5, atol=2e-5)
 
 
@@ -235,8 +235,11 @@ def test_clearance_to_an_obstacle_costs_only_within_its_radius():
 
     task = load_task("push_box")
     term = TermConfig(type="clearance", actor="box", target="obstacle_1", planar=True, weight=5.0, radius=0.55)
-    sim = Simulator(task, 1)
-    obstacle = np.array(task.pose("1").actors["obstacle_1"][:2])
+    sim = Simulator(task, 1, pose="2")  # obstacle_1 where pose 2 puts it, not where the default pose does
+    obstacle = np.array(task.pose("2").actors["obstacle_1"][:2])
+    assert not np.allclose(obstacle, task.pose("1").actors["obstacle_1"][:2])
+    np.testing.assert_allclose(np.array(sim.fixed_pose("obstacle_1"))[:2], obstacle)
+    assert sim.fixed_pose("goal") is None and sim.fixed_pose("box") is None
     b = sim.coord_index("box")
     found = []
     for offset in (0.4, 0.7):  # below the obstacle: 0.4 m (inside the radius), then 0.7 m (outside)

@@ -79,6 +79,20 @@ def test_bad_cost_terms_name_file_and_field(tmp_path, edit, field):
     assert str(path) in message and f"'{field}'" in message, message
 
 
+@pytest.mark.parametrize("edit, why", [
+    (lambda d: d["objective"][0].update(type="clearance", target="goal", radius=0.5), "goal marker"),
+    (lambda d: d["objective"][0].update(type="grasp_closure", target="obstacle_1", radius=0.03,
+                                        joints=["base_x"]), "fixed"),
+    (lambda d: d["objective"][0].update(target="shelf"), "unknown actor"),  # caught when the file is read
+])
+def test_a_target_without_a_body_is_named_with_the_reason(tmp_path, edit, why):
+    from wmppi.planner import Planner
+
+    path = _write(tmp_path, edit)
+    with pytest.raises(ConfigError, match=re.escape(str(path)) + r": field 'objective\[0\].target': .*" + why):
+        Planner(load_task(path), samples=8, capture=False)
+
+
 def test_unknown_link_and_joint_names_are_named(tmp_path):
     path = _write(tmp_path, lambda d: d["objective"][0].update(actor="robot/wheel"))
     task = load_task(path)

@@ -63,9 +63,9 @@ class EpisodeResult:
         costs: minimum rollout cost per step.
         etas: eta per step.
         real_time_factor: of the world simulation alone.
-        peak_speed: the object's largest mean speed over one control step [m/s]. A glitch of the world's
-            physics (an object thrown at tens of m/s by a contact) shows here; a carried or pushed object
-            moves at the robot's speed.
+        peak_speed: the largest displacement of the object over one control step, divided by the step [m/s]
+            (0 when no step ran). A glitch of the world's physics (an object thrown at tens of m/s by a
+            contact) shows here; a carried or pushed object moves at the robot's speed.
     """
 
     success: bool

@@ -53,7 +53,8 @@ class EpisodeRecord:
         final_yaw_error: the object's yaw error at the end [rad].
         touched_forbidden: a forbidden contact happened.
         real_time_factor: of the world simulation alone.
-        peak_speed: the object's largest mean speed over one control step [m/s] (a physics glitch shows here).
+        peak_speed: the object's largest displacement over one control step, divided by the step [m/s] (a
+            physics glitch shows here).
         path: ``(steps + 1, 3)`` positions of the object [m] (not written to JSON).
         costs: minimum rollout cost per step (not written to JSON).
         etas: eta per step (not written to JSON).

@@ -32,8 +32,8 @@ TERMS = {
                       "radius > 0 [m] faded out near the goal by min(1, (r / radius)^2), r the x-y distance "
                       "|p_actor - p_goal|",
     "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
-    "clearance": "weight * max(0, radius - |p_actor - p_target|) [m]: keeps an actor (an object, the robot) "
-                 "radius away from another (an obstacle), before the two touch",
+    "clearance": "weight * max(0, radius - |p_actor - p_target|) [m] (x-y with planar): keeps an actor (an "
+                 "object, the robot) radius away from another, a fixed obstacle or a body, before the two touch",
     "yaw_alignment": "weight * |yaw_actor - yaw_target| [rad], modulo the target's symmetry (yaw_symmetry: 4 "
                      "turns a gripper square to a box's faces)",
     "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
@@ -53,6 +53,7 @@ _POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANC
                "push_alignment": k.PUSH_ALIGNMENT, "roll_pitch": k.ROLL_PITCH,
                "yaw_alignment": k.YAW_ALIGNMENT, "clearance": k.CLEARANCE}
 _JOINT_TERMS = ("joint_limits", "grasp_closure")  # terms that read joint_q
+_FIXED_TARGET_TERMS = ("body_distance", "clearance", "yaw_alignment")  # may name a fixed actor as their target
 
 
 class Objective(abc.ABC):
@@ -173,8 +174,8 @@ class WeightedSumObjective(Objective):
         if term.actor is not None:
             r["body"] = sim.body_index(term.actor, f"{where}.actor")
         if term.target is not None:
-            fixed = sim.fixed_pose(term.target) if term.type in _POSE_KINDS else None
-            if fixed is not None:  # a pose term may measure to a fixed actor: its pose, constant
+            fixed = sim.fixed_pose(term.target) if term.type in _FIXED_TARGET_TERMS else None
+            if fixed is not None:  # these terms may measure to a fixed actor: its pose, constant
                 r["target"], r["target_pose"] = -1, fixed
             else:
                 r["target"] = sim.body_index(term.target, f"{where}.target")
@@ -248,8 +249,8 @@ class WeightedSumObjective(Objective):
         table = self._pose_tables[section]
         if table is not None:
             wp.launch(k.cost_pose_terms, dim=sim.world_count,
-                      inputs=[sim.state.body_q, sim.bodies_per_world, *table[:4], self.goal_position, self.goal_yaw,
-                              table[4], column, costs], device=sim.device)
+                      inputs=[sim.state.body_q, sim.bodies_per_world, *table, self.goal_position, self.goal_yaw,
+                              column, costs], device=sim.device)
         if self._needs_ik[section]:  # once for every joint term of the section
             s = sim.state
             newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)

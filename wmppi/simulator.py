@@ -354,13 +354,20 @@ class Simulator:
                               f"(links: {', '.join(self._robot_links)})")
         bodies = self._actor_bodies.get(name)
         if not bodies:
-            raise ConfigError(f"{self.task.source}: field '{field}': actor {name!r} has no body "
-                              "(a fixed, goal-marker or unknown actor)")
+            if name in self._fixed_poses:
+                why = "it is fixed (only the body_distance, clearance and yaw_alignment terms measure to a fixed actor)"
+            elif name in self._actor_bodies:
+                why = "it is the goal marker (the goal terms measure to the goal)"
+            else:
+                why = f"no such actor (actors: {', '.join(self._actor_bodies)})"
+            raise ConfigError(f"{self.task.source}: field '{field}': actor {name!r} has no body: {why}")
         return bodies[0]
 
     def fixed_pose(self, name: str) -> wp.transform | None:
-        """The world pose of a fixed actor (an obstacle) in this simulator's pose; None for any other name."""
-        return self._fixed_poses.get(name)
+        """A copy of a fixed actor's (an obstacle's) world pose in this simulator's pose: its shape's centre [m]
+        and yaw; None for any other name."""
+        pose = self._fixed_poses.get(name)
+        return None if pose is None else wp.transform(*pose)
 
     def joint_index(self, name: str, field: str = "joint") -> int:
         """Index within a world of a robot joint named in the URDF (``field`` is named in the error)."""

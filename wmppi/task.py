@@ -111,7 +111,8 @@ class TermConfig:
         type: the term (see :data:`wmppi.objective.TERMS`).
         weight: its weight.
         actor: the actor the term is about.
-        target: the other actor (distance and alignment terms).
+        target: the other actor (distance, alignment and clearance terms); body_distance, clearance and
+            yaw_alignment may name a fixed actor (an obstacle).
         actors: the actors whose contacts are penalised.
         yaw_symmetry: order of the rotational symmetry about Z (4 for a square box) of the actor (goal_yaw) or
             of the target (yaw_alignment): yaw errors are taken modulo ``2 pi / yaw_symmetry``.
