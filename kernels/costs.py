@@ -105,7 +105,12 @@ def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: i
         reference_yaw = float(goal_yaw)
         if kind == YAW_ALIGNMENT:
             reference_yaw = yaw_of(wp.transform_get_rotation(x_target))
-        return wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - reference_yaw, option))
+        error = wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - reference_yaw, option))
+        if kind == GOAL_YAW and scale > 0.0:  # faded in: full within ``scale`` of the goal (x-y), (scale / r)^2 beyond
+            r = wp.length(wp.vec2(p[0] - goal[0], p[1] - goal[1]))
+            if r > scale:
+                error *= (scale / r) * (scale / r)
+        return error
     if kind == PUSH_ALIGNMENT:
         return push_alignment(p, wp.transform_get_translation(x_target), goal, scale)
     if kind == CLEARANCE:  # how far the body is inside ``scale`` of the target
@@ -134,7 +139,8 @@ def cost_pose_terms(
 
     - ``BODY_DISTANCE``: ``|p_body - p_target|`` [m], in x-y when ``option`` is 1;
     - ``GOAL_DISTANCE``: ``|p_body - goal|`` [m], in x-y when ``option`` is 1;
-    - ``GOAL_YAW``: ``|yaw_body - goal_yaw|`` [rad], wrapped by the body's rotational symmetry ``option``;
+    - ``GOAL_YAW``: ``|yaw_body - goal_yaw|`` [rad], wrapped by the body's rotational symmetry ``option``, and
+      when ``scales[i]`` > 0 faded in towards the goal: times ``min(1, (scales[i] / r)^2)``, r the x-y distance;
     - ``PUSH_ALIGNMENT``: ``cos(theta) + 1`` with theta between object (body) -> robot (target) and
       object -> goal, in x-y, faded out within ``scales[i]`` [m] of the goal when that is > 0;
     - ``ROLL_PITCH``: ``|(roll, pitch)|`` [rad] of the body relative to ``references[i]``;

@@ -28,6 +28,10 @@ notes: >
   terms (ours: 5 per metre that the box's centre comes within 0.55 m of an obstacle's, in x-y; the straight
   lines to the goals pass 0.62 m and more from them) keep the box off that corner before the contact term can
   see it: pose 2 38/40 against 25/40 (CPU, K = 300, seeds 0 to 39), pose 1 20/20 (seeds 0 to 19; RESULTS.md).
+  The failures left then turned the box to the goal's yaw early and pushed it a little above the line. The yaw
+  term is faded in towards the goal (times min(1, (0.3 m / r)^2), r the box's distance to the goal): with the
+  clearance terms pose 2 30/30 in 3.04 s and pose 1 20/20 in 4.07 s (CPU, K = 300; RESULTS.md); a weaker yaw
+  weight everywhere (1 instead of 3) gave pose 2 60/60 but pose 1 10/20, the box left unturned at the goal.
 simulation:
   solver: xpbd
   dt: 0.04
@@ -80,11 +84,11 @@ poses:
       obstacle_2: [2.0, -0.9, 0.0]
     goal: [1.8, 0.4, 0.5]
 default_pose: "1"
-# C_push = C_dist + C_align + C_coll (paper eq. 1 and Fig. 3; two weights, the alignment's fade and the clearance differ: notes)
+# C_push = C_dist + C_align + C_coll (paper eq. 1 and Fig. 3; two weights, two fades and the clearance differ: notes)
 objective:
   - {type: body_distance, actor: robot, target: box, planar: true, weight: 0.2}     # omega_t
   - {type: goal_distance, actor: box, planar: true, weight: 4.0}                    # omega_Op (paper 2; notes)
-  - {type: goal_yaw, actor: box, yaw_symmetry: 4, weight: 3.0}                      # omega_Or
+  - {type: goal_yaw, actor: box, yaw_symmetry: 4, weight: 3.0, radius: 0.3}         # omega_Or, faded in
   - {type: push_alignment, actor: box, target: robot, weight: 3.0, radius: 0.2}     # omega_a (paper 0.6), faded
   - {type: contact, actors: [obstacle_1, obstacle_2], weight: 10.0}                 # omega_c
   - {type: clearance, actor: box, target: obstacle_1, planar: true, radius: 0.55, weight: 5.0}   # ours (notes)

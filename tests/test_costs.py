@@ -48,7 +48,9 @@ def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0, fixed=None
         d = pb - goal
         return np.linalg.norm(d[:2] if option else d)
     if kind == k.GOAL_YAW:
-        return abs(_wrap(_yaw(q[body]) - goal_yaw, option))
+        r = np.linalg.norm((pb - goal)[:2])
+        fade = min(1.0, (scale / r) ** 2) if scale > 0 else 1.0
+        return abs(_wrap(_yaw(q[body]) - goal_yaw, option)) * fade
     if kind == k.YAW_ALIGNMENT:
         return abs(_wrap(_yaw(q[body]) - _yaw(qt), option))
     if kind == k.PUSH_ALIGNMENT:
@@ -72,7 +74,7 @@ def test_pose_terms_match_numpy():
                      (k.YAW_ALIGNMENT, 0, 2, 4), (k.YAW_ALIGNMENT, 1, 0, 1),
                      (k.PUSH_ALIGNMENT, 1, 0, 0), (k.PUSH_ALIGNMENT, 2, 1, 0),
                      (k.CLEARANCE, 0, 1, 1), (k.CLEARANCE, 2, -1, 0), (k.BODY_DISTANCE, 1, -1, 1),
-                     (k.YAW_ALIGNMENT, 2, -1, 1), (k.ROLL_PITCH, 2, 2, 0)],
+                     (k.YAW_ALIGNMENT, 2, -1, 1), (k.GOAL_YAW, 2, 2, 4), (k.ROLL_PITCH, 2, 2, 0)],
                     dtype=np.int32)
     # rows with target -1 measure to a fixed pose (an obstacle): one pose per row, identity for the others
     fixed = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (len(rows), 1))
@@ -83,6 +85,7 @@ def test_pose_terms_match_numpy():
     scales = np.zeros(len(rows))
     scales[9] = 1.5  # the second alignment term fades: bodies are within 1.5 m of the goal (partly faded)
     scales[10:12] = 0.6, 0.9  # clearances: some pairs of bodies lie within these, some beyond
+    scales[14] = 0.8  # the yaw term faded in: some bodies lie within 0.8 m of the goal in x-y, some beyond
     goal, goal_yaw = np.array([0.4, -0.3, 0.2]), 0.7
     costs = wp.full((K, T), 0.5, dtype=float)
     wp.launch(k.cost_pose_terms, dim=K, inputs=[
@@ -98,6 +101,8 @@ def test_pose_terms_match_numpy():
         clearances.append(terms[10:12])
         expected[w, column] += sum(weights[i] * terms[i] for i in range(len(rows)))
     clearances = np.array(clearances)
+    r = np.linalg.norm(p[:, 2, :2] - goal[:2], axis=1)
+    assert (r < scales[14]).any() and (r > scales[14]).any()
     assert (clearances > 0).any(0).all() and (clearances == 0).any(0).all()  # each row on both sides of its radius
     np.testing.assert_allclose(costs.numpy(), expected, rtol=2e-5, atol=2e-5)
 

@@ -67,6 +67,7 @@ def test_bad_task_names_file_and_field(tmp_path, edit, field):
     (lambda d: d["objective"][0].update(type="grasp_closure", radius=0.03), "objective[0].joints"),
     (lambda d: d["objective"][0].update(type="push_alignment", target="robot", radius=-0.1), "objective[0].radius"),
     (lambda d: d["objective"][0].update(type="clearance", target="obstacle_1"), "objective[0].radius"),
+    (lambda d: d["objective"][0].update(type="goal_yaw", radius=-0.5), "objective[0].radius"),
     (lambda d: d["objective"][0].update(type="clearance", target=None, radius=0.5), "objective[0].target"),
 ])
 def test_bad_cost_terms_name_file_and_field(tmp_path, edit, field):

@@ -27,7 +27,8 @@ __all__ = ["Objective", "WeightedSumObjective", "TERMS"]
 TERMS = {
     "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link')",
     "goal_distance": "weight * |p_actor - p_goal| [m]",
-    "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry",
+    "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry; with radius > 0 [m] faded "
+                "in towards the goal: times min(1, (radius / r)^2), r the x-y distance |p_actor - p_goal|",
     "push_alignment": "weight * (cos(theta) + 1), theta between object->robot (target) and object->goal; with "
                       "radius > 0 [m] faded out near the goal by min(1, (r / radius)^2), r the x-y distance "
                       "|p_actor - p_goal|",
@@ -121,6 +122,9 @@ class WeightedSumObjective(Objective):
                                       f"got {term.radius}")
                 if term.type == "clearance" and not term.radius > 0.0:
                     raise ConfigError(f"{where}.radius': a clearance term needs a radius > 0 [m], got {term.radius}")
+                if term.type == "goal_yaw" and not term.radius >= 0.0:
+                    raise ConfigError(f"{where}.radius': the goal_yaw fade-in radius must be >= 0 [m] "
+                                      f"(0: no fade), got {term.radius}")
                 if term.type == "push_alignment" and not term.radius >= 0.0:
                     raise ConfigError(f"{where}.radius': the push_alignment fade radius must be >= 0 [m] "
                                       f"(0: no fade), got {term.radius}")
@@ -160,7 +164,7 @@ class WeightedSumObjective(Objective):
             rows.append((kind, r["body"], r.get("target", r["body"]), option))
             weights.append(term.weight)
             references.append(r.get("reference", wp.quat_identity()))
-            scales.append(term.radius if term.type in ("push_alignment", "clearance") else 0.0)
+            scales.append(term.radius if term.type in ("push_alignment", "clearance", "goal_yaw") else 0.0)
             fixed_targets.append(r.get("target_pose", wp.transform_identity()))
         if not rows:
             return None
