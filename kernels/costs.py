@@ -107,7 +107,7 @@ def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: i
             reference_yaw = yaw_of(wp.transform_get_rotation(x_target))
         error = wp.abs(wrap_symmetric(yaw_of(wp.transform_get_rotation(x_body)) - reference_yaw, option))
         if kind == GOAL_YAW and scale > 0.0:  # faded in: full within ``scale`` of the goal (x-y), (scale / r)^2 beyond
-            r = wp.length(wp.vec2(p[0] - goal[0], p[1] - goal[1]))
+            r = planar_length(p - goal, 1)
             if r > scale:
                 error *= (scale / r) * (scale / r)
         return error

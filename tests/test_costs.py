@@ -172,6 +172,16 @@ def test_grasp_closure_matches_numpy_and_rewards_closing_only_near_the_object():
     assert cost_at(0.0, -0.05) < cost_at(0.02, -0.05) < cost_at(0.3, -0.05)
 
 
+def _running_costs(sim, objective, state):
+    """The objective's running cost of every world of ``sim`` reset to ``state`` (one column)."""
+    sim.set_world_state(state)
+    sim.reset()
+    objective.bind(sim)
+    costs = wp.zeros((sim.world_count, 1), dtype=float)
+    objective.running(sim, None, 0, costs)
+    return costs.numpy()[:, 0]
+
+
 def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():
     """Binding push_box's objective: each declared term, its bodies and options, against NumPy on the sim's poses."""
     from wmppi.objective import WeightedSumObjective
@@ -185,12 +195,7 @@ def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():
     s.joint_q[0:3] = (0.1, -0.2, 0.4)
     s.joint_q[b:b + 2] = (1.9, 0.22)  # 0.13 m from the goal: inside the alignment term's fade radius
     s.joint_q[b + 3:b + 7] = (0.0, 0.0, np.sin(0.6), np.cos(0.6))  # yaw 1.2 rad: 4-fold symmetry wraps it to -0.37
-    sim.set_world_state(s)
-    sim.reset()
-    objective = WeightedSumObjective.from_task(task)
-    objective.bind(sim)
-    costs = wp.zeros((2, 1), dtype=float)
-    objective.running(sim, None, 0, costs)
+    costs = _running_costs(sim, WeightedSumObjective.from_task(task), s)
 
     robot, box = sim.body_poses("robot")[0], sim.body_poses("box")[0]
     goal = np.array([task.pose("1").goal[0], task.pose("1").goal[1], 0.0])
@@ -205,7 +210,7 @@ def test_push_box_objective_terms_reach_the_kernel_as_the_task_declares():
                 + weights["goal_yaw"] * abs(_wrap(_yaw(box[3:]) - goal_yaw, 4))
                 + weights["push_alignment"] * (a @ g / (np.linalg.norm(a) * np.linalg.norm(g) + 1e-6) + 1.0) * fade)
     # the obstacles are far: the contact term adds nothing
-    np.testing.assert_allclose(costs.numpy()[:, 0], expected, rtol=1e-4)
+    np.testing.assert_allclose(costs, expected, rtol=1e-4)
 
 
 def test_pick_yaw_alignment_reaches_the_kernel_as_the_task_declares():
@@ -220,16 +225,11 @@ def test_pick_yaw_alignment_reaches_the_kernel_as_the_task_declares():
     s = sim.initial_state.copy()
     c = sim.coord_index("cube")
     s.joint_q[c + 3:c + 7] = (0.0, 0.0, np.sin(0.6), np.cos(0.6))  # yaw 1.2 rad: 4-fold symmetry wraps it to -0.37
-    sim.set_world_state(s)
-    sim.reset()
-    objective = WeightedSumObjective([term])
-    objective.bind(sim)
-    costs = wp.zeros((1, 1), dtype=float)
-    objective.running(sim, None, 0, costs)
+    cost = _running_costs(sim, WeightedSumObjective([term]), s)[0]
     grasp, cube = sim.body_poses(term.actor)[0], sim.body_poses("cube")[0]
     error = _wrap(_yaw(grasp[3:]) - _yaw(cube[3:]), 4)
     assert 0.1 < abs(error) < np.pi / 4
-    np.testing.assert_allclose(costs.numpy()[0, 0], term.weight * abs(error), rtol=1e-4)
+    np.testing.assert_allclose(cost, term.weight * abs(error), rtol=1e-4)
 
 
 def test_clearance_to_an_obstacle_costs_only_within_its_radius():
@@ -250,11 +250,5 @@ def test_clearance_to_an_obstacle_costs_only_within_its_radius():
     for offset in (0.4, 0.7):  # below the obstacle: 0.4 m (inside the radius), then 0.7 m (outside)
         s = sim.initial_state.copy()
         s.joint_q[b:b + 2] = obstacle - (0.0, offset)
-        sim.set_world_state(s)
-        sim.reset()
-        objective = WeightedSumObjective([term])
-        objective.bind(sim)
-        costs = wp.zeros((1, 1), dtype=float)
-        objective.running(sim, None, 0, costs)
-        found.append(costs.numpy()[0, 0])
+        found.append(_running_costs(sim, WeightedSumObjective([term]), s)[0])
     np.testing.assert_allclose(found, [5.0 * (0.55 - 0.4), 0.0], rtol=1e-4, atol=1e-6)

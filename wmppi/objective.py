@@ -55,6 +55,7 @@ _POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANC
                "yaw_alignment": k.YAW_ALIGNMENT, "clearance": k.CLEARANCE}
 _JOINT_TERMS = ("joint_limits", "grasp_closure")  # terms that read joint_q
 _FIXED_TARGET_TERMS = ("body_distance", "clearance", "yaw_alignment")  # may name a fixed actor as their target
+_SCALED_POSE_TERMS = ("push_alignment", "clearance", "goal_yaw")  # pose terms that read their radius
 
 
 class Objective(abc.ABC):
@@ -117,16 +118,11 @@ class WeightedSumObjective(Objective):
                     raise ConfigError(f"{where}.actors': a contact term needs the actors to penalise")
                 if term.type == "grasp_closure" and not term.joints:
                     raise ConfigError(f"{where}.joints': a grasp_closure term needs the gripper's joints")
-                if term.type == "grasp_closure" and not term.radius > 0.0:
-                    raise ConfigError(f"{where}.radius': a grasp_closure term needs a radius > 0 [m], "
+                if term.type in ("grasp_closure", "clearance") and not term.radius > 0.0:
+                    raise ConfigError(f"{where}.radius': a {term.type} term needs a radius > 0 [m], "
                                       f"got {term.radius}")
-                if term.type == "clearance" and not term.radius > 0.0:
-                    raise ConfigError(f"{where}.radius': a clearance term needs a radius > 0 [m], got {term.radius}")
-                if term.type == "goal_yaw" and not term.radius >= 0.0:
-                    raise ConfigError(f"{where}.radius': the goal_yaw fade-in radius must be >= 0 [m] "
-                                      f"(0: no fade), got {term.radius}")
-                if term.type == "push_alignment" and not term.radius >= 0.0:
-                    raise ConfigError(f"{where}.radius': the push_alignment fade radius must be >= 0 [m] "
+                if term.type in ("goal_yaw", "push_alignment") and not term.radius >= 0.0:
+                    raise ConfigError(f"{where}.radius': the {term.type} fade radius must be >= 0 [m] "
                                       f"(0: no fade), got {term.radius}")
                 if term.yaw_symmetry < 1:
                     raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
@@ -164,7 +160,7 @@ class WeightedSumObjective(Objective):
             rows.append((kind, r["body"], r.get("target", r["body"]), option))
             weights.append(term.weight)
             references.append(r.get("reference", wp.quat_identity()))
-            scales.append(term.radius if term.type in ("push_alignment", "clearance", "goal_yaw") else 0.0)
+            scales.append(term.radius if term.type in _SCALED_POSE_TERMS else 0.0)
             fixed_targets.append(r.get("target_pose", wp.transform_identity()))
         if not rows:
             return None
@@ -178,9 +174,12 @@ class WeightedSumObjective(Objective):
         if term.actor is not None:
             r["body"] = sim.body_index(term.actor, f"{where}.actor")
         if term.target is not None:
-            fixed = sim.fixed_pose(term.target) if term.type in _FIXED_TARGET_TERMS else None
-            if fixed is not None:  # these terms may measure to a fixed actor: its pose, constant
+            fixed = sim.fixed_pose(term.target)
+            if fixed is not None and term.type in _FIXED_TARGET_TERMS:  # its pose, constant, stands for a body
                 r["target"], r["target_pose"] = -1, fixed
+            elif fixed is not None:
+                raise ConfigError(f"{sim.task.source}: field '{where}.target': actor {term.target!r} is fixed and "
+                                  f"has no body; only {', '.join(_FIXED_TARGET_TERMS)} terms measure to a fixed actor")
             else:
                 r["target"] = sim.body_index(term.target, f"{where}.target")
         if term.type == "contact":

@@ -355,7 +355,7 @@ class Simulator:
         bodies = self._actor_bodies.get(name)
         if not bodies:
             if name in self._fixed_poses:
-                why = "it is fixed (only the body_distance, clearance and yaw_alignment terms measure to a fixed actor)"
+                why = "it is fixed"
             elif name in self._actor_bodies:
                 why = "it is the goal marker (the goal terms measure to the goal)"
             else:

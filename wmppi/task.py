@@ -122,8 +122,8 @@ class TermConfig:
         reference_rpy: reference orientation (roll, pitch, yaw) [rad] of the roll-pitch term.
         joints: the robot joints of the grasp-closure term (the gripper's fingers).
         radius: the distance scale [m] of the grasp-closure term's proximity weight, the distance to the goal
-            [m] within which the push-alignment term fades out (0: it does not), and the clearance term's
-            distance [m].
+            [m] within which the push-alignment term fades out and beyond which the goal-yaw term fades (0:
+            they do not), and the clearance term's distance [m].
     """
 
     type: str
