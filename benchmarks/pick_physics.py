@@ -13,6 +13,7 @@ hand 6 cm above the cube, squares it to the cube's faces, descends, closes the f
 
     python benchmarks/pick_physics.py grip --fingers velocity effort:10 --trials 8
     python benchmarks/pick_physics.py scripted --iterations 8 12
+    python benchmarks/pick_physics.py grip --trials 16 --order serial jacobi
 
 Without ``--fingers`` the task's own finger controls are used; ``effort:F`` closes with F newtons per finger,
 ``velocity`` at the control's lower limit.
@@ -22,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import itertools
 
 import numpy as np
 import warp as wp
@@ -35,9 +37,9 @@ from wmppi.world import SimulatedWorld
 FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
-def _variant(task, iterations, fingers):
-    """The task with its XPBD iterations and its finger controls replaced; the closing command."""
-    sim = task.simulation
+def _variant(task, iterations, fingers, jacobi=False):
+    """The task with its XPBD iterations, its finger controls and its solver order replaced; the closing command."""
+    sim = dataclasses.replace(task.simulation, jacobi_xpbd=jacobi)
     if iterations:
         sim = dataclasses.replace(sim, solver_options={**sim.solver_options, "iterations": iterations})
     controls = list(task.robot.controls)
@@ -54,7 +56,7 @@ def _variant(task, iterations, fingers):
 
 
 def grip_trial(task, close, seed) -> bool:
-    world = SimulatedWorld(task, seed=seed, device="cpu")
+    world = SimulatedWorld(task, seed=seed, device="cpu", model_physics=task.simulation.jacobi_xpbd)
     sim, rng = world.sim, np.random.default_rng(seed)
     names = [c.joint for c in task.robot.controls]
     s = world.observe()
@@ -84,7 +86,7 @@ def grip_trial(task, close, seed) -> bool:
 
 def scripted(task, close, seed, speed, max_time=20.0):
     """Time [s] at which the cube reaches the goal under the scripted controller, or None."""
-    world = SimulatedWorld(task, seed=seed, device="cpu")
+    world = SimulatedWorld(task, seed=seed, device="cpu", model_physics=task.simulation.jacobi_xpbd)
     sim = world.sim
     description = RobotDescription.from_urdf(task.resolve_urdf(task.robot.urdf))
     names = [c.joint for c in task.robot.controls]
@@ -174,22 +176,23 @@ def main():
     p.add_argument("--trials", type=int, default=8, help="grip: randomized trials (seeds 1..N)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="scripted: world seeds")
     p.add_argument("--speed", type=float, default=0.15, help="scripted: hand speed limit [m/s]")
+    p.add_argument("--order", nargs="+", default=["serial"], choices=("serial", "jacobi"),
+                   help="XPBD's solver order: Newton's (serial) or the rollouts' jacobi_xpbd, stepped in the world")
     args = p.parse_args()
     wp.config.quiet = True
     base = load_task(args.task)
-    print("| check | fingers | XPBD iterations | result |\n|---|---|---|---|")
-    for fingers in args.fingers:
-        for iterations in args.iterations:
-            task, close = _variant(base, iterations, fingers)
-            its = task.simulation.solver_options.get("iterations")
-            if args.check == "grip":
-                ok = [grip_trial(task, close, seed) for seed in range(1, args.trials + 1)]
-                result = f"carried {sum(ok)}/{len(ok)} ({''.join('x' if o else '.' for o in ok)})"
-            else:
-                runs = [scripted(task, close, seed, args.speed) for seed in args.seeds]
-                result = ", ".join(f"seed {s}: " + (f"goal at {t:.2f} s" if t else f"not reached (ended in {ph})")
-                                   for s, (t, ph) in zip(args.seeds, runs))
-            print(f"| {args.check} | {fingers} | {its} | {result} |", flush=True)
+    print("| check | fingers | XPBD iterations | order | result |\n|---|---|---|---|---|")
+    for fingers, iterations, order in itertools.product(args.fingers, args.iterations, args.order):
+        task, close = _variant(base, iterations, fingers, order == "jacobi")
+        its = task.simulation.solver_options.get("iterations")
+        if args.check == "grip":
+            ok = [grip_trial(task, close, seed) for seed in range(1, args.trials + 1)]
+            result = f"carried {sum(ok)}/{len(ok)} ({''.join('x' if o else '.' for o in ok)})"
+        else:
+            runs = [scripted(task, close, seed, args.speed) for seed in args.seeds]
+            result = ", ".join(f"seed {s}: " + (f"goal at {t:.2f} s" if t else f"not reached (ended in {ph})")
+                               for s, (t, ph) in zip(args.seeds, runs))
+        print(f"| {args.check} | {fingers} | {its} | {order} | {result} |", flush=True)
 
 
 if __name__ == "__main__":

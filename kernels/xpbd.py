@@ -4,10 +4,69 @@
 (Apache-2.0, the same arithmetic line for line) plus two writes: it zeroes the body's delta and, where given,
 its contact count once they are read. Newton's step zeroes both arrays with a memset before every constraint
 solve instead; folding the clear into the kernel that consumes them removes three of the seven graph nodes of
-every solver iteration (see :mod:`wmppi.fused_xpbd`).
+every solver iteration (see :mod:`wmppi.fused_xpbd`). ``apply_contact_and_joint_deltas_and_clear`` applies the
+contact and the joint deltas of one iteration in one launch, for ``FusedXPBD``'s Jacobi mode.
 """
 
 import warp as wp
+
+
+@wp.func
+def apply_body_delta(
+    tf: wp.transform,
+    qd: wp.spatial_vector,
+    com: wp.vec3,
+    body_I: wp.mat33,
+    inv_m: float,
+    inv_I: wp.mat33,
+    delta: wp.spatial_vector,
+    weight: float,
+    dt: float,
+):
+    """The pose and velocity of a dynamic body (``inv_m`` > 0) after a position delta: Newton 1.8's
+    ``apply_body_deltas`` for one body, line for line."""
+    v0 = wp.spatial_top(qd)
+    w0 = wp.spatial_bottom(qd)
+
+    p0 = wp.transform_get_translation(tf)
+    q0 = wp.transform_get_rotation(tf)
+
+    dp = wp.spatial_top(delta) * (inv_m * weight)
+    dq = wp.spatial_bottom(delta) * weight
+
+    wb = wp.quat_rotate_inv(q0, w0)
+    dwb = inv_I * wp.quat_rotate_inv(q0, dq)
+    # coriolis forces delta from dwb = (wb + dwb) I (wb + dwb) - wb I wb
+    tb = wp.cross(dwb, body_I * (wb + dwb)) + wp.cross(wb, body_I * dwb)
+    dw1 = wp.quat_rotate(q0, dwb - dt * inv_I * tb)
+
+    q1 = q0 + 0.5 * wp.quat(dw1 * dt, 0.0) * q0
+    q1 = wp.normalize(q1)
+
+    x_com = p0 + wp.quat_rotate(q0, com)
+    p1 = x_com + dp * dt
+    p1 -= wp.quat_rotate(q1, com)
+
+    v1 = v0 + dp
+    w1 = w0 + dw1
+    # as Newton: tiny velocities are snapped to zero
+    if wp.length(v1) < 1e-4:
+        v1 = wp.vec3(0.0)
+    if wp.length(w1) < 1e-4:
+        w1 = wp.vec3(0.0)
+    return wp.transform(p1, q1), wp.spatial_vector(v1, w1)
+
+
+@wp.func
+def take_weight(constraint_inv_weights: wp.array[float], tid: int) -> float:
+    """``1 / n`` for a body that ``n`` > 0 contacts moved (1 without weighting), the count cleared once read."""
+    weight = 1.0
+    if constraint_inv_weights:
+        inv_weight = constraint_inv_weights[tid]
+        constraint_inv_weights[tid] = 0.0
+        if inv_weight > 0.0:
+            weight = 1.0 / inv_weight
+    return weight
 
 
 @wp.kernel
@@ -28,55 +87,60 @@ def apply_body_deltas_and_clear(
     tid = wp.tid()
     delta = deltas[tid]
     deltas[tid] = wp.spatial_vector()
-    weight = 1.0
-    if constraint_inv_weights:
-        inv_weight = constraint_inv_weights[tid]
-        constraint_inv_weights[tid] = 0.0
-        if inv_weight > 0.0:
-            weight = 1.0 / inv_weight
+    weight = take_weight(constraint_inv_weights, tid)
 
     inv_m = body_inv_m[tid]
     if inv_m == 0.0:
         q_out[tid] = q_in[tid]
         qd_out[tid] = qd_in[tid]
         return
-    inv_I = body_inv_I[tid]
+    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], body_com[tid], body_I[tid], inv_m, body_inv_I[tid], delta,
+                              weight, dt)
+    q_out[tid] = tf
+    qd_out[tid] = qd
 
-    tf = q_in[tid]
-    v0 = wp.spatial_top(qd_in[tid])
-    w0 = wp.spatial_bottom(qd_in[tid])
 
-    p0 = wp.transform_get_translation(tf)
-    q0 = wp.transform_get_rotation(tf)
+@wp.kernel
+def apply_contact_and_joint_deltas_and_clear(
+    q_in: wp.array[wp.transform],
+    qd_in: wp.array[wp.spatial_vector],
+    body_com: wp.array[wp.vec3],
+    body_I: wp.array[wp.mat33],
+    body_inv_m: wp.array[float],
+    body_inv_I: wp.array[wp.mat33],
+    contact_deltas: wp.array[wp.spatial_vector],
+    constraint_inv_weights: wp.array[float],
+    joint_deltas: wp.array[wp.spatial_vector],
+    mimic_deltas: wp.array[wp.spatial_vector],
+    dt: float,
+    # outputs
+    q_out: wp.array[wp.transform],
+    qd_out: wp.array[wp.spatial_vector],
+):
+    """One Jacobi step between XPBD's contact and joint blocks: both solves read ``q_in``; their deltas are
+    applied here as Newton applies them after each of its serial solves, the contacts' first (weighted by
+    their count), then the joints' plus the mimics' (``mimic_deltas`` may be empty). Every delta and count is
+    cleared once read."""
+    tid = wp.tid()
+    dc = contact_deltas[tid]
+    contact_deltas[tid] = wp.spatial_vector()
+    weight = take_weight(constraint_inv_weights, tid)
+    dj = joint_deltas[tid]
+    joint_deltas[tid] = wp.spatial_vector()
+    if mimic_deltas:
+        dj = dj + mimic_deltas[tid]
+        mimic_deltas[tid] = wp.spatial_vector()
 
-    dp = wp.spatial_top(delta) * (inv_m * weight)
-    dq = wp.spatial_bottom(delta) * weight
-
-    wb = wp.quat_rotate_inv(q0, w0)
-    dwb = inv_I * wp.quat_rotate_inv(q0, dq)
-    # coriolis forces delta from dwb = (wb + dwb) I (wb + dwb) - wb I wb
-    tb = wp.cross(dwb, body_I[tid] * (wb + dwb)) + wp.cross(wb, body_I[tid] * dwb)
-    dw1 = wp.quat_rotate(q0, dwb - dt * inv_I * tb)
-
-    q1 = q0 + 0.5 * wp.quat(dw1 * dt, 0.0) * q0
-    q1 = wp.normalize(q1)
-
-    com = body_com[tid]
-    x_com = p0 + wp.quat_rotate(q0, com)
-    p1 = x_com + dp * dt
-    p1 -= wp.quat_rotate(q1, com)
-
-    q_out[tid] = wp.transform(p1, q1)
-
-    v1 = v0 + dp
-    w1 = w0 + dw1
-    # as Newton: tiny velocities are snapped to zero
-    if wp.length(v1) < 1e-4:
-        v1 = wp.vec3(0.0)
-    if wp.length(w1) < 1e-4:
-        w1 = wp.vec3(0.0)
-
-    qd_out[tid] = wp.spatial_vector(v1, w1)
+    inv_m = body_inv_m[tid]
+    if inv_m == 0.0:
+        q_out[tid] = q_in[tid]
+        qd_out[tid] = qd_in[tid]
+        return
+    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], body_com[tid], body_I[tid], inv_m, body_inv_I[tid], dc,
+                              weight, dt)
+    tf, qd = apply_body_delta(tf, qd, body_com[tid], body_I[tid], inv_m, body_inv_I[tid], dj, 1.0, dt)
+    q_out[tid] = tf
+    qd_out[tid] = qd
 
 
 @wp.kernel

@@ -15,6 +15,10 @@ result: the joint-force launch and its copy of ``body_f`` where the caller promi
 keeps Newton's kernel and inputs, in Newton's order, so the states it produces are those of ``SolverXPBD``
 (``tests/test_fused_xpbd.py`` checks this; with ``concurrent_mimics`` the mimic and joint solves run side by side).
 
+``jacobi=True`` (``simulation.jacobi_xpbd``, for the rollouts only) is another solver: the contact, joint and mimic
+solves of an iteration read the same poses and write their own deltas, which one launch applies, so a captured
+graph runs the three solves as parallel branches (``tests/test_jacobi_xpbd.py``).
+
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
 or a call outside that (particles, springs, tendons, restitution, gradients, ``body_parent_f``)
 takes Newton's own step.
@@ -33,7 +37,11 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_body_joints,
     solve_joint_mimics,
 )
-from wmppi.kernels.xpbd import accumulate_weighted_contact_impulse_and_clear, apply_body_deltas_and_clear
+from wmppi.kernels.xpbd import (
+    accumulate_weighted_contact_impulse_and_clear,
+    apply_body_deltas_and_clear,
+    apply_contact_and_joint_deltas_and_clear,
+)
 
 __all__ = ["FusedXPBD"]
 
@@ -46,6 +54,12 @@ class FusedXPBD(SolverXPBD):
         joint_forces: False promises that ``control.joint_f`` stays zero (no effort-controlled joint): the step
             then skips the copy of ``body_f`` and the joint-force launch, two nodes per step, as Newton's
             arithmetic with zero joint forces adds nothing.
+        jacobi: each solver iteration solves the contacts and the joints (with their mimics) from the same poses
+            and applies both deltas in one launch: a Jacobi step between the two blocks where Newton's is
+            Gauss-Seidel (contacts, apply, joints, apply). Different arithmetic, and a different solver: on a
+            CUDA device the three solves run as parallel branches of a captured graph (separate delta buffers,
+            so the result does not depend on their order), two dependent nodes per iteration instead of four.
+            For a planner's model; a scene without contacts or joints steps as without it.
         **options: ``SolverXPBD``'s options (``iterations``, compliances, ...).
 
     The bodies' kinematic flags are read once, here: with no kinematic body the step skips the launch that copies
@@ -60,10 +74,11 @@ class FusedXPBD(SolverXPBD):
 
     concurrent_mimics: bool = False
 
-    def __init__(self, model, *, joint_forces: bool = True, **options):
+    def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
         super().__init__(model, **options)
         m = model
         self.joint_forces = bool(joint_forces)
+        self.jacobi = bool(jacobi)
         self._kinematic = m.body_count > 0 and bool(
             (m.body_flags.numpy() & int(newton.BodyFlags.KINEMATIC)).any())
         self.fused = (m.body_count > 0 and m.particle_count == 0 and m.spring_count == 0 and m.edge_count == 0
@@ -80,8 +95,19 @@ class FusedXPBD(SolverXPBD):
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
-        self._mimic_stream = (wp.Stream(model.device) if self.fused and model.device.is_cuda and not deterministic
-                              and self._has_joint_mimics and not model.requires_grad else None)
+        branches = self.fused and model.device.is_cuda and not deterministic and not model.requires_grad
+        self._mimic_stream = wp.Stream(model.device) if branches and self._has_joint_mimics else None
+        # Jacobi mode: the joints' deltas (and the mimics') apart from the contacts', the joint solve on a stream of
+        # its own (its buffers are its own: deterministic mode does not matter)
+        self._joint_deltas = self._mimic_deltas = None
+        self._jacobi_streams = (None, None)  # (joints, mimics)
+        if self.fused and self.jacobi and m.joint_count:
+            with wp.ScopedDevice(model.device):
+                self._joint_deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector)
+                self._mimic_deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector) if self._has_joint_mimics else None
+            if model.device.is_cuda and not model.requires_grad:
+                self._jacobi_streams = (wp.Stream(model.device),
+                                        wp.Stream(model.device) if self._has_joint_mimics else None)
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
@@ -91,19 +117,72 @@ class FusedXPBD(SolverXPBD):
                               wp.zeros(n, dtype=wp.spatial_vector, device=self.model.device))
         return self._impulses
 
-    def _apply_and_clear(self, state_in, state_out, dt, inv_weight):
-        """Newton's ``_apply_body_deltas`` (the same ping-pong between the two states) with the fused kernel."""
+    def _apply_and_clear(self, state_in, state_out, dt, inv_weight, *, joints: bool = False):
+        """Newton's ``_apply_body_deltas`` (the same ping-pong between the two states) with the fused kernel;
+        ``joints``: the Jacobi mode's application of the contact and the joint deltas together."""
         if self._body_delta_counter == 0:
             q, qd, new_q, new_qd = state_out.body_q, state_out.body_qd, state_in.body_q, state_in.body_qd
         else:
             q, qd, new_q, new_qd = state_in.body_q, state_in.body_qd, state_out.body_q, state_out.body_qd
         self._body_delta_counter = 1 - self._body_delta_counter
         model = self.model
-        wp.launch(apply_body_deltas_and_clear, dim=model.body_count,
-                  inputs=[q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
-                          self.body_inv_inertia_effective, self._deltas, inv_weight, dt],
-                  outputs=[new_q, new_qd], device=model.device)
+        inputs = [q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
+                  self.body_inv_inertia_effective, self._deltas, inv_weight]
+        if joints:
+            wp.launch(apply_contact_and_joint_deltas_and_clear, dim=model.body_count,
+                      inputs=[*inputs, self._joint_deltas, self._mimic_deltas, dt], outputs=[new_q, new_qd],
+                      device=model.device)
+        else:
+            wp.launch(apply_body_deltas_and_clear, dim=model.body_count, inputs=[*inputs, dt],
+                      outputs=[new_q, new_qd], device=model.device)
         return new_q, new_qd
+
+    def _solve_contacts(self, body_q, body_qd, contacts, inv_weight, impulse_iter, impulse, dt):
+        """Newton's contact solve into ``self._deltas`` (and the contact counts), then, where contact forces are
+        observed, the iteration's impulses added to ``impulse``."""
+        model, d = self.model, self.model.device
+        wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max,
+                  inputs=[body_q, body_qd, model.body_flags, model.body_com, self.body_inv_mass_effective,
+                          self.body_inv_inertia_effective, model.shape_body, contacts.rigid_contact_count,
+                          contacts.rigid_contact_point0, contacts.rigid_contact_point1,
+                          contacts.rigid_contact_surface_velocity, contacts.rigid_contact_offset0,
+                          contacts.rigid_contact_offset1, contacts.rigid_contact_normal,
+                          contacts.rigid_contact_margin0, contacts.rigid_contact_margin1,
+                          contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
+                          model.shape_material_mu, model.shape_material_mu_torsional,
+                          model.shape_material_mu_rolling, self.rigid_contact_relaxation, dt],
+                  outputs=[self._deltas, inv_weight, impulse_iter], device=d)
+        if impulse_iter is not None:
+            wp.launch(accumulate_weighted_contact_impulse_and_clear, dim=contacts.rigid_contact_max,
+                      inputs=[contacts.rigid_contact_count, impulse_iter, contacts.rigid_contact_shape0,
+                              contacts.rigid_contact_shape1, model.shape_body, inv_weight],
+                      outputs=[impulse], device=d)
+
+    def _solve_joints(self, body_q, body_qd, control, deltas, dt, stream):
+        """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
+        model = self.model
+        wp.launch(solve_body_joints, dim=model.joint_count, stream=stream,
+                  inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
+                          self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
+                          model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
+                          model.joint_limit_lower, model.joint_limit_upper, model.joint_qd_start,
+                          model.joint_target_q_start, model.joint_dof_dim, model.joint_axis,
+                          control.joint_target_q, control.joint_target_qd, model.joint_target_ke,
+                          model.joint_target_kd, self.joint_linear_compliance, self.joint_angular_compliance,
+                          self.joint_angular_relaxation, self.joint_linear_relaxation, dt],
+                  outputs=[deltas, None], device=model.device)
+
+    def _solve_mimics(self, body_q, deltas, dt, stream):
+        """Newton's mimic solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
+        model = self.model
+        wp.launch(solve_joint_mimics, dim=model.joint_count, stream=stream,
+                  inputs=[body_q, model.body_com, self.body_inv_mass_effective,
+                          self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
+                          model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
+                          model.joint_qd_start, model.joint_dof_dim, model.joint_axis,
+                          model.joint_mimic_joint, model.joint_mimic_coeffs, self.joint_angular_relaxation,
+                          self.joint_linear_relaxation, dt],
+                  outputs=[deltas, None], device=model.device)
 
     def step(self, state_in, state_out, control, contacts, dt, *, observables=None, join=None):
         """Advance by ``dt`` [s]; see ``SolverXPBD.step``.
@@ -155,48 +234,31 @@ class FusedXPBD(SolverXPBD):
         if join is not None:  # the contacts are complete from here on
             wp.get_stream(d).wait_stream(join)
         body_q, body_qd = state_out.body_q, state_out.body_qd
+        jacobi = self._joint_deltas is not None and contacts is not None
         for _ in range(self.iterations):
+            if jacobi:  # contacts, joints and mimics from the same poses, on three streams where there are streams
+                sides = [side for side in self._jacobi_streams if side is not None]
+                main = wp.get_stream(d) if sides else None
+                for side in sides:  # fork
+                    side.wait_stream(main)
+                self._solve_joints(body_q, body_qd, control, self._joint_deltas, dt, self._jacobi_streams[0])
+                if self._has_joint_mimics:
+                    self._solve_mimics(body_q, self._mimic_deltas, dt, self._jacobi_streams[1])
+                self._solve_contacts(body_q, body_qd, contacts, inv_weight, contact_impulse_iter, contact_impulse, dt)
+                for side in sides:  # join
+                    main.wait_stream(side)
+                body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, inv_weight, joints=True)
+                continue
             if contacts is not None:
-                wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max,
-                          inputs=[body_q, body_qd, model.body_flags, model.body_com, self.body_inv_mass_effective,
-                                  self.body_inv_inertia_effective, model.shape_body, contacts.rigid_contact_count,
-                                  contacts.rigid_contact_point0, contacts.rigid_contact_point1,
-                                  contacts.rigid_contact_surface_velocity, contacts.rigid_contact_offset0,
-                                  contacts.rigid_contact_offset1, contacts.rigid_contact_normal,
-                                  contacts.rigid_contact_margin0, contacts.rigid_contact_margin1,
-                                  contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
-                                  model.shape_material_mu, model.shape_material_mu_torsional,
-                                  model.shape_material_mu_rolling, self.rigid_contact_relaxation, dt],
-                          outputs=[self._deltas, inv_weight, contact_impulse_iter], device=d)
-                if contact_impulse_iter is not None:
-                    wp.launch(accumulate_weighted_contact_impulse_and_clear, dim=contacts.rigid_contact_max,
-                              inputs=[contacts.rigid_contact_count, contact_impulse_iter, contacts.rigid_contact_shape0,
-                                      contacts.rigid_contact_shape1, model.shape_body, inv_weight],
-                              outputs=[contact_impulse], device=d)
+                self._solve_contacts(body_q, body_qd, contacts, inv_weight, contact_impulse_iter, contact_impulse, dt)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, inv_weight)
             if model.joint_count:
                 side = self._mimic_stream if self.concurrent_mimics else None  # None without mimics
                 if side is not None:  # fork: the mimic solve reads what the joint solve reads, on a second stream
                     side.wait_stream(wp.get_stream(d))
-                wp.launch(solve_body_joints, dim=model.joint_count,
-                          inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
-                                  self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
-                                  model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
-                                  model.joint_limit_lower, model.joint_limit_upper, model.joint_qd_start,
-                                  model.joint_target_q_start, model.joint_dof_dim, model.joint_axis,
-                                  control.joint_target_q, control.joint_target_qd, model.joint_target_ke,
-                                  model.joint_target_kd, self.joint_linear_compliance, self.joint_angular_compliance,
-                                  self.joint_angular_relaxation, self.joint_linear_relaxation, dt],
-                          outputs=[self._deltas, None], device=d)
+                self._solve_joints(body_q, body_qd, control, self._deltas, dt, None)
                 if self._has_joint_mimics:  # into the same deltas, before they are applied (as Newton)
-                    wp.launch(solve_joint_mimics, dim=model.joint_count, stream=side,
-                              inputs=[body_q, model.body_com, self.body_inv_mass_effective,
-                                      self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
-                                      model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
-                                      model.joint_qd_start, model.joint_dof_dim, model.joint_axis,
-                                      model.joint_mimic_joint, model.joint_mimic_coeffs, self.joint_angular_relaxation,
-                                      self.joint_linear_relaxation, dt],
-                              outputs=[self._deltas, None], device=d)
+                    self._solve_mimics(body_q, self._deltas, dt, side)
                 if side is not None:  # join: the deltas are applied once both solves have added theirs
                     wp.get_stream(d).wait_stream(side)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, None)

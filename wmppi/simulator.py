@@ -331,10 +331,13 @@ class Simulator:
         if name == "mujoco":
             options.setdefault("use_mujoco_contacts", False)
         if cls is FusedXPBD:  # joint_f is written only for effort-controlled joints
-            if "joint_forces" in options:
-                raise ConfigError(f"{self.task.source}: field 'simulation.solver_options.joint_forces': set by the "
-                                  "simulator from the controls' modes (true where a control is effort-driven)")
+            for key, why in (("joint_forces", "from the controls' modes (true where a control is effort-driven)"),
+                             ("jacobi", "from simulation.jacobi_xpbd")):
+                if key in options:
+                    raise ConfigError(f"{self.task.source}: field 'simulation.solver_options.{key}': set by the "
+                                      f"simulator {why}")
             options["joint_forces"] = any(c.mode == "effort" for c in self.task.robot.controls)
+            options["jacobi"] = self.task.simulation.jacobi_xpbd
         try:
             return cls(self.model, **options)
         except TypeError as e:

@@ -50,6 +50,10 @@ class SimulationConfig:
             simulated world (:mod:`wmppi.world`) always finds contacts every substep, in Newton's own buffer.
         fused_xpbd: XPBD only: step with :class:`wmppi.fused_xpbd.FusedXPBD`, Newton's arithmetic in fewer graph
             nodes (false: Newton's ``SolverXPBD`` itself).
+        jacobi_xpbd: XPBD with ``fused_xpbd`` only, the rollouts only: each solver iteration solves the contacts
+            and the joints from the same poses and applies their deltas together (``FusedXPBD(jacobi=True)``), so
+            that a GPU runs the solves side by side. A different solver, not Newton's arithmetic: the simulated
+            world always steps with Newton's Gauss-Seidel order.
         armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
             prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
             explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
@@ -69,6 +73,7 @@ class SimulationConfig:
     collide: str = "substep"
     contacts_per_world: int | None = None
     fused_xpbd: bool = True
+    jacobi_xpbd: bool = False
     armature: float = 0.0
 
     def validate(self, source, path):
@@ -81,8 +86,11 @@ class SimulationConfig:
               f"must be 'substep' or 'step', got {self.collide!r}")
         check(self.contacts_per_world is None or self.contacts_per_world >= 1, source, f"{path}.contacts_per_world",
               f"must be >= 1, got {self.contacts_per_world}")
-        check(isinstance(self.fused_xpbd, bool), source, f"{path}.fused_xpbd",
-              f"must be true or false, got {self.fused_xpbd!r}")
+        for name in ("fused_xpbd", "jacobi_xpbd"):
+            check(isinstance(getattr(self, name), bool), source, f"{path}.{name}",
+                  f"must be true or false, got {getattr(self, name)!r}")
+        check(not self.jacobi_xpbd or (self.solver == "xpbd" and self.fused_xpbd), source, f"{path}.jacobi_xpbd",
+              f"needs solver 'xpbd' with fused_xpbd true, got solver {self.solver!r}, fused_xpbd {self.fused_xpbd}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -1,0 +1,197 @@
+"""FusedXPBD's Jacobi mode (``simulation.jacobi_xpbd``): contacts and joints solved from the same poses."""
+
+import dataclasses
+import sys
+from pathlib import Path
+
+import newton
+import numpy as np
+import pytest
+import warp as wp
+from newton._src.solvers.xpbd.kernels import apply_body_deltas
+
+from wmppi.config import ConfigError
+from wmppi.fused_xpbd import FusedXPBD
+from wmppi.kernels.xpbd import apply_contact_and_joint_deltas_and_clear
+from wmppi.simulator import Simulator
+from wmppi.task import load_task
+from wmppi.world import SimulatedWorld
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from profile_iteration import count_launches  # noqa: E402
+
+
+def _with(task, **fields):
+    return dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, **fields))
+
+
+def _rollout(task, commands, device="cpu", streams=True):
+    """Body poses after each control step under ``commands`` (worlds, steps, nu); ``streams=False`` runs a
+    Jacobi solver's three solves on one stream."""
+    sim = Simulator(task, commands.shape[0], device=device)
+    if not streams:
+        sim.solver._jacobi_streams = (None, None)
+    controls = wp.array(commands.astype(np.float32), dtype=float, device=device)
+    sim.reset()
+    poses = []
+    for step in range(commands.shape[1]):
+        sim.apply_controls(controls, step)
+        sim.launch_steps(step)
+        poses.append(sim.state.body_q.numpy().copy())
+    return np.array(poses)
+
+
+def _push_commands(task, steps=30):
+    """The base drives into the box and pushes it (world 0 straight, world 1 turning)."""
+    commands = np.zeros((2, steps, len(task.robot.controls)))
+    commands[0, :, 0] = 0.5
+    commands[1, :, :2] = [0.4, 0.1]
+    commands[1, :, 2] = 0.3
+    return commands
+
+
+def test_the_joint_application_is_newtons_two_applications():
+    # the fused application against Newton's apply_body_deltas launched twice: the contacts' deltas weighted by
+    # their counts, then the joints' plus the mimics' deltas; static bodies keep their state; all inputs cleared
+    rng = np.random.default_rng(3)
+    n = 64
+    quat = rng.normal(size=(n, 4))
+    q = np.concatenate([rng.uniform(-1, 1, (n, 3)), quat / np.linalg.norm(quat, axis=1, keepdims=True)], axis=1)
+    qd = rng.normal(scale=0.5, size=(n, 6))
+    com = rng.uniform(-0.05, 0.05, (n, 3))
+    a = rng.normal(size=(n, 3, 3))
+    inertia = np.einsum("nij,nkj->nik", a, a) + 0.1 * np.eye(3)
+    inv_m = rng.uniform(0.5, 5.0, n)
+    inv_m[::7] = 0.0  # static bodies
+    dc, dj, dm = (rng.normal(scale=0.02, size=(n, 6)) for _ in range(3))
+    counts = rng.integers(0, 4, n).astype(float)  # 0: no contact moved the body
+    f32 = dict(dtype=np.float32)
+    args = [wp.array(q.astype(**f32), dtype=wp.transform), wp.array(qd.astype(**f32), dtype=wp.spatial_vector),
+            wp.array(com.astype(**f32), dtype=wp.vec3), wp.array(inertia.astype(**f32), dtype=wp.mat33),
+            wp.array(inv_m.astype(**f32)), wp.array(np.linalg.inv(inertia).astype(**f32), dtype=wp.mat33)]
+    deltas = [wp.array(d.astype(**f32), dtype=wp.spatial_vector) for d in (dc, dj, dm)]
+    weights = wp.array(counts.astype(**f32))
+    q_out, qd_out = wp.zeros(n, dtype=wp.transform), wp.zeros(n, dtype=wp.spatial_vector)
+    wp.launch(apply_contact_and_joint_deltas_and_clear, dim=n, inputs=[*args, deltas[0], weights, deltas[1],
+                                                                        deltas[2], 0.01], outputs=[q_out, qd_out])
+    q1, qd1 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
+    wp.launch(apply_body_deltas, dim=n, inputs=[*args, wp.array(dc.astype(**f32), dtype=wp.spatial_vector),
+                                                wp.array(counts.astype(**f32)), 0.01], outputs=[q1, qd1])
+    q2, qd2 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
+    wp.launch(apply_body_deltas, dim=n, inputs=[q1, qd1, *args[2:], wp.array((dj + dm).astype(**f32),
+                                                dtype=wp.spatial_vector), None, 0.01], outputs=[q2, qd2])
+    assert np.abs(q2.numpy() - q).max() > 1e-3  # the deltas moved the dynamic bodies
+    np.testing.assert_allclose(q_out.numpy(), q2.numpy(), rtol=0, atol=1e-6)
+    np.testing.assert_allclose(qd_out.numpy(), qd2.numpy(), rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(q_out.numpy()[::7], q[::7].astype(np.float32))
+    for cleared in (*deltas, weights):
+        assert not cleared.numpy().any()
+
+
+def test_push_box_stays_near_newtons_order_and_departs_from_it():
+    # a Jacobi step between the blocks is another solver: the pushed box ends within millimetres of Newton's
+    # Gauss-Seidel order (0.9 cm after 30 steps on the CPU, against a 0.57 m push), but not on it
+    task = _with(load_task("push_box"), collide="substep")
+    commands = _push_commands(task)
+    serial = _rollout(task, commands)
+    jacobi = _rollout(_with(task, jacobi_xpbd=True), commands)
+    assert np.abs(serial[-1] - serial[0]).max() > 0.3
+    assert np.isfinite(jacobi).all()
+    difference = np.abs(jacobi - serial).max()
+    assert 1e-4 < difference < 0.03, difference
+
+
+def test_an_iteration_applies_its_deltas_once():
+    # pick's step: one application per solver iteration instead of two, so one node fewer per iteration
+    task = load_task("pick")
+    counts = {}
+    for jacobi in (False, True):
+        sim = Simulator(_with(task, jacobi_xpbd=jacobi), 2, device="cpu")
+        assert sim.solver.jacobi == jacobi
+        sim.reset()
+        sim.launch_steps(0)
+        counts[jacobi] = count_launches(lambda: sim.launch_steps(0))
+    iterations = task.simulation.solver_options["iterations"] * task.simulation.substeps
+    assert counts[True]["apply_contact_and_joint_deltas_and_clear"] == iterations
+    assert "apply_body_deltas_and_clear" not in counts[True]
+    assert counts[False]["apply_body_deltas_and_clear"] == 2 * iterations
+    for solve in ("solve_body_contact_positions", "solve_body_joints", "solve_joint_mimics"):
+        assert counts[True][solve] == counts[False][solve] == iterations
+    assert sum(counts[False].values()) - sum(counts[True].values()) == iterations
+
+
+def test_the_world_keeps_newtons_order():
+    task = _with(load_task("push_box"), jacobi_xpbd=True)
+    assert Simulator(task, 1, device="cpu").solver.jacobi  # the rollouts
+    assert not SimulatedWorld(task, device="cpu", capture=False).sim.solver.jacobi  # the plant
+    assert SimulatedWorld(task, device="cpu", capture=False, model_physics=True).sim.solver.jacobi
+
+
+def test_bad_jacobi_settings_name_the_field():
+    task = load_task("push_box")
+    with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd.*solver 'semi_implicit'"):
+        _with(task, solver="semi_implicit", jacobi_xpbd=True).simulation.validate("push_box.yaml", "simulation")
+    with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd.*fused_xpbd False"):
+        _with(task, fused_xpbd=False, jacobi_xpbd=True).simulation.validate("push_box.yaml", "simulation")
+    with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd': must be true or false"):
+        _with(task, jacobi_xpbd="yes").simulation.validate("push_box.yaml", "simulation")
+    with pytest.raises(ConfigError, match=r"'simulation.solver_options.jacobi'"):
+        Simulator(_with(task, solver_options={"iterations": 3, "jacobi": True}), 1, device="cpu")
+
+
+def test_a_free_body_on_the_ground_steps_as_in_newtons_order():
+    # its only joint is the free joint, which adds no delta: the two orders are the same arithmetic
+    builder = newton.ModelBuilder()
+    body = builder.add_body(xform=wp.transform((0.0, 0.0, 0.09), wp.quat_identity()))
+    builder.add_shape_sphere(body, radius=0.1)
+    builder.add_ground_plane()
+    model = builder.finalize(device="cpu")
+    poses = []
+    for jacobi in (False, True):
+        solver = FusedXPBD(model, iterations=2, jacobi=jacobi)
+        assert (solver._joint_deltas is not None) == jacobi
+        a, b = model.state(), model.state()
+        pipeline = newton.CollisionPipeline(model)
+        contacts = pipeline.contacts()
+        for _ in range(10):
+            pipeline.collide(a, contacts)
+            solver.step(a, b, model.control(), contacts, 0.01)
+            a, b = b, a
+        poses.append(a.body_q.numpy())
+    assert poses[0][0, 2] > 0.09  # the contact pushed the sphere out of the ground
+    np.testing.assert_array_equal(poses[1], poses[0])
+
+
+@pytest.mark.skipif(not wp.is_cuda_available(), reason="the solves' streams are CUDA streams")
+def test_the_three_solves_run_as_branches_on_cuda(monkeypatch):
+    # pick, the mimics and the contacts included: the solves on their streams, eagerly and replayed from a
+    # captured graph, against the same solver on one stream
+    task = _with(load_task("pick"), jacobi_xpbd=True)
+    rng = np.random.default_rng(0)
+    lo = np.array([c.lower for c in task.robot.controls])
+    hi = np.array([c.upper for c in task.robot.controls])
+    commands = rng.uniform(lo, hi, size=(2, 8, len(lo)))
+    serial = _rollout(task, commands, device="cuda:0", streams=False)
+    streams = []
+    launch = wp.launch
+
+    def spy_launch(kernel, *args, **kwargs):
+        if getattr(kernel, "key", "") in ("solve_body_joints", "solve_joint_mimics"):
+            streams.append(kwargs.get("stream"))
+        return launch(kernel, *args, **kwargs)
+
+    monkeypatch.setattr(wp, "launch", spy_launch)
+    branched = _rollout(task, commands, device="cuda:0")
+    monkeypatch.setattr(wp, "launch", launch)
+    assert streams and all(s is not None for s in streams)
+    assert np.abs(serial[-1] - serial[0]).max() > 0.01
+    np.testing.assert_allclose(branched, serial, rtol=0, atol=1e-4)
+    sim = Simulator(task, 2, device="cuda:0")
+    controls = wp.array(commands.astype(np.float32), dtype=float, device="cuda:0")
+    with wp.ScopedCapture(device="cuda:0") as capture:
+        sim.reset()
+        for step in range(commands.shape[1]):
+            sim.apply_controls(controls, step)
+            sim.launch_steps(step)
+    wp.capture_launch(capture.graph)
+    np.testing.assert_allclose(sim.state.body_q.numpy(), serial[-1], rtol=0, atol=1e-4)
