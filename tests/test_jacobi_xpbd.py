@@ -50,9 +50,11 @@ def _push_commands(task, steps=30):
     return commands
 
 
-def test_the_joint_application_is_newtons_two_applications():
+@pytest.mark.parametrize("mimics", [True, False])
+def test_the_contact_and_joint_application_is_newtons_two_applications(mimics):
     # the fused application against Newton's apply_body_deltas launched twice: the contacts' deltas weighted by
-    # their counts, then the joints' plus the mimics' deltas; static bodies keep their state; all inputs cleared
+    # their counts, then the joints' plus the mimics' deltas (none without mimics); static bodies keep their
+    # state; all inputs cleared. On the CPU the bits agree.
     rng = np.random.default_rng(3)
     n = 64
     quat = rng.normal(size=(n, 4))
@@ -64,6 +66,8 @@ def test_the_joint_application_is_newtons_two_applications():
     inv_m = rng.uniform(0.5, 5.0, n)
     inv_m[::7] = 0.0  # static bodies
     dc, dj, dm = (rng.normal(scale=0.02, size=(n, 6)) for _ in range(3))
+    if not mimics:
+        dm[:] = 0.0
     counts = rng.integers(0, 4, n).astype(float)  # 0: no contact moved the body
     f32 = dict(dtype=np.float32)
     args = [wp.array(q.astype(**f32), dtype=wp.transform), wp.array(qd.astype(**f32), dtype=wp.spatial_vector),
@@ -72,19 +76,20 @@ def test_the_joint_application_is_newtons_two_applications():
     deltas = [wp.array(d.astype(**f32), dtype=wp.spatial_vector) for d in (dc, dj, dm)]
     weights = wp.array(counts.astype(**f32))
     q_out, qd_out = wp.zeros(n, dtype=wp.transform), wp.zeros(n, dtype=wp.spatial_vector)
-    wp.launch(apply_contact_and_joint_deltas_and_clear, dim=n, inputs=[*args, deltas[0], weights, deltas[1],
-                                                                        deltas[2], 0.01], outputs=[q_out, qd_out])
+    wp.launch(apply_contact_and_joint_deltas_and_clear, dim=n,
+              inputs=[*args, deltas[0], weights, deltas[1], deltas[2] if mimics else None, 0.01],
+              outputs=[q_out, qd_out])
     q1, qd1 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
     wp.launch(apply_body_deltas, dim=n, inputs=[*args, wp.array(dc.astype(**f32), dtype=wp.spatial_vector),
                                                 wp.array(counts.astype(**f32)), 0.01], outputs=[q1, qd1])
     q2, qd2 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
-    wp.launch(apply_body_deltas, dim=n, inputs=[q1, qd1, *args[2:], wp.array((dj + dm).astype(**f32),
+    wp.launch(apply_body_deltas, dim=n, inputs=[q1, qd1, *args[2:], wp.array(dj.astype(**f32) + dm.astype(**f32),
                                                 dtype=wp.spatial_vector), None, 0.01], outputs=[q2, qd2])
     assert np.abs(q2.numpy() - q).max() > 1e-3  # the deltas moved the dynamic bodies
-    np.testing.assert_allclose(q_out.numpy(), q2.numpy(), rtol=0, atol=1e-6)
-    np.testing.assert_allclose(qd_out.numpy(), qd2.numpy(), rtol=0, atol=1e-5)
+    np.testing.assert_array_equal(q_out.numpy(), q2.numpy())
+    np.testing.assert_array_equal(qd_out.numpy(), qd2.numpy())
     np.testing.assert_array_equal(q_out.numpy()[::7], q[::7].astype(np.float32))
-    for cleared in (*deltas, weights):
+    for cleared in (*deltas[:3 if mimics else 2], weights):
         assert not cleared.numpy().any()
 
 
@@ -101,9 +106,11 @@ def test_push_box_stays_near_newtons_order_and_departs_from_it():
     assert 1e-4 < difference < 0.03, difference
 
 
-def test_an_iteration_applies_its_deltas_once():
-    # pick's step: one application per solver iteration instead of two, so one node fewer per iteration
-    task = load_task("pick")
+@pytest.mark.parametrize("name", ["pick", "push_box"])
+def test_an_iteration_applies_its_deltas_once(name):
+    # one application per solver iteration instead of two, so one node fewer per iteration, whatever the count
+    # of iterations: pick's 12, push_box's 3 (the in-place application needs no copy at the end)
+    task = _with(load_task(name), collide="substep")
     counts = {}
     for jacobi in (False, True):
         sim = Simulator(_with(task, jacobi_xpbd=jacobi), 2, device="cpu")
@@ -115,9 +122,11 @@ def test_an_iteration_applies_its_deltas_once():
     assert counts[True]["apply_contact_and_joint_deltas_and_clear"] == iterations
     assert "apply_body_deltas_and_clear" not in counts[True]
     assert counts[False]["apply_body_deltas_and_clear"] == 2 * iterations
-    for solve in ("solve_body_contact_positions", "solve_body_joints", "solve_joint_mimics"):
+    solves = ("solve_body_contact_positions", "solve_body_joints") + (("solve_joint_mimics",) if name == "pick" else ())
+    for solve in solves:
         assert counts[True][solve] == counts[False][solve] == iterations
-    assert sum(counts[False].values()) - sum(counts[True].values()) == iterations
+    assert counts[True]["copy"] <= counts[False]["copy"]
+    assert sum(counts[False].values()) - sum(counts[True].values()) >= iterations
 
 
 def test_the_world_keeps_newtons_order():
@@ -163,9 +172,12 @@ def test_a_free_body_on_the_ground_steps_as_in_newtons_order():
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the solves' streams are CUDA streams")
-def test_the_three_solves_run_as_branches_on_cuda(monkeypatch):
+@pytest.mark.parametrize("collision", ["serial", "concurrent"])
+def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     # pick, the mimics and the contacts included: the solves on their streams, eagerly and replayed from a
-    # captured graph, against the same solver on one stream
+    # captured graph, against the same solver on one stream; with the collision on its branch too
+    if collision == "concurrent":
+        monkeypatch.setattr(Simulator, "concurrent_collision", True)
     task = _with(load_task("pick"), jacobi_xpbd=True)
     rng = np.random.default_rng(0)
     lo = np.array([c.lower for c in task.robot.controls])
@@ -176,14 +188,19 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch):
     launch = wp.launch
 
     def spy_launch(kernel, *args, **kwargs):
-        if getattr(kernel, "key", "") in ("solve_body_joints", "solve_joint_mimics"):
-            streams.append(kwargs.get("stream"))
+        key = getattr(kernel, "key", "")
+        if key in ("solve_body_joints", "solve_joint_mimics"):
+            streams.append((key, kwargs.get("stream")))
         return launch(kernel, *args, **kwargs)
 
     monkeypatch.setattr(wp, "launch", spy_launch)
     branched = _rollout(task, commands, device="cuda:0")
     monkeypatch.setattr(wp, "launch", launch)
-    assert streams and all(s is not None for s in streams)
+    default = wp.get_stream("cuda:0")
+    joint_streams = {id(s) for key, s in streams if key == "solve_body_joints"}
+    mimic_streams = {id(s) for key, s in streams if key == "solve_joint_mimics"}
+    assert streams and all(s is not None and s != default for _, s in streams)
+    assert len(joint_streams) == len(mimic_streams) == 1 and joint_streams != mimic_streams
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
     np.testing.assert_allclose(branched, serial, rtol=0, atol=1e-4)
     sim = Simulator(task, 2, device="cuda:0")

@@ -47,7 +47,8 @@ __all__ = ["FusedXPBD"]
 
 
 class FusedXPBD(SolverXPBD):
-    """``newton.solvers.SolverXPBD`` with three fewer graph nodes per solver iteration.
+    """``newton.solvers.SolverXPBD`` with three fewer graph nodes per solver iteration (or, with ``jacobi``, a
+    Jacobi variant whose solves run side by side).
 
     Args:
         model: The Newton model, as for ``SolverXPBD``.
@@ -58,8 +59,11 @@ class FusedXPBD(SolverXPBD):
             and applies both deltas in one launch: a Jacobi step between the two blocks where Newton's is
             Gauss-Seidel (contacts, apply, joints, apply). Different arithmetic, and a different solver: on a
             CUDA device the three solves run as parallel branches of a captured graph (separate delta buffers,
-            so the result does not depend on their order), two dependent nodes per iteration instead of four.
-            For a planner's model; a scene without contacts or joints steps as without it.
+            so the result does not depend on their order): two dependent nodes per iteration instead of four or
+            five (three where contact forces are observed: their accumulation follows the contact solve). The
+            application is in place, so no iteration count needs a copy at the end. For a planner's model; a
+            scene without contacts or joints steps as without it, and so does a step that falls back to Newton's
+            (gradients). ``concurrent_mimics`` plays no part in it.
         **options: ``SolverXPBD``'s options (``iterations``, compliances, ...).
 
     The bodies' kinematic flags are read once, here: with no kinematic body the step skips the launch that copies
@@ -97,8 +101,8 @@ class FusedXPBD(SolverXPBD):
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
         branches = self.fused and model.device.is_cuda and not deterministic and not model.requires_grad
         self._mimic_stream = wp.Stream(model.device) if branches and self._has_joint_mimics else None
-        # Jacobi mode: the joints' deltas (and the mimics') apart from the contacts', the joint solve on a stream of
-        # its own (its buffers are its own: deterministic mode does not matter)
+        # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a stream of its
+        # own (every buffer has one writer: deterministic mode does not matter); concurrent_mimics plays no part
         self._joint_deltas = self._mimic_deltas = None
         self._jacobi_streams = (None, None)  # (joints, mimics)
         if self.fused and self.jacobi and m.joint_count:
@@ -117,25 +121,31 @@ class FusedXPBD(SolverXPBD):
                               wp.zeros(n, dtype=wp.spatial_vector, device=self.model.device))
         return self._impulses
 
-    def _apply_and_clear(self, state_in, state_out, dt, inv_weight, *, joints: bool = False):
-        """Newton's ``_apply_body_deltas`` (the same ping-pong between the two states) with the fused kernel;
-        ``joints``: the Jacobi mode's application of the contact and the joint deltas together."""
+    def _apply_and_clear(self, state_in, state_out, dt, inv_weight):
+        """Newton's ``_apply_body_deltas`` (the same ping-pong between the two states) with the fused kernel."""
         if self._body_delta_counter == 0:
             q, qd, new_q, new_qd = state_out.body_q, state_out.body_qd, state_in.body_q, state_in.body_qd
         else:
             q, qd, new_q, new_qd = state_in.body_q, state_in.body_qd, state_out.body_q, state_out.body_qd
         self._body_delta_counter = 1 - self._body_delta_counter
         model = self.model
-        inputs = [q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
-                  self.body_inv_inertia_effective, self._deltas, inv_weight]
-        if joints:
-            wp.launch(apply_contact_and_joint_deltas_and_clear, dim=model.body_count,
-                      inputs=[*inputs, self._joint_deltas, self._mimic_deltas, dt], outputs=[new_q, new_qd],
-                      device=model.device)
-        else:
-            wp.launch(apply_body_deltas_and_clear, dim=model.body_count, inputs=[*inputs, dt],
-                      outputs=[new_q, new_qd], device=model.device)
+        wp.launch(apply_body_deltas_and_clear, dim=model.body_count,
+                  inputs=[q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
+                          self.body_inv_inertia_effective, self._deltas, inv_weight, dt],
+                  outputs=[new_q, new_qd], device=model.device)
         return new_q, new_qd
+
+    def _apply_jacobi_and_clear(self, state_out, dt, inv_weight):
+        """The Jacobi mode's application of the contact and the joint deltas together, in place in ``state_out``
+        (each body's thread reads its own pose before it writes it; every solve has finished): no ping-pong, so
+        an odd number of iterations ends in ``state_out`` too."""
+        model = self.model
+        q, qd = state_out.body_q, state_out.body_qd
+        wp.launch(apply_contact_and_joint_deltas_and_clear, dim=model.body_count,
+                  inputs=[q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
+                          self.body_inv_inertia_effective, self._deltas, inv_weight, self._joint_deltas,
+                          self._mimic_deltas, dt], outputs=[q, qd], device=model.device)
+        return q, qd
 
     def _solve_contacts(self, body_q, body_qd, contacts, inv_weight, impulse_iter, impulse, dt):
         """Newton's contact solve into ``self._deltas`` (and the contact counts), then, where contact forces are
@@ -247,7 +257,7 @@ class FusedXPBD(SolverXPBD):
                 self._solve_contacts(body_q, body_qd, contacts, inv_weight, contact_impulse_iter, contact_impulse, dt)
                 for side in sides:  # join
                     main.wait_stream(side)
-                body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, inv_weight, joints=True)
+                body_q, body_qd = self._apply_jacobi_and_clear(state_out, dt, inv_weight)
                 continue
             if contacts is not None:
                 self._solve_contacts(body_q, body_qd, contacts, inv_weight, contact_impulse_iter, contact_impulse, dt)

@@ -53,7 +53,8 @@ class SimulationConfig:
         jacobi_xpbd: XPBD with ``fused_xpbd`` only, the rollouts only: each solver iteration solves the contacts
             and the joints from the same poses and applies their deltas together (``FusedXPBD(jacobi=True)``), so
             that a GPU runs the solves side by side. A different solver, not Newton's arithmetic: the simulated
-            world always steps with Newton's Gauss-Seidel order.
+            world steps with Newton's Gauss-Seidel order (unless built with ``model_physics``), and so do the
+            gradient refiner's taped steps.
         armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
             prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
             explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
