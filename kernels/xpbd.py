@@ -23,8 +23,10 @@ def apply_body_delta(
     weight: float,
     dt: float,
 ):
-    """The pose and velocity of a dynamic body (``inv_m`` > 0) after a position delta: Newton 1.8's
-    ``apply_body_deltas`` for one body, line for line."""
+    """The pose and velocity of a body after a position delta: Newton 1.8's ``apply_body_deltas`` for one body,
+    line for line (a static body, ``inv_m`` 0, keeps both)."""
+    if inv_m == 0.0:
+        return tf, qd
     v0 = wp.spatial_top(qd)
     w0 = wp.spatial_bottom(qd)
 
@@ -58,6 +60,14 @@ def apply_body_delta(
 
 
 @wp.func
+def take_delta(deltas: wp.array[wp.spatial_vector], tid: int) -> wp.spatial_vector:
+    """A body's accumulated delta, cleared once read."""
+    delta = deltas[tid]
+    deltas[tid] = wp.spatial_vector()
+    return delta
+
+
+@wp.func
 def take_weight(constraint_inv_weights: wp.array[float], tid: int) -> float:
     """``1 / n`` for a body that ``n`` > 0 contacts moved (1 without weighting), the count cleared once read."""
     weight = 1.0
@@ -85,17 +95,10 @@ def apply_body_deltas_and_clear(
     qd_out: wp.array[wp.spatial_vector],
 ):
     tid = wp.tid()
-    delta = deltas[tid]
-    deltas[tid] = wp.spatial_vector()
+    delta = take_delta(deltas, tid)
     weight = take_weight(constraint_inv_weights, tid)
-
-    inv_m = body_inv_m[tid]
-    if inv_m == 0.0:
-        q_out[tid] = q_in[tid]
-        qd_out[tid] = qd_in[tid]
-        return
-    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], body_com[tid], body_I[tid], inv_m, body_inv_I[tid], delta,
-                              weight, dt)
+    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], body_com[tid], body_I[tid], body_inv_m[tid], body_inv_I[tid],
+                              delta, weight, dt)
     q_out[tid] = tf
     qd_out[tid] = qd
 
@@ -122,23 +125,14 @@ def apply_contact_and_joint_deltas_and_clear(
     their count), then the joints' plus the mimics' (``mimic_deltas`` may be empty). Every delta and count is
     cleared once read."""
     tid = wp.tid()
-    dc = contact_deltas[tid]
-    contact_deltas[tid] = wp.spatial_vector()
+    dc = take_delta(contact_deltas, tid)
     weight = take_weight(constraint_inv_weights, tid)
-    dj = joint_deltas[tid]
-    joint_deltas[tid] = wp.spatial_vector()
+    dj = take_delta(joint_deltas, tid)
     if mimic_deltas:
-        dj = dj + mimic_deltas[tid]
-        mimic_deltas[tid] = wp.spatial_vector()
-
-    inv_m = body_inv_m[tid]
-    if inv_m == 0.0:
-        q_out[tid] = q_in[tid]
-        qd_out[tid] = qd_in[tid]
-        return
-    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], body_com[tid], body_I[tid], inv_m, body_inv_I[tid], dc,
-                              weight, dt)
-    tf, qd = apply_body_delta(tf, qd, body_com[tid], body_I[tid], inv_m, body_inv_I[tid], dj, 1.0, dt)
+        dj = dj + take_delta(mimic_deltas, tid)
+    com, inertia, inv_m, inv_I = body_com[tid], body_I[tid], body_inv_m[tid], body_inv_I[tid]
+    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], com, inertia, inv_m, inv_I, dc, weight, dt)
+    tf, qd = apply_body_delta(tf, qd, com, inertia, inv_m, inv_I, dj, 1.0, dt)
     q_out[tid] = tf
     qd_out[tid] = qd
 

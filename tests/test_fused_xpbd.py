@@ -21,10 +21,13 @@ def _with(task, **fields):
     return dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, **fields))
 
 
-def _rollout(task, fused, commands, worlds=2, device="cpu"):
-    """Body poses and contact forces after each control step under ``commands`` (worlds, steps, nu)."""
+def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
+    """Body poses and contact forces after each control step under ``commands`` (worlds, steps, nu);
+    ``streams=False`` runs a Jacobi solver's three solves on one stream."""
     sim = Simulator(_with(task, fused_xpbd=fused), worlds, device=device)
     assert type(sim.solver) is (FusedXPBD if fused else newton.solvers.SolverXPBD)
+    if not streams:
+        sim.solver._jacobi_streams = (None, None)
     controls = wp.array(commands.astype(np.float32), dtype=float, device=device)
     sim.reset()
     poses, forces = [], []

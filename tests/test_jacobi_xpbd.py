@@ -1,6 +1,5 @@
 """FusedXPBD's Jacobi mode (``simulation.jacobi_xpbd``): contacts and joints solved from the same poses."""
 
-import dataclasses
 import sys
 from pathlib import Path
 
@@ -19,35 +18,12 @@ from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from profile_iteration import count_launches  # noqa: E402
+from test_fused_xpbd import _push_commands, _rollout, _with  # noqa: E402  (the same scenes and rollout)
 
 
-def _with(task, **fields):
-    return dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, **fields))
-
-
-def _rollout(task, commands, device="cpu", streams=True):
-    """Body poses after each control step under ``commands`` (worlds, steps, nu); ``streams=False`` runs a
-    Jacobi solver's three solves on one stream."""
-    sim = Simulator(task, commands.shape[0], device=device)
-    if not streams:
-        sim.solver._jacobi_streams = (None, None)
-    controls = wp.array(commands.astype(np.float32), dtype=float, device=device)
-    sim.reset()
-    poses = []
-    for step in range(commands.shape[1]):
-        sim.apply_controls(controls, step)
-        sim.launch_steps(step)
-        poses.append(sim.state.body_q.numpy().copy())
-    return np.array(poses)
-
-
-def _push_commands(task, steps=30):
-    """The base drives into the box and pushes it (world 0 straight, world 1 turning)."""
-    commands = np.zeros((2, steps, len(task.robot.controls)))
-    commands[0, :, 0] = 0.5
-    commands[1, :, :2] = [0.4, 0.1]
-    commands[1, :, 2] = 0.3
-    return commands
+def _poses(task, commands, device="cpu", streams=True):
+    """Body poses after each control step (test_fused_xpbd's rollout)."""
+    return _rollout(task, True, commands, worlds=commands.shape[0], device=device, streams=streams)[0]
 
 
 @pytest.mark.parametrize("mimics", [True, False])
@@ -98,8 +74,8 @@ def test_push_box_stays_near_newtons_order_and_departs_from_it():
     # Gauss-Seidel order (0.9 cm after 30 steps on the CPU, against a 0.57 m push), but not on it
     task = _with(load_task("push_box"), collide="substep")
     commands = _push_commands(task)
-    serial = _rollout(task, commands)
-    jacobi = _rollout(_with(task, jacobi_xpbd=True), commands)
+    serial = _poses(task, commands)
+    jacobi = _poses(_with(task, jacobi_xpbd=True), commands)
     assert np.abs(serial[-1] - serial[0]).max() > 0.3
     assert np.isfinite(jacobi).all()
     difference = np.abs(jacobi - serial).max()
@@ -183,7 +159,7 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     lo = np.array([c.lower for c in task.robot.controls])
     hi = np.array([c.upper for c in task.robot.controls])
     commands = rng.uniform(lo, hi, size=(2, 8, len(lo)))
-    serial = _rollout(task, commands, device="cuda:0", streams=False)
+    serial = _poses(task, commands, device="cuda:0", streams=False)
     streams = []
     launch = wp.launch
 
@@ -194,7 +170,7 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
         return launch(kernel, *args, **kwargs)
 
     monkeypatch.setattr(wp, "launch", spy_launch)
-    branched = _rollout(task, commands, device="cuda:0")
+    branched = _poses(task, commands, device="cuda:0")
     monkeypatch.setattr(wp, "launch", launch)
     default = wp.get_stream("cuda:0")
     joint_streams = {id(s) for key, s in streams if key == "solve_body_joints"}

@@ -128,23 +128,25 @@ class FusedXPBD(SolverXPBD):
         else:
             q, qd, new_q, new_qd = state_in.body_q, state_in.body_qd, state_out.body_q, state_out.body_qd
         self._body_delta_counter = 1 - self._body_delta_counter
-        model = self.model
-        wp.launch(apply_body_deltas_and_clear, dim=model.body_count,
-                  inputs=[q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
-                          self.body_inv_inertia_effective, self._deltas, inv_weight, dt],
-                  outputs=[new_q, new_qd], device=model.device)
+        wp.launch(apply_body_deltas_and_clear, dim=self.model.body_count,
+                  inputs=[*self._application_inputs(q, qd, inv_weight), dt], outputs=[new_q, new_qd],
+                  device=self.model.device)
         return new_q, new_qd
+
+    def _application_inputs(self, q, qd, inv_weight):
+        """The inputs that both application kernels share: poses, masses, the contact deltas and their counts."""
+        model = self.model
+        return [q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
+                self.body_inv_inertia_effective, self._deltas, inv_weight]
 
     def _apply_jacobi_and_clear(self, state_out, dt, inv_weight):
         """The Jacobi mode's application of the contact and the joint deltas together, in place in ``state_out``
         (each body's thread reads its own pose before it writes it; every solve has finished): no ping-pong, so
         an odd number of iterations ends in ``state_out`` too."""
-        model = self.model
         q, qd = state_out.body_q, state_out.body_qd
-        wp.launch(apply_contact_and_joint_deltas_and_clear, dim=model.body_count,
-                  inputs=[q, qd, model.body_com, model.body_inertia, self.body_inv_mass_effective,
-                          self.body_inv_inertia_effective, self._deltas, inv_weight, self._joint_deltas,
-                          self._mimic_deltas, dt], outputs=[q, qd], device=model.device)
+        wp.launch(apply_contact_and_joint_deltas_and_clear, dim=self.model.body_count,
+                  inputs=[*self._application_inputs(q, qd, inv_weight), self._joint_deltas, self._mimic_deltas, dt],
+                  outputs=[q, qd], device=self.model.device)
         return q, qd
 
     def _solve_contacts(self, body_q, body_qd, contacts, inv_weight, impulse_iter, impulse, dt):
@@ -245,10 +247,10 @@ class FusedXPBD(SolverXPBD):
             wp.get_stream(d).wait_stream(join)
         body_q, body_qd = state_out.body_q, state_out.body_qd
         jacobi = self._joint_deltas is not None and contacts is not None
+        sides = [side for side in self._jacobi_streams if side is not None] if jacobi else []
+        main = wp.get_stream(d) if sides else None
         for _ in range(self.iterations):
             if jacobi:  # contacts, joints and mimics from the same poses, on three streams where there are streams
-                sides = [side for side in self._jacobi_streams if side is not None]
-                main = wp.get_stream(d) if sides else None
                 for side in sides:  # fork
                     side.wait_stream(main)
                 self._solve_joints(body_q, body_qd, control, self._joint_deltas, dt, self._jacobi_streams[0])
