@@ -93,10 +93,10 @@ def roll_pitch(q_body: wp.quat, reference: wp.quat) -> float:
 
 
 @wp.func
-def pose_term(kind: int, x_body: wp.transform, x_target: wp.transform, option: int, reference: wp.quat,
-              goal: wp.vec3, goal_yaw: float, scale: float) -> float:
-    """One unweighted pose term (see :func:`cost_pose_terms`)."""
-    p = wp.transform_get_translation(x_body)
+def pose_term(kind: int, x_body: wp.transform, offset: wp.vec3, x_target: wp.transform, option: int,
+              reference: wp.quat, goal: wp.vec3, goal_yaw: float, scale: float) -> float:
+    """One unweighted pose term (see :func:`cost_pose_terms`); ``offset`` is the body's point it measures from."""
+    p = wp.transform_point(x_body, offset)
     if kind == BODY_DISTANCE:
         return planar_length(p - wp.transform_get_translation(x_target), option)
     if kind == GOAL_DISTANCE:
@@ -126,6 +126,7 @@ def cost_pose_terms(
     weights: wp.array(dtype=float),
     references: wp.array(dtype=wp.quat),
     scales: wp.array(dtype=float),
+    offsets: wp.array(dtype=wp.vec3),
     fixed_targets: wp.array(dtype=wp.transform),
     goal: wp.array(dtype=wp.vec3),
     goal_yaw: wp.array(dtype=float),
@@ -135,7 +136,8 @@ def cost_pose_terms(
     """Every pose term of an objective in one launch: ``costs[w, column] += sum_i weights[i] * term_i``.
 
     Row ``i`` of ``terms`` is (kind, body, target, option), bodies indexed within a world; a target of -1 is a
-    fixed actor (an obstacle), whose pose is ``fixed_targets[i]``:
+    fixed actor (an obstacle), whose pose is ``fixed_targets[i]``. The body's position is the point
+    ``offsets[i]`` of its frame [m] (its origin when zero):
 
     - ``BODY_DISTANCE``: ``|p_body - p_target|`` [m], in x-y when ``option`` is 1;
     - ``GOAL_DISTANCE``: ``|p_body - goal|`` [m], in x-y when ``option`` is 1;
@@ -157,7 +159,8 @@ def cost_pose_terms(
         x_target = fixed_targets[i]
         if t[2] >= 0:
             x_target = body_q[first + t[2]]
-        c = pose_term(t[0], body_q[first + t[1]], x_target, t[3], references[i], goal[0], goal_yaw[0], scales[i])
+        c = pose_term(t[0], body_q[first + t[1]], offsets[i], x_target, t[3], references[i], goal[0], goal_yaw[0],
+                      scales[i])
         wp.atomic_add(costs, w, column, weights[i] * c)
 
 

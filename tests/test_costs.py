@@ -34,9 +34,9 @@ def _wrap(a, symmetry):
     return (a + period / 2) % period - period / 2
 
 
-def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0, fixed=None):
+def _reference_terms(p, q, row, reference, goal, goal_yaw, scale=0.0, fixed=None, offset=(0.0, 0.0, 0.0)):
     kind, body, target, option = row
-    pb = p[body]
+    pb = p[body] + _rotate(q[body], np.asarray(offset))  # the point ``offset`` of the body's frame
     pt, qt = (p[target], q[target]) if target >= 0 else (fixed[:3], fixed[3:])
     if kind == k.CLEARANCE:
         d = pb - pt
@@ -86,17 +86,19 @@ def test_pose_terms_match_numpy():
     scales[9] = 1.5  # the second alignment term fades: bodies are within 1.5 m of the goal (partly faded)
     scales[10:12] = 0.6, 0.9  # clearances: some pairs of bodies lie within these, some beyond
     scales[14] = 0.8  # the yaw term faded in: some bodies lie within 0.8 m of the goal in x-y, some beyond
+    offsets = np.zeros((len(rows), 3))
+    offsets[[0, 3, 9, 11]] = rng.uniform(-0.3, 0.3, size=(4, 3))  # points off the body's origin (a base's front)
     goal, goal_yaw = np.array([0.4, -0.3, 0.2]), 0.7
     costs = wp.full((K, T), 0.5, dtype=float)
     wp.launch(k.cost_pose_terms, dim=K, inputs=[
         wp.array(np.concatenate([p, q], axis=2).reshape(-1, 7).astype(np.float32), dtype=wp.transform), nb,
         wp.array(rows, dtype=wp.vec4i), wp.array(weights), wp.array(references.astype(np.float32), dtype=wp.quat),
-        wp.array(scales.astype(np.float32)), wp.array(fixed.astype(np.float32), dtype=wp.transform),
-        wp.array(goal[None].astype(np.float32), dtype=wp.vec3), wp.array([goal_yaw], dtype=float), column, costs])
+        wp.array(scales.astype(np.float32)), wp.array(offsets.astype(np.float32), dtype=wp.vec3),
+        wp.array(fixed.astype(np.float32), dtype=wp.transform), wp.array(goal[None].astype(np.float32), dtype=wp.vec3), wp.array([goal_yaw], dtype=float), column, costs])
     expected = np.full((K, T), 0.5)
     clearances = []
     for w in range(K):
-        terms = [_reference_terms(p[w], q[w], rows[i], references[i], goal, goal_yaw, scales[i], fixed[i])
+        terms = [_reference_terms(p[w], q[w], rows[i], references[i], goal, goal_yaw, scales[i], fixed[i], offsets[i])
                  for i in range(len(rows))]
         clearances.append(terms[10:12])
         expected[w, column] += sum(weights[i] * terms[i] for i in range(len(rows)))
@@ -252,3 +254,27 @@ def test_clearance_to_an_obstacle_costs_only_within_its_radius():
         s.joint_q[b:b + 2] = obstacle - (0.0, offset)
         found.append(_running_costs(sim, WeightedSumObjective([term]), s)[0])
     np.testing.assert_allclose(found, [5.0 * (0.55 - 0.4), 0.0], rtol=1e-4, atol=1e-6)
+
+
+def test_an_offset_measures_from_a_point_of_the_actor_that_turns_with_it():
+    """body_distance with ``offset``: from the robot's front face (0.25 m ahead of its centre, turned by its yaw)."""
+    from wmppi.objective import WeightedSumObjective
+    from wmppi.simulator import Simulator
+    from wmppi.task import TermConfig, load_task
+
+    task = load_task("push_sphere")
+    term = TermConfig(type="body_distance", actor="robot", target="ball", planar=True, weight=2.0,
+                      offset=(0.25, 0.0, 0.0))
+    sim = Simulator(task, 1)
+    found = []
+    for yaw in (0.0, 0.9):
+        s = sim.initial_state.copy()
+        s.joint_q[2] = yaw
+        found.append(_running_costs(sim, WeightedSumObjective([term]), s)[0])
+    robot, ball = sim.body_poses("robot")[0], sim.body_poses("ball")[0]
+    front = robot[:3] + _rotate(robot[3:], np.array([0.25, 0.0, 0.0]))
+    assert abs(_yaw(robot[3:]) - 0.9) < 1e-5
+    np.testing.assert_allclose(found[1], 2.0 * np.linalg.norm((front - ball[:3])[:2]), rtol=1e-5)
+    # facing the ball (pose 1 puts it straight ahead) the front is 0.25 m nearer than the centre
+    np.testing.assert_allclose(found[0], 2.0 * (np.linalg.norm((robot[:3] - ball[:3])[:2]) - 0.25), rtol=1e-5)
+    assert found[1] > found[0] + 0.1

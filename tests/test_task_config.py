@@ -42,6 +42,8 @@ def test_shipped_task_loads():
     (lambda d: d["simulation"].update(contacts_per_world=0), "simulation.contacts_per_world"),
     (lambda d: d["simulation"].update(armature=-0.1), "simulation.armature"),
     (lambda d: d["objective"][0].update(target="tabel"), "objective[0].target"),
+    (lambda d: d["objective"][0].update(offset=[0.25, 0.0]), "objective[0].offset"),
+    (lambda d: d["objective"][0].update(offset=[0.25, 0.0, float("nan")]), "objective[0].offset[2]"),
     (lambda d: d["poses"]["1"]["actors"].update(ghost=[0, 0, 0]), "poses.1.actors.ghost"),
     (lambda d: d["mppi"].update(samplez=3), "samplez"),
     (lambda d: d["mppi"].update(nu=4), "mppi.nu"),
@@ -69,6 +71,7 @@ def test_bad_task_names_file_and_field(tmp_path, edit, field):
     (lambda d: d["objective"][0].update(type="clearance", target="obstacle_1"), "objective[0].radius"),
     (lambda d: d["objective"][0].update(type="goal_yaw", radius=-0.5), "objective[0].radius"),
     (lambda d: d["objective"][0].update(type="clearance", target=None, radius=0.5), "objective[0].target"),
+    (lambda d: d["objective"][0].update(type="goal_yaw", offset=[0.25, 0.0, 0.0]), "objective[0].offset"),
 ])
 def test_bad_cost_terms_name_file_and_field(tmp_path, edit, field):
     from wmppi.objective import WeightedSumObjective

@@ -25,7 +25,8 @@ from wmppi.task import TaskConfig, TermConfig
 __all__ = ["Objective", "WeightedSumObjective", "TERMS"]
 
 TERMS = {
-    "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link')",
+    "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link'; p_actor the point offset "
+                     "[m] of its frame)",
     "goal_distance": "weight * |p_actor - p_goal| [m]",
     "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry; with radius > 0 [m] faded "
                 "in towards the goal: times min(1, (radius / r)^2), r the x-y distance |p_actor - p_goal|",
@@ -56,6 +57,7 @@ _POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANC
 _JOINT_TERMS = ("joint_limits", "grasp_closure")  # terms that read joint_q
 _FIXED_TARGET_TERMS = ("body_distance", "clearance", "yaw_alignment")  # may name a fixed actor as their target
 _SCALED_POSE_TERMS = ("push_alignment", "clearance", "goal_yaw")  # pose terms that read their radius
+_OFFSET_TERMS = ("body_distance", "goal_distance", "push_alignment", "clearance")  # measure from the actor's offset
 
 
 class Objective(abc.ABC):
@@ -126,6 +128,9 @@ class WeightedSumObjective(Objective):
                                       f"(0: no fade), got {term.radius}")
                 if term.yaw_symmetry < 1:
                     raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
+                if any(term.offset) and term.type not in _OFFSET_TERMS:
+                    raise ConfigError(f"{where}.offset': a {term.type} term does not measure from a point of its "
+                                      f"actor (offset applies to {', '.join(_OFFSET_TERMS)}), got {term.offset}")
 
     @classmethod
     def from_task(cls, task: TaskConfig) -> WeightedSumObjective:
@@ -147,9 +152,9 @@ class WeightedSumObjective(Objective):
                           for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms))}
 
     def _pose_table(self, terms):
-        """The pose terms of a section as the (terms, weights, references, scales, fixed targets) arrays of
-        ``cost_pose_terms``."""
-        rows, weights, references, scales, fixed_targets = [], [], [], [], []
+        """The pose terms of a section as the (terms, weights, references, scales, offsets, fixed targets) arrays
+        of ``cost_pose_terms``."""
+        rows, weights, references, scales, offsets, fixed_targets = [], [], [], [], [], []
         for term in terms:
             kind = _POSE_KINDS.get(term.type)
             if kind is None:
@@ -161,12 +166,14 @@ class WeightedSumObjective(Objective):
             weights.append(term.weight)
             references.append(r.get("reference", wp.quat_identity()))
             scales.append(term.radius if term.type in _SCALED_POSE_TERMS else 0.0)
+            offsets.append(term.offset)
             fixed_targets.append(r.get("target_pose", wp.transform_identity()))
         if not rows:
             return None
         return (wp.array(np.array(rows, dtype=np.int32), dtype=wp.vec4i), wp.array(np.array(weights, dtype=np.float32)),
                 wp.array(np.array(references, dtype=np.float32).reshape(-1, 4), dtype=wp.quat),
                 wp.array(np.array(scales, dtype=np.float32)),
+                wp.array(np.array(offsets, dtype=np.float32).reshape(-1, 3), dtype=wp.vec3),
                 wp.array(np.array(fixed_targets, dtype=np.float32).reshape(-1, 7), dtype=wp.transform))
 
     def _resolve(self, sim, term: TermConfig, where: str) -> dict:

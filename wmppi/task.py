@@ -133,6 +133,8 @@ class TermConfig:
         radius: the distance scale [m] of the grasp-closure term's proximity weight, the distance to the goal
             [m] within which the push-alignment term fades out and beyond which the goal-yaw term fades (0:
             they do not), and the clearance term's distance [m].
+        offset: the point of the actor's body frame [m] that a distance, alignment or clearance term measures
+            from, instead of the body's origin (the front face of a base, a tool point).
     """
 
     type: str
@@ -146,6 +148,7 @@ class TermConfig:
     reference_rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
     joints: tuple[str, ...] = ()
     radius: float = 0.0
+    offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
