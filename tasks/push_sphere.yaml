@@ -12,10 +12,17 @@ notes: >
   on the ball, which XPBD averages with the ground's 1e-4 m to 0.01 m (a rolling-resistance coefficient of 0.067
   at r = 0.15 m, a ball on carpet: rolling at 0.5 m/s it stops within 0.26 m and 1 s, against 1.04 m and 4 s
   with 0.005 m) gave pose 2 39/40 and pose 1 39/40 (CPU, K = 300, seeds 0 to 39; RESULTS.md), against 12/20
-  and 20/20 with 0.005 m. On an H100 (K = 300, seeds 0 to 39): pose 1 39/40, pose 2 37/40. Every failure is a
-  ball at rest 5 to 9 cm from the goal with the robot behind it: the last push gains less cost than the robot
-  term changes as the base turns. A stronger goal weight and a dead zone on the robot term were tried and did
-  worse (RESULTS.md).
+  and 20/20 with 0.005 m. Those failures were a ball at rest 5 to 9 cm from the goal with the robot behind it.
+  The cause, traced in the model's own costs (pose 2 seed 36, RESULTS.md): the paper's alignment term, cos(theta)
+  + 1 between ball->robot and ball->goal, turns fast as the ball nears the goal (1 cm off the line at 1 cm from it
+  is 45 deg), so pushing from 6 cm to 1 cm cost 0.41 against 0.31 for standing still, while the goal term had only
+  0.1 x 6 cm left to gain. Two changes: the alignment term fades out within 6 cm of the goal (radius 0.06:
+  times min(1, (r / 0.06 m)^2)), and the robot term measures from the centre of the base's front face (offset
+  0.25 m) rather than from the base's centre, so the base pushes with one face, turned square to the ball (from
+  the centre the distance in contact runs from 0.35 to 0.47 m with the face and the yaw). On the stalled seeds (CPU, K = 300):
+  both changes 4 of 4, the fade alone 3 of 4, the front face alone 2 of 4, a 12-step horizon 0 of 2. Both, CPU, K
+  = 300, seeds 0 to 39: pose 1 40/40 (4.36 +- 0.13 s, 4.28 +- 0.07 s over seeds 0-19 and 20-39), pose 2 40/40
+  (4.29 +- 0.23 s, 4.17 +- 0.11 s), against 39/40 and 39/40 before.
 simulation:
   solver: xpbd
   dt: 0.04
@@ -70,9 +77,10 @@ poses:
     goal: [2.4, -0.2, 0.0]
 default_pose: "1"
 objective:
-  - {type: body_distance, actor: robot, target: ball, planar: true, weight: 0.2}    # omega_t
+  - {type: body_distance, actor: robot, target: ball, planar: true, weight: 0.2,
+     offset: [0.25, 0.0, 0.0]}                                                        # omega_t, from the front face
   - {type: goal_distance, actor: ball, planar: true, weight: 0.1}                   # omega_Op
-  - {type: push_alignment, actor: ball, target: robot, weight: 0.1}                 # omega_a (omega_Or = 0)
+  - {type: push_alignment, actor: ball, target: robot, weight: 0.1, radius: 0.06}   # omega_a (omega_Or = 0), faded
   - {type: contact, actors: [wall_1, wall_2], weight: 0.001}                        # omega_c
 discount: 1.0
 mppi:
