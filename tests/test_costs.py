@@ -278,3 +278,35 @@ def test_an_offset_measures_from_a_point_of_the_actor_that_turns_with_it():
     # facing the ball (pose 1 puts it straight ahead) the front is 0.25 m nearer than the centre
     np.testing.assert_allclose(found[0], 2.0 * (np.linalg.norm((robot[:3] - ball[:3])[:2]) - 0.25), rtol=1e-5)
     assert found[1] > found[0] + 0.1
+
+
+def test_push_sphere_rates_the_last_push_above_a_stall():
+    """A ball pushed from 6 cm to 1 cm of the goal (1 cm off the line) costs less than the ball left at 6 cm.
+
+    Without the alignment term's fade the paper's cos(theta) + 1 turns 45 deg over that last push and the
+    nearer ball costs more: the planner then stood still 5 to 9 cm out (RESULTS.md).
+    """
+    import dataclasses
+
+    from wmppi.objective import WeightedSumObjective
+    from wmppi.simulator import Simulator
+    from wmppi.task import load_task
+
+    task = load_task("push_sphere")
+    goal = np.array(task.pose("1").goal[:2])
+    sim = Simulator(task, 1)
+    b = sim.coord_index("ball")
+
+    def cost(objective, ball_offset):
+        s = sim.initial_state.copy()
+        ball = goal + ball_offset
+        s.joint_q[b:b + 2] = ball
+        s.joint_q[0:3] = (ball[0] - 0.40, ball[1], 0.0)  # behind it along x, the front face touching
+        return _running_costs(sim, objective, s)[0]
+
+    shipped = WeightedSumObjective.from_task(task)
+    paper = WeightedSumObjective([dataclasses.replace(t, radius=0.0) if t.type == "push_alignment" else t
+                                  for t in task.objective])
+    stall, last_push = np.array([-0.06, 0.0]), np.array([-0.01, 0.01])
+    assert cost(shipped, last_push) < cost(shipped, stall)
+    assert cost(paper, last_push) > cost(paper, stall)
