@@ -29,7 +29,11 @@ notes: >
   The rollouts find contacts every substep: once per step (collide: step) the picks took twice as long
   (RESULTS.md). The rollouts' contact buffer: 48 per world (a traced K = 128 episode had at most 23.1 per world,
   the mean over the worlds at a horizon's last step, with the cube between the fingers, and 23 in the world;
-  Newton's estimate is 210): 1.15x faster on the CPU, the same on the H100.
+  Newton's estimate is 210): 1.15x faster on the CPU, the same on the H100. The rollouts' XPBD runs in its Jacobi
+  mode (jacobi_xpbd; the world keeps Newton's order): the contact, joint and mimic solves of an iteration read the
+  same poses and run as parallel graph branches. On an H200, K = 1024, T = 6: 103 iterations/s against 64 in
+  Newton's order; closed loop at K = 500, seeds 0 to 39: 40 of 40 in 3.49 +- 3.55 s (16 iterations in both the
+  model and the world: 40 of 40 in 2.73 +- 2.20 s, at 83 iterations/s; RESULTS.md).
 simulation:
   solver: xpbd
   dt: 0.04
@@ -41,6 +45,7 @@ simulation:
   contact_gap: 0.01
   ground_friction: 0.5
   contacts_per_world: 48       # measured at most 23.1 (mean over 128 worlds, carrying the cube) and 23 in the world
+  jacobi_xpbd: true            # the rollouts only: 1.6x the iterations per second on an H200, 40/40 at K = 500
 robots:
   - name: robot
     urdf: mobile_manipulator.urdf

@@ -74,8 +74,9 @@ def _pick_commands(task, steps=8):
 
 
 def test_pick_states_are_newtons():
-    # the 12-DOF arm with gravity compensation, 12 iterations, joint limits and the fingers' mimic coupling
-    task = load_task("pick")
+    # the 12-DOF arm with gravity compensation, 12 iterations, joint limits and the fingers' mimic coupling, in
+    # Newton's order (pick's rollouts run the Jacobi mode: tests/test_jacobi_xpbd.py)
+    task = _with(load_task("pick"), jacobi_xpbd=False)
     commands = _pick_commands(task)
     plain, _ = _rollout(task, False, commands)
     fused, _ = _rollout(task, True, commands)
@@ -109,7 +110,7 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     # and push_box collided once per step instead of every substep ends 1 cm elsewhere (CPU); push_box_step is
     # push_box as shipped (collide: step, only the first substep forks)
     name, switch = case.split(":")
-    task = load_task(name.removesuffix("_step"))
+    task = _with(load_task(name.removesuffix("_step")), jacobi_xpbd=False)  # these branches serve Newton's order
     if name == "push_box":
         task = _with(task, collide="substep")
     commands = _pick_commands(task) if name == "pick" else _push_commands(task)

@@ -12,6 +12,7 @@ from newton._src.solvers.xpbd.kernels import apply_body_deltas
 from wmppi.config import ConfigError
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels.xpbd import apply_contact_and_joint_deltas_and_clear
+from wmppi.planner import Planner
 from wmppi.simulator import Simulator
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
@@ -110,6 +111,9 @@ def test_the_world_keeps_newtons_order():
     assert Simulator(task, 1, device="cpu").solver.jacobi  # the rollouts
     assert not SimulatedWorld(task, device="cpu", capture=False).sim.solver.jacobi  # the plant
     assert SimulatedWorld(task, device="cpu", capture=False, model_physics=True).sim.solver.jacobi
+    pick = load_task("pick")  # ships the mode: its planner's rollouts run it, its world does not
+    assert pick.simulation.jacobi_xpbd and Planner(pick, samples=8, capture=False).sim.solver.jacobi
+    assert not SimulatedWorld(pick, device="cpu", capture=False).sim.solver.jacobi
 
 
 def test_bad_jacobi_settings_name_the_field():
