@@ -23,7 +23,11 @@ def _with(task, **fields):
 
 def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
     """Body poses and contact forces after each control step under ``commands`` (worlds, steps, nu);
-    ``streams=False`` runs a Jacobi solver's three solves on one stream."""
+    ``streams=False`` runs a Jacobi solver's three solves on one stream.
+
+    The forces are summed per pair of shapes, ``(steps, shapes, shapes, 6)``: on a GPU the collision pipeline
+    writes its rows in the order its atomic counters hand them out, which differs from run to run.
+    """
     sim = Simulator(_with(task, fused_xpbd=fused), worlds, device=device)
     assert type(sim.solver) is (FusedXPBD if fused else newton.solvers.SolverXPBD)
     if not streams:
@@ -35,7 +39,12 @@ def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
         sim.apply_controls(controls, step)
         sim.launch_steps(step)
         poses.append(sim.state.body_q.numpy().copy())
-        forces.append(sim.observables.contact_f.numpy().copy())
+        c, n = sim.contacts, sim.model.shape_count
+        rows = int(c.rigid_contact_count.numpy()[0])
+        pairs = np.zeros((n, n, 6))
+        np.add.at(pairs, (c.rigid_contact_shape0.numpy()[:rows], c.rigid_contact_shape1.numpy()[:rows]),
+                  sim.observables.contact_f.numpy()[:rows])
+        forces.append(pairs)
     return np.array(poses), np.array(forces)
 
 
