@@ -33,7 +33,9 @@ notes: >
   mode (jacobi_xpbd; the world keeps Newton's order): the contact, joint and mimic solves of an iteration read the
   same poses and run as parallel graph branches. On an H200, K = 1024, T = 6: 103 iterations/s against 64 in
   Newton's order; closed loop at K = 500, seeds 0 to 39: 40 of 40 in 3.49 +- 3.55 s (16 iterations in both the
-  model and the world: 40 of 40 in 2.73 +- 2.20 s, at 83 iterations/s; RESULTS.md).
+  model and the world: 40 of 40 in 2.73 +- 2.20 s, at 83 iterations/s; RESULTS.md). A CPU gains nothing from it
+  (264 ms per iteration either way at K = 128, T = 6), and at K = 128 its picks took longer (seeds 6 to 17: 11 of
+  12 in 9.57 +- 5.24 s); set jacobi_xpbd: false there for Newton's order.
 simulation:
   solver: xpbd
   dt: 0.04
