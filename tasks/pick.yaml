@@ -20,9 +20,10 @@ notes: >
   drives fight it. The fingers mimic each other, as the Panda's do: without the coupling two equal forces leave
   the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until one
   finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube loose.
-  omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal. Closed loop at
-  the paper's K = 500: on an H100, 59 of 60 seeds (0 to 59) succeeded, in 3.11 +- 2.45 s (seeds 0 to 19: 20 of 20,
-  3.55 +- 2.29 s); on the 2-core CPU (20 s limit) 19 of 20 (seeds 0 to 19) in 2.85 +- 1.23 s (the failure dropped
+  omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal. Closed loop,
+  the rollouts in Newton's order (every figure up to the Jacobi mode below), at the paper's K = 500: on an H100,
+  59 of 60 seeds (0 to 59) succeeded, in 3.11 +- 2.45 s (seeds 0 to 19: 20 of 20, 3.55 +- 2.29 s); on the 2-core
+  CPU (20 s limit) 19 of 20 (seeds 0 to 19) in 2.85 +- 1.23 s (the failure dropped
   the cube mid-carry). grasp_closure's radius 0.05 m instead of 0.03 gave 20 of 20 on the CPU but 56 of 60 on the
   H100 (RESULTS.md), so 0.03 stays. At K = 128, 10 of 12 (seeds 6 to 17) in 4.97 +- 1.63 s; on seeds 0 to 5 at K =
   128 (success at the first step within 5 cm) T = 10 succeeded in 5 of 6 where the paper's T = 6 succeeded in 2.

@@ -32,6 +32,7 @@ notes: >
   term is faded in towards the goal (times min(1, (0.3 m / r)^2), r the box's distance to the goal): with the
   clearance terms pose 2 30/30 in 3.04 s and pose 1 20/20 in 4.07 s (CPU, K = 300; RESULTS.md); a weaker yaw
   weight everywhere (1 instead of 3) gave pose 2 60/60 but pose 1 10/20, the box left unturned at the goal.
+  On an H200 (K = 300, seeds 0 to 19): pose 1 20/20 in 4.20 +- 0.52 s, pose 2 20/20 in 3.06 +- 0.43 s.
 simulation:
   solver: xpbd
   dt: 0.04

@@ -15,14 +15,16 @@ notes: >
   and 20/20 with 0.005 m. Those failures were a ball at rest 5 to 9 cm from the goal with the robot behind it.
   The cause, traced in the model's own costs (pose 2 seed 36, RESULTS.md): the paper's alignment term, cos(theta)
   + 1 between ball->robot and ball->goal, turns fast as the ball nears the goal (1 cm off the line at 1 cm from it
-  is 45 deg), so pushing from 6 cm to 1 cm cost 0.41 against 0.31 for standing still, while the goal term had only
+  is 45 deg), so pushing from 6 cm to 1 cm cost 0.41 against 0.32 for standing still, while the goal term had only
   0.1 x 6 cm left to gain. Two changes: the alignment term fades out within 6 cm of the goal (radius 0.06:
   times min(1, (r / 0.06 m)^2)), and the robot term measures from the centre of the base's front face (offset
   0.25 m) rather than from the base's centre, so the base pushes with one face, turned square to the ball (from
-  the centre the distance in contact runs from 0.35 to 0.47 m with the face and the yaw). On the stalled seeds (CPU, K = 300):
+  the centre the distance in contact runs from 0.35 to 0.47 m with the face and the yaw). On the stalled seeds
+  (CPU, K = 300):
   both changes 4 of 4, the fade alone 3 of 4, the front face alone 2 of 4, a 12-step horizon 0 of 2. Both, CPU, K
   = 300, seeds 0 to 39: pose 1 40/40 (4.36 +- 0.13 s, 4.28 +- 0.07 s over seeds 0-19 and 20-39), pose 2 40/40
-  (4.29 +- 0.23 s, 4.17 +- 0.11 s), against 39/40 and 39/40 before.
+  (4.29 +- 0.23 s, 4.17 +- 0.11 s), against 39/40 and 39/40 before. On an H200 (K = 300, seeds 0 to 19): 20/20
+  on both poses, each episode's time to goal the CPU's.
 simulation:
   solver: xpbd
   dt: 0.04

@@ -266,18 +266,26 @@ def test_an_offset_measures_from_a_point_of_the_actor_that_turns_with_it():
     term = TermConfig(type="body_distance", actor="robot", target="ball", planar=True, weight=2.0,
                       offset=(0.25, 0.0, 0.0))
     sim = Simulator(task, 1)
-    found = []
-    for yaw in (0.0, 0.9):
+    b = sim.coord_index("ball")
+
+    def cost(yaw, ball_y):
         s = sim.initial_state.copy()
         s.joint_q[2] = yaw
-        found.append(_running_costs(sim, WeightedSumObjective([term]), s)[0])
-    robot, ball = sim.body_poses("robot")[0], sim.body_poses("ball")[0]
-    front = robot[:3] + _rotate(robot[3:], np.array([0.25, 0.0, 0.0]))
-    assert abs(_yaw(robot[3:]) - 0.9) < 1e-5
-    np.testing.assert_allclose(found[1], 2.0 * np.linalg.norm((front - ball[:3])[:2]), rtol=1e-5)
-    # facing the ball (pose 1 puts it straight ahead) the front is 0.25 m nearer than the centre
-    np.testing.assert_allclose(found[0], 2.0 * (np.linalg.norm((robot[:3] - ball[:3])[:2]) - 0.25), rtol=1e-5)
-    assert found[1] > found[0] + 0.1
+        s.joint_q[b + 1] = ball_y
+        c = _running_costs(sim, WeightedSumObjective([term]), s)[0]
+        robot, ball = sim.body_poses("robot")[0], sim.body_poses("ball")[0]
+        assert abs(_yaw(robot[3:]) - yaw) < 1e-5
+        front = robot[:3] + _rotate(robot[3:], np.array([0.25, 0.0, 0.0]))
+        return c, 2.0 * np.linalg.norm((front - ball[:3])[:2]), 2.0 * np.linalg.norm((robot[:3] - ball[:3])[:2])
+
+    # the ball straight ahead: the front is 0.25 m nearer than the centre
+    found, expected, centre = cost(0.0, 0.0)
+    np.testing.assert_allclose([found, found], [expected, centre - 2.0 * 0.25], rtol=1e-5)
+    # the ball ahead and to the left: turning towards it (+0.9 rad) brings the front nearer, turning away does not
+    toward, expected_toward, _ = cost(0.9, 0.4)
+    away, expected_away, _ = cost(-0.9, 0.4)
+    np.testing.assert_allclose([toward, away], [expected_toward, expected_away], rtol=1e-5)
+    assert away > toward + 0.3
 
 
 def test_push_sphere_rates_the_last_push_above_a_stall():

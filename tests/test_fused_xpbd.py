@@ -25,8 +25,9 @@ def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
     """Body poses and contact forces after each control step under ``commands`` (worlds, steps, nu);
     ``streams=False`` runs a Jacobi solver's three solves on one stream.
 
-    The forces are summed per pair of shapes, ``(steps, shapes, shapes, 6)``: on a GPU the collision pipeline
-    writes its rows in the order its atomic counters hand them out, which differs from run to run.
+    The forces are per contact row on the CPU, ``(steps, rows, 6)``, and summed per pair of shapes on a GPU,
+    ``(steps, shapes, shapes, 6)``: there the collision pipeline writes its rows in the order its atomic counters
+    hand them out, which may differ from run to run.
     """
     sim = Simulator(_with(task, fused_xpbd=fused), worlds, device=device)
     assert type(sim.solver) is (FusedXPBD if fused else newton.solvers.SolverXPBD)
@@ -39,12 +40,13 @@ def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
         sim.apply_controls(controls, step)
         sim.launch_steps(step)
         poses.append(sim.state.body_q.numpy().copy())
-        c, n = sim.contacts, sim.model.shape_count
-        rows = int(c.rigid_contact_count.numpy()[0])
-        pairs = np.zeros((n, n, 6))
-        np.add.at(pairs, (c.rigid_contact_shape0.numpy()[:rows], c.rigid_contact_shape1.numpy()[:rows]),
-                  sim.observables.contact_f.numpy()[:rows])
-        forces.append(pairs)
+        f = sim.observables.contact_f.numpy().copy()
+        if sim.device.is_cuda:
+            c, n = sim.contacts, sim.model.shape_count
+            rows = int(c.rigid_contact_count.numpy()[0])
+            f, row_forces = np.zeros((n, n, 6)), f[:rows]
+            np.add.at(f, (c.rigid_contact_shape0.numpy()[:rows], c.rigid_contact_shape1.numpy()[:rows]), row_forces)
+        forces.append(f)
     return np.array(poses), np.array(forces)
 
 

@@ -83,6 +83,16 @@ def test_bad_cost_terms_name_file_and_field(tmp_path, edit, field):
     assert str(path) in message and f"'{field}'" in message, message
 
 
+@pytest.mark.parametrize("offset", [(0.1, 0.2), (0.1, 0.2, float("inf")), ("front", 0.0, 0.0)])
+def test_an_offset_built_in_code_is_checked_too(offset):
+    from wmppi.objective import WeightedSumObjective
+    from wmppi.task import TermConfig
+
+    term = TermConfig(type="body_distance", actor="robot", target="box", offset=offset)
+    with pytest.raises(ConfigError, match=r"field 'objective\[0\]\.offset': must be 3 finite numbers"):
+        WeightedSumObjective([term])
+
+
 @pytest.mark.parametrize("edit, why", [
     (lambda d: d["objective"][0].update(type="clearance", target="goal", radius=0.5), "goal marker"),
     (lambda d: d["objective"][0].update(type="grasp_closure", target="obstacle_1", radius=0.03,

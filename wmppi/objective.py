@@ -24,9 +24,10 @@ from wmppi.task import TaskConfig, TermConfig
 
 __all__ = ["Objective", "WeightedSumObjective", "TERMS"]
 
+# p_actor of body_distance, goal_distance, push_alignment and clearance: the point ``offset`` [m] of the actor's
+# frame (default its origin)
 TERMS = {
-    "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link'; p_actor the point offset "
-                     "[m] of its frame)",
+    "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link')",
     "goal_distance": "weight * |p_actor - p_goal| [m]",
     "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry; with radius > 0 [m] faded "
                 "in towards the goal: times min(1, (radius / r)^2), r the x-y distance |p_actor - p_goal|",
@@ -128,6 +129,12 @@ class WeightedSumObjective(Objective):
                                       f"(0: no fade), got {term.radius}")
                 if term.yaw_symmetry < 1:
                     raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
+                try:
+                    offset = np.asarray(term.offset, dtype=np.float64)
+                except (TypeError, ValueError):
+                    offset = np.zeros(0)
+                if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+                    raise ConfigError(f"{where}.offset': must be 3 finite numbers [m], got {term.offset}")
                 if any(term.offset) and term.type not in _OFFSET_TERMS:
                     raise ConfigError(f"{where}.offset': a {term.type} term does not measure from a point of its "
                                       f"actor (offset applies to {', '.join(_OFFSET_TERMS)}), got {term.offset}")

@@ -134,7 +134,7 @@ class TermConfig:
             [m] within which the push-alignment term fades out and beyond which the goal-yaw term fades (0:
             they do not), and the clearance term's distance [m].
         offset: the point of the actor's body frame [m] that a distance, alignment or clearance term measures
-            from, instead of the body's origin (the front face of a base, a tool point).
+            from, instead of the body's origin (the front face of a base, a tool point); it turns with the body.
     """
 
     type: str
