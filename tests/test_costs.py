@@ -94,7 +94,8 @@ def test_pose_terms_match_numpy():
         wp.array(np.concatenate([p, q], axis=2).reshape(-1, 7).astype(np.float32), dtype=wp.transform), nb,
         wp.array(rows, dtype=wp.vec4i), wp.array(weights), wp.array(references.astype(np.float32), dtype=wp.quat),
         wp.array(scales.astype(np.float32)), wp.array(offsets.astype(np.float32), dtype=wp.vec3),
-        wp.array(fixed.astype(np.float32), dtype=wp.transform), wp.array(goal[None].astype(np.float32), dtype=wp.vec3), wp.array([goal_yaw], dtype=float), column, costs])
+        wp.array(fixed.astype(np.float32), dtype=wp.transform), wp.array(goal[None].astype(np.float32), dtype=wp.vec3),
+        wp.array([goal_yaw], dtype=float), column, costs])
     expected = np.full((K, T), 0.5)
     clearances = []
     for w in range(K):

@@ -50,6 +50,20 @@ def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
     return np.array(poses), np.array(forces)
 
 
+def _replayed(task, commands, device="cuda:0"):
+    """A simulator of ``commands.shape[0]`` worlds after its rollout under ``commands``, replayed from a captured
+    graph (the reset is device work too: the graph starts from it)."""
+    sim = Simulator(task, commands.shape[0], device=device)
+    controls = wp.array(commands.astype(np.float32), dtype=float, device=device)
+    with wp.ScopedCapture(device=device) as capture:
+        sim.reset()
+        for step in range(commands.shape[1]):
+            sim.apply_controls(controls, step)
+            sim.launch_steps(step)
+    wp.capture_launch(capture.graph)
+    return sim
+
+
 def _push_commands(task, steps=30):
     """The base drives into the box and pushes it (world 0 straight, world 1 turning)."""
     commands = np.zeros((2, steps, len(task.robot.controls)))
@@ -159,15 +173,8 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     # atomic additions on a GPU come in any order, serial or not
     np.testing.assert_allclose(concurrent, serial, rtol=0, atol=1e-4)
     np.testing.assert_allclose(concurrent_f, serial_f, rtol=1e-3, atol=1e-2)
-    sim = Simulator(task, 2, device="cuda:0")
+    sim = _replayed(task, commands)
     assert sim._collide_stream is not None
-    controls = wp.array(commands.astype(np.float32), dtype=float, device="cuda:0")
-    with wp.ScopedCapture(device="cuda:0") as capture:  # the reset is device work too: the graph starts from it
-        sim.reset()
-        for step in range(commands.shape[1]):
-            sim.apply_controls(controls, step)
-            sim.launch_steps(step)
-    wp.capture_launch(capture.graph)
     np.testing.assert_allclose(sim.state.body_q.numpy(), serial[-1], rtol=0, atol=1e-4)
 
 

@@ -19,7 +19,7 @@ from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from profile_iteration import count_launches  # noqa: E402
-from test_fused_xpbd import _push_commands, _rollout, _with  # noqa: E402  (the same scenes and rollout)
+from test_fused_xpbd import _push_commands, _replayed, _rollout, _with  # noqa: E402  (the same scenes and rollout)
 
 
 def _poses(task, commands, device="cpu", streams=True):
@@ -183,12 +183,5 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     assert len(joint_streams) == len(mimic_streams) == 1 and joint_streams != mimic_streams
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
     np.testing.assert_allclose(branched, serial, rtol=0, atol=1e-4)
-    sim = Simulator(task, 2, device="cuda:0")
-    controls = wp.array(commands.astype(np.float32), dtype=float, device="cuda:0")
-    with wp.ScopedCapture(device="cuda:0") as capture:
-        sim.reset()
-        for step in range(commands.shape[1]):
-            sim.apply_controls(controls, step)
-            sim.launch_steps(step)
-    wp.capture_launch(capture.graph)
+    sim = _replayed(task, commands)
     np.testing.assert_allclose(sim.state.body_q.numpy(), serial[-1], rtol=0, atol=1e-4)

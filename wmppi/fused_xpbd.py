@@ -99,8 +99,9 @@ class FusedXPBD(SolverXPBD):
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
-        branches = self.fused and model.device.is_cuda and not deterministic and not model.requires_grad
-        self._mimic_stream = wp.Stream(model.device) if branches and self._has_joint_mimics else None
+        streams = self.fused and model.device.is_cuda and not model.requires_grad
+        mimic_branch = streams and not deterministic and self._has_joint_mimics
+        self._mimic_stream = wp.Stream(model.device) if mimic_branch else None
         # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a stream of its
         # own (every buffer has one writer: deterministic mode does not matter); concurrent_mimics plays no part
         self._joint_deltas = self._mimic_deltas = None
@@ -109,7 +110,7 @@ class FusedXPBD(SolverXPBD):
             with wp.ScopedDevice(model.device):
                 self._joint_deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector)
                 self._mimic_deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector) if self._has_joint_mimics else None
-            if model.device.is_cuda and not model.requires_grad:
+            if streams:
                 self._jacobi_streams = (wp.Stream(model.device),
                                         wp.Stream(model.device) if self._has_joint_mimics else None)
 
