@@ -60,6 +60,8 @@ def parse_variant(text):
 # switches of the library's classes a variant may set (``concurrent_mimics=true``), held while its planner is
 # built and its graphs captured (they are read at capture; the replays need them no more)
 SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "block_dim": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 
 
@@ -72,7 +74,12 @@ def switches(fields):
     try:
         for key, value in fields.items():
             if key in SWITCHES:
-                if not isinstance(value, bool):
+                if key == "block_dim":
+                    if value is not None and (isinstance(value, bool) or not isinstance(value, int)
+                                              or not 32 <= value <= 1024 or value % 32):
+                        raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write a multiple of 32 "
+                                         "from 32 to 1024, or null")
+                elif not isinstance(value, bool):
                     raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write true or false")
                 module, name = SWITCHES[key]
                 cls = getattr(importlib.import_module(module), name)

@@ -115,6 +115,7 @@ def apply_contact_and_joint_deltas_and_clear(
     constraint_inv_weights: wp.array[float],
     joint_deltas: wp.array[wp.spatial_vector],
     mimic_deltas: wp.array[wp.spatial_vector],
+    summed: int,
     dt: float,
     # outputs
     q_out: wp.array[wp.transform],
@@ -122,7 +123,8 @@ def apply_contact_and_joint_deltas_and_clear(
 ):
     """One Jacobi step between XPBD's contact and joint blocks: both solves read ``q_in``; their deltas are
     applied here as Newton applies them after each of its serial solves, the contacts' first (weighted by
-    their count), then the joints' plus the mimics' (``mimic_deltas`` may be empty). Every delta and count is
+    their count), then the joints' plus the mimics' (``mimic_deltas`` may be empty); with ``summed`` != 0 the
+    weighted contact delta and the joints' are added and applied once, from ``q_in``. Every delta and count is
     cleared once read."""
     tid = wp.tid()
     dc = take_delta(contact_deltas, tid)
@@ -131,6 +133,11 @@ def apply_contact_and_joint_deltas_and_clear(
     if mimic_deltas:
         dj = dj + take_delta(mimic_deltas, tid)
     com, inertia, inv_m, inv_I = body_com[tid], body_I[tid], body_inv_m[tid], body_inv_I[tid]
+    if summed != 0:
+        tf, qd = apply_body_delta(q_in[tid], qd_in[tid], com, inertia, inv_m, inv_I, dc * weight + dj, 1.0, dt)
+        q_out[tid] = tf
+        qd_out[tid] = qd
+        return
     tf, qd = apply_body_delta(q_in[tid], qd_in[tid], com, inertia, inv_m, inv_I, dc, weight, dt)
     tf, qd = apply_body_delta(tf, qd, com, inertia, inv_m, inv_I, dj, 1.0, dt)
     q_out[tid] = tf

@@ -27,11 +27,13 @@ def _poses(task, commands, device="cpu", streams=True):
     return _rollout(task, True, commands, worlds=commands.shape[0], device=device, streams=streams)[0]
 
 
+@pytest.mark.parametrize("summed", [False, True])
 @pytest.mark.parametrize("mimics", [True, False])
-def test_the_contact_and_joint_application_is_newtons_two_applications(mimics):
-    # the fused application against Newton's apply_body_deltas launched twice: the contacts' deltas weighted by
-    # their counts, then the joints' plus the mimics' deltas (none without mimics); static bodies keep their
-    # state; all inputs cleared. On the CPU the bits agree.
+def test_the_contact_and_joint_application_is_newtons(mimics, summed):
+    # the fused application against Newton's apply_body_deltas: launched twice, the contacts' deltas weighted by
+    # their counts, then the joints' plus the mimics' deltas (none without mimics); or, summed, launched once
+    # on the weighted contact deltas plus the joints' and the mimics'. Static bodies keep their state; all
+    # inputs cleared. On the CPU the bits agree.
     rng = np.random.default_rng(3)
     n = 64
     quat = rng.normal(size=(n, 4))
@@ -54,28 +56,36 @@ def test_the_contact_and_joint_application_is_newtons_two_applications(mimics):
     weights = wp.array(counts.astype(**f32))
     q_out, qd_out = wp.zeros(n, dtype=wp.transform), wp.zeros(n, dtype=wp.spatial_vector)
     wp.launch(apply_contact_and_joint_deltas_and_clear, dim=n,
-              inputs=[*args, deltas[0], weights, deltas[1], deltas[2] if mimics else None, 0.01],
+              inputs=[*args, deltas[0], weights, deltas[1], deltas[2] if mimics else None, int(summed), 0.01],
               outputs=[q_out, qd_out])
-    q1, qd1 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
-    wp.launch(apply_body_deltas, dim=n, inputs=[*args, wp.array(dc.astype(**f32), dtype=wp.spatial_vector),
-                                                wp.array(counts.astype(**f32)), 0.01], outputs=[q1, qd1])
+    joints = dj.astype(**f32) + dm.astype(**f32)
+    if summed:  # the weight as the kernel forms it: 1 / count where a contact moved the body
+        weight = np.where(counts > 0, 1.0 / np.maximum(counts, 1.0), 1.0).astype(np.float32)
+        inputs = [*args, wp.array(dc.astype(**f32) * weight[:, None] + joints, dtype=wp.spatial_vector), None, 0.01]
+    else:
+        q1, qd1 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
+        wp.launch(apply_body_deltas, dim=n, inputs=[*args, wp.array(dc.astype(**f32), dtype=wp.spatial_vector),
+                                                    wp.array(counts.astype(**f32)), 0.01], outputs=[q1, qd1])
+        inputs = [q1, qd1, *args[2:], wp.array(joints, dtype=wp.spatial_vector), None, 0.01]
     q2, qd2 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
-    wp.launch(apply_body_deltas, dim=n, inputs=[q1, qd1, *args[2:], wp.array(dj.astype(**f32) + dm.astype(**f32),
-                                                dtype=wp.spatial_vector), None, 0.01], outputs=[q2, qd2])
+    wp.launch(apply_body_deltas, dim=n, inputs=inputs, outputs=[q2, qd2])
     assert np.abs(q2.numpy() - q).max() > 1e-3  # the deltas moved the dynamic bodies
-    np.testing.assert_array_equal(q_out.numpy(), q2.numpy())
-    np.testing.assert_array_equal(qd_out.numpy(), qd2.numpy())
+    np.testing.assert_allclose(q_out.numpy(), q2.numpy(), rtol=0, atol=0 if not summed else 1e-6)
+    np.testing.assert_allclose(qd_out.numpy(), qd2.numpy(), rtol=0, atol=0 if not summed else 1e-6)
     np.testing.assert_array_equal(q_out.numpy()[::7], q[::7].astype(np.float32))
     for cleared in (*deltas[:3 if mimics else 2], weights):
         assert not cleared.numpy().any()
 
 
-def test_push_box_stays_near_newtons_order_and_departs_from_it():
+@pytest.mark.parametrize("summed", [False, True])
+def test_push_box_stays_near_newtons_order_and_departs_from_it(monkeypatch, summed):
     # a Jacobi step between the blocks is another solver: the pushed box ends within millimetres of Newton's
-    # Gauss-Seidel order (0.9 cm after 30 steps on the CPU, against a 0.57 m push), but not on it
+    # Gauss-Seidel order (0.9 cm after 30 steps on the CPU, against a 0.57 m push), but not on it; so does
+    # the application of the summed deltas
     task = _with(load_task("push_box"), collide="substep")
     commands = _push_commands(task)
     serial = _poses(task, commands)
+    monkeypatch.setattr(FusedXPBD, "summed_jacobi", summed)
     jacobi = _poses(_with(task, jacobi_xpbd=True), commands)
     assert np.abs(serial[-1] - serial[0]).max() > 0.3
     assert np.isfinite(jacobi).all()
@@ -185,3 +195,20 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     np.testing.assert_allclose(branched, serial, rtol=0, atol=1e-4)
     sim = _replayed(task, commands)
     np.testing.assert_allclose(sim.state.body_q.numpy(), serial[-1], rtol=0, atol=1e-4)
+
+
+@pytest.mark.skipif(not wp.is_cuda_available(), reason="threads per block matter on a CUDA device")
+def test_the_block_size_leaves_the_states(monkeypatch):
+    # pick in the Jacobi mode with the summed application, its iteration's launches in blocks of 64 threads,
+    # against Warp's 256: the same states up to the order of the contact solve's atomic additions
+    monkeypatch.setattr(FusedXPBD, "summed_jacobi", True)
+    task = _with(load_task("pick"), jacobi_xpbd=True)
+    rng = np.random.default_rng(1)
+    lo = np.array([c.lower for c in task.robot.controls])
+    hi = np.array([c.upper for c in task.robot.controls])
+    commands = rng.uniform(lo, hi, size=(2, 8, len(lo)))
+    default = _poses(task, commands, device="cuda:0")
+    monkeypatch.setattr(FusedXPBD, "block_dim", 64)
+    small = _poses(task, commands, device="cuda:0")
+    assert np.abs(default[-1] - default[0]).max() > 0.01
+    np.testing.assert_allclose(small, default, rtol=0, atol=1e-4)

@@ -74,9 +74,16 @@ class FusedXPBD(SolverXPBD):
             read the same poses and add to the same deltas), so that a captured graph runs them as parallel
             branches; the class default, read at every step. The sum of the two solves' deltas is the same up to
             the order of their atomic additions. Ignored in Warp's deterministic mode.
+        summed_jacobi: in the Jacobi mode, apply the count-weighted contact delta plus the joints' (and the
+            mimics') as one delta, from the poses all three solves read, instead of the contacts' and then the
+            joints' in turn; the class default, read at every step.
+        block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256);
+            the class default, read at every step.
     """
 
     concurrent_mimics: bool = False
+    summed_jacobi: bool = False
+    block_dim: int | None = None
 
     def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
         super().__init__(model, **options)
@@ -114,6 +121,12 @@ class FusedXPBD(SolverXPBD):
                 self._jacobi_streams = (wp.Stream(model.device),
                                         wp.Stream(model.device) if self._has_joint_mimics else None)
 
+    @property
+    def _block_dim(self):
+        """The threads per block of the iteration's launches: ``block_dim`` on a CUDA device, Warp's default on
+        a CPU (where it plays no part, and another value would compile Newton's kernels once more)."""
+        return self.block_dim if self.model.device.is_cuda else None
+
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
         if self._impulses is None or self._impulses[0].shape[0] != n:
@@ -129,7 +142,7 @@ class FusedXPBD(SolverXPBD):
         else:
             q, qd, new_q, new_qd = state_in.body_q, state_in.body_qd, state_out.body_q, state_out.body_qd
         self._body_delta_counter = 1 - self._body_delta_counter
-        wp.launch(apply_body_deltas_and_clear, dim=self.model.body_count,
+        wp.launch(apply_body_deltas_and_clear, dim=self.model.body_count, block_dim=self._block_dim,
                   inputs=[*self._application_inputs(q, qd, inv_weight), dt], outputs=[new_q, new_qd],
                   device=self.model.device)
         return new_q, new_qd
@@ -145,8 +158,9 @@ class FusedXPBD(SolverXPBD):
         (each body's thread reads its own pose before it writes it; every solve has finished): no ping-pong, so
         an odd number of iterations ends in ``state_out`` too."""
         q, qd = state_out.body_q, state_out.body_qd
-        wp.launch(apply_contact_and_joint_deltas_and_clear, dim=self.model.body_count,
-                  inputs=[*self._application_inputs(q, qd, inv_weight), self._joint_deltas, self._mimic_deltas, dt],
+        wp.launch(apply_contact_and_joint_deltas_and_clear, dim=self.model.body_count, block_dim=self._block_dim,
+                  inputs=[*self._application_inputs(q, qd, inv_weight), self._joint_deltas, self._mimic_deltas,
+                          int(self.summed_jacobi), dt],
                   outputs=[q, qd], device=self.model.device)
         return q, qd
 
@@ -154,7 +168,7 @@ class FusedXPBD(SolverXPBD):
         """Newton's contact solve into ``self._deltas`` (and the contact counts), then, where contact forces are
         observed, the iteration's impulses added to ``impulse``."""
         model, d = self.model, self.model.device
-        wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max,
+        wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max, block_dim=self._block_dim,
                   inputs=[body_q, body_qd, model.body_flags, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.shape_body, contacts.rigid_contact_count,
                           contacts.rigid_contact_point0, contacts.rigid_contact_point1,
@@ -167,6 +181,7 @@ class FusedXPBD(SolverXPBD):
                   outputs=[self._deltas, inv_weight, impulse_iter], device=d)
         if impulse_iter is not None:
             wp.launch(accumulate_weighted_contact_impulse_and_clear, dim=contacts.rigid_contact_max,
+                      block_dim=self._block_dim,
                       inputs=[contacts.rigid_contact_count, impulse_iter, contacts.rigid_contact_shape0,
                               contacts.rigid_contact_shape1, model.shape_body, inv_weight],
                       outputs=[impulse], device=d)
@@ -174,7 +189,7 @@ class FusedXPBD(SolverXPBD):
     def _solve_joints(self, body_q, body_qd, control, deltas, dt, stream):
         """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
         model = self.model
-        wp.launch(solve_body_joints, dim=model.joint_count, stream=stream,
+        wp.launch(solve_body_joints, dim=model.joint_count, stream=stream, block_dim=self._block_dim,
                   inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                           model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
@@ -188,7 +203,7 @@ class FusedXPBD(SolverXPBD):
     def _solve_mimics(self, body_q, deltas, dt, stream):
         """Newton's mimic solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
         model = self.model
-        wp.launch(solve_joint_mimics, dim=model.joint_count, stream=stream,
+        wp.launch(solve_joint_mimics, dim=model.joint_count, stream=stream, block_dim=self._block_dim,
                   inputs=[body_q, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                           model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
