@@ -13,10 +13,12 @@ hand 6 cm above the cube, squares it to the cube's faces, descends, closes the f
 
     python benchmarks/pick_physics.py grip --fingers velocity effort:10 --trials 8
     python benchmarks/pick_physics.py scripted --iterations 8 12
-    python benchmarks/pick_physics.py grip --trials 16 --order serial jacobi
+    python benchmarks/pick_physics.py grip --trials 16 --order serial jacobi jacobi-in-turn
 
 Without ``--fingers`` the task's own finger controls are used; ``effort:F`` closes with F newtons per finger,
-``velocity`` at the control's lower limit.
+``velocity`` at the control's lower limit. ``--order``: Newton's (``serial``), the rollouts' ``jacobi_xpbd`` with
+its summed application (``jacobi``) or with the contacts' and the joints' deltas applied in turn
+(``jacobi-in-turn``, ``FusedXPBD.summed_jacobi`` off), each stepped in the world.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ import warp as wp
 
 from wmppi.actors import ControlConfig
 from wmppi.episode import yaw_of
+from wmppi.fused_xpbd import FusedXPBD
 from wmppi.robot import RobotDescription
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
@@ -176,15 +179,16 @@ def main():
     p.add_argument("--trials", type=int, default=8, help="grip: randomized trials (seeds 1..N)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="scripted: world seeds")
     p.add_argument("--speed", type=float, default=0.15, help="scripted: hand speed limit [m/s]")
-    p.add_argument("--order", nargs="+", default=["serial"], choices=("serial", "jacobi"),
+    p.add_argument("--order", nargs="+", default=["serial"], choices=("serial", "jacobi", "jacobi-in-turn"),
                    help="XPBD's solver order: Newton's (serial) or the rollouts' jacobi_xpbd, stepped in the world")
     args = p.parse_args()
     wp.config.quiet = True
     base = load_task(args.task)
     print("| check | fingers | XPBD iterations | order | result |\n|---|---|---|---|---|")
     for fingers, iterations, order in itertools.product(args.fingers, args.iterations, args.order):
-        task, close = _variant(base, iterations, fingers, order == "jacobi")
+        task, close = _variant(base, iterations, fingers, order != "serial")
         its = task.simulation.solver_options.get("iterations")
+        FusedXPBD.summed_jacobi = order != "jacobi-in-turn"
         if args.check == "grip":
             ok = [grip_trial(task, close, seed) for seed in range(1, args.trials + 1)]
             result = f"carried {sum(ok)}/{len(ok)} ({''.join('x' if o else '.' for o in ok)})"

@@ -5,7 +5,8 @@
 its contact count once they are read. Newton's step zeroes both arrays with a memset before every constraint
 solve instead; folding the clear into the kernel that consumes them removes three of the seven graph nodes of
 every solver iteration (see :mod:`wmppi.fused_xpbd`). ``apply_contact_and_joint_deltas_and_clear`` applies the
-contact and the joint deltas of one iteration in one launch, for ``FusedXPBD``'s Jacobi mode.
+contact and the joint deltas of one iteration in one launch, for ``FusedXPBD``'s Jacobi mode: in turn, or summed
+into one delta applied once.
 """
 
 import warp as wp

@@ -16,8 +16,8 @@ keeps Newton's kernel and inputs, in Newton's order, so the states it produces a
 (``tests/test_fused_xpbd.py`` checks this; with ``concurrent_mimics`` the mimic and joint solves run side by side).
 
 ``jacobi=True`` (``simulation.jacobi_xpbd``, for the rollouts only) is another solver: the contact, joint and mimic
-solves of an iteration read the same poses and write their own deltas, which one launch applies, so a captured
-graph runs the three solves as parallel branches (``tests/test_jacobi_xpbd.py``).
+solves of an iteration read the same poses and write their own deltas, which one launch applies (by default as one
+summed delta), so a captured graph runs the three solves as parallel branches (``tests/test_jacobi_xpbd.py``).
 
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
 or a call outside that (particles, springs, tendons, restitution, gradients, ``body_parent_f``)
@@ -75,14 +75,14 @@ class FusedXPBD(SolverXPBD):
             branches; the class default, read at every step. The sum of the two solves' deltas is the same up to
             the order of their atomic additions. Ignored in Warp's deterministic mode.
         summed_jacobi: in the Jacobi mode, apply the count-weighted contact delta plus the joints' (and the
-            mimics') as one delta, from the poses all three solves read, instead of the contacts' and then the
-            joints' in turn; the class default, read at every step.
+            mimics') as one delta, from the poses all three solves read (the default), instead of the contacts'
+            and then the joints' in turn; the class default, read at every step.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256);
             the class default, read at every step.
     """
 
     concurrent_mimics: bool = False
-    summed_jacobi: bool = False
+    summed_jacobi: bool = True
     block_dim: int | None = None
 
     def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
