@@ -11,7 +11,9 @@ their ratio; iterations per second; and the device memory the planner holds (War
 Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation`` fields (``collide``,
 ``substeps``, ``contacts_per_world``, ``solver_options.KEY``), ``mppi.KEY`` options (``mppi.horizon=6``) and
 the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
-``concurrent_collision=true``: the collision beside the integration), values in YAML, on top of each task's file;
+``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
+contact and joint deltas applied in turn; ``block_dim=64``: threads per block of FusedXPBD's iteration launches,
+``null`` for Warp's), values in YAML, on top of each task's file;
 ``default`` is the task as it is.
 """
 

@@ -180,7 +180,8 @@ def main():
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="scripted: world seeds")
     p.add_argument("--speed", type=float, default=0.15, help="scripted: hand speed limit [m/s]")
     p.add_argument("--order", nargs="+", default=["serial"], choices=("serial", "jacobi", "jacobi-in-turn"),
-                   help="XPBD's solver order: Newton's (serial) or the rollouts' jacobi_xpbd, stepped in the world")
+                   help="XPBD's solver order: Newton's (serial) or the rollouts' jacobi_xpbd with its summed "
+                        "application (jacobi) or with the deltas applied in turn (jacobi-in-turn), stepped in the world")
     args = p.parse_args()
     wp.config.quiet = True
     base = load_task(args.task)

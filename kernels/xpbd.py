@@ -125,8 +125,8 @@ def apply_contact_and_joint_deltas_and_clear(
     """One Jacobi step between XPBD's contact and joint blocks: both solves read ``q_in``; their deltas are
     applied here as Newton applies them after each of its serial solves, the contacts' first (weighted by
     their count), then the joints' plus the mimics' (``mimic_deltas`` may be empty); with ``summed`` != 0 the
-    weighted contact delta and the joints' are added and applied once, from ``q_in``. Every delta and count is
-    cleared once read."""
+    weighted contact delta and the joints' are added and applied once, from ``q_in``. ``dt`` is the substep [s].
+    Every delta and count is cleared once read."""
     tid = wp.tid()
     dc = take_delta(contact_deltas, tid)
     weight = take_weight(constraint_inv_weights, tid)

@@ -34,9 +34,13 @@ notes: >
   mode (jacobi_xpbd; the world keeps Newton's order): the contact, joint and mimic solves of an iteration read the
   same poses and run as parallel graph branches. On an H200, K = 1024, T = 6: 103 iterations/s against 64 in
   Newton's order; closed loop at K = 500, seeds 0 to 39: 40 of 40 in 3.49 +- 3.55 s (16 iterations in both the
-  model and the world: 40 of 40 in 2.73 +- 2.20 s, at 83 iterations/s; RESULTS.md). A CPU gains nothing from it
-  (264 ms per iteration either way at K = 128, T = 6), and at K = 128 its picks took longer (seeds 6 to 17: 11 of
-  12 in 9.57 +- 5.24 s); set jacobi_xpbd: false there for Newton's order.
+  model and the world: 40 of 40 in 2.73 +- 2.20 s, at 83 iterations/s; RESULTS.md). Those figures applied the
+  contacts' and then the joints' deltas in turn; since the seventh session the mode adds them and applies them
+  once (FusedXPBD.summed_jacobi): the scripted grip carried 15 of 16 against 14 of 16, and on the CPU at K = 500,
+  seeds 0 to 19, 20 of 20 in 2.60 +- 0.72 s (the H200 in turn: 20 of 20 in 3.57 +- 3.10 s); no GPU has timed
+  it yet. A CPU gains nothing from it
+  (264 ms per iteration either way at K = 128, T = 6), and at K = 128 its picks took longer in turn (seeds 6 to
+  17: 11 of 12 in 9.57 +- 5.24 s; summed 11 of 12 in 5.69 +- 3.25 s); jacobi_xpbd: false gives Newton's order.
 simulation:
   solver: xpbd
   dt: 0.04
@@ -48,7 +52,7 @@ simulation:
   contact_gap: 0.01
   ground_friction: 0.5
   contacts_per_world: 48       # measured at most 23.1 (mean over 128 worlds, carrying the cube) and 23 in the world
-  jacobi_xpbd: true            # the rollouts only: 1.6x the iterations per second on an H200, 40/40 at K = 500
+  jacobi_xpbd: true            # the rollouts only: 1.6x the iterations per second on an H200 (deltas in turn)
 robots:
   - name: robot
     urdf: mobile_manipulator.urdf

@@ -70,8 +70,8 @@ def test_the_contact_and_joint_application_is_newtons(mimics, summed):
     q2, qd2 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
     wp.launch(apply_body_deltas, dim=n, inputs=inputs, outputs=[q2, qd2])
     assert np.abs(q2.numpy() - q).max() > 1e-3  # the deltas moved the dynamic bodies
-    np.testing.assert_allclose(q_out.numpy(), q2.numpy(), rtol=0, atol=0 if not summed else 1e-6)
-    np.testing.assert_allclose(qd_out.numpy(), qd2.numpy(), rtol=0, atol=0 if not summed else 1e-6)
+    np.testing.assert_array_equal(q_out.numpy(), q2.numpy())
+    np.testing.assert_array_equal(qd_out.numpy(), qd2.numpy())
     np.testing.assert_array_equal(q_out.numpy()[::7], q[::7].astype(np.float32))
     for cleared in (*deltas[:3 if mimics else 2], weights):
         assert not cleared.numpy().any()
@@ -91,6 +91,33 @@ def test_push_box_stays_near_newtons_order_and_departs_from_it(monkeypatch, summ
     assert np.isfinite(jacobi).all()
     difference = np.abs(jacobi - serial).max()
     assert 1e-4 < difference < 0.03, difference
+
+
+def test_the_summed_application_is_the_default_and_departs_from_the_one_in_turn(monkeypatch):
+    # pick's rollouts apply the summed deltas unless told otherwise; the two applications give other bits (the
+    # joints' step starts from the pose the contacts' step left) but nearly the same motion
+    task = _with(load_task("pick"), jacobi_xpbd=True)
+    rng = np.random.default_rng(2)
+    lo = np.array([c.lower for c in task.robot.controls])
+    hi = np.array([c.upper for c in task.robot.controls])
+    commands = rng.uniform(lo, hi, size=(2, 6, len(lo)))
+    assert FusedXPBD.summed_jacobi
+    summed = _poses(task, commands)
+    monkeypatch.setattr(FusedXPBD, "summed_jacobi", False)
+    in_turn = _poses(task, commands)
+    assert np.abs(summed[-1] - summed[0]).max() > 0.01
+    assert not np.array_equal(summed, in_turn)
+    np.testing.assert_allclose(summed, in_turn, rtol=0, atol=1e-3)
+
+
+def test_a_bad_block_size_names_the_switch(monkeypatch):
+    task = load_task("push_box")
+    for bad in (48, 0, 2048, True, 64.0):
+        monkeypatch.setattr(FusedXPBD, "block_dim", bad)
+        with pytest.raises(ValueError, match=r"FusedXPBD.block_dim.*multiple of 32"):
+            sim = Simulator(task, 1, device="cpu")
+            sim.reset()
+            sim.launch_steps(0)
 
 
 @pytest.mark.parametrize("name", ["pick", "push_box"])
@@ -209,6 +236,17 @@ def test_the_block_size_leaves_the_states(monkeypatch):
     commands = rng.uniform(lo, hi, size=(2, 8, len(lo)))
     default = _poses(task, commands, device="cuda:0")
     monkeypatch.setattr(FusedXPBD, "block_dim", 64)
+    blocks = []
+    launch = wp.launch
+
+    def spy_launch(kernel, *args, **kwargs):
+        if getattr(kernel, "key", "") in ("solve_body_joints", "apply_contact_and_joint_deltas_and_clear"):
+            blocks.append(kwargs.get("block_dim"))
+        return launch(kernel, *args, **kwargs)
+
+    monkeypatch.setattr(wp, "launch", spy_launch)
     small = _poses(task, commands, device="cuda:0")
+    monkeypatch.setattr(wp, "launch", launch)
+    assert blocks and set(blocks) == {64}
     assert np.abs(default[-1] - default[0]).max() > 0.01
     np.testing.assert_allclose(small, default, rtol=0, atol=1e-4)

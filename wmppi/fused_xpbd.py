@@ -76,9 +76,10 @@ class FusedXPBD(SolverXPBD):
             the order of their atomic additions. Ignored in Warp's deterministic mode.
         summed_jacobi: in the Jacobi mode, apply the count-weighted contact delta plus the joints' (and the
             mimics') as one delta, from the poses all three solves read (the default), instead of the contacts'
-            and then the joints' in turn; the class default, read at every step.
-        block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256);
-            the class default, read at every step.
+            and then the joints' in turn; the class default, read at every step (as ``block_dim``).
+        block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
+            else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
+            default, read at every step (a captured graph keeps the value it was captured with).
     """
 
     concurrent_mimics: bool = False
@@ -124,8 +125,16 @@ class FusedXPBD(SolverXPBD):
     @property
     def _block_dim(self):
         """The threads per block of the iteration's launches: ``block_dim`` on a CUDA device, Warp's default on
-        a CPU (where it plays no part, and another value would compile Newton's kernels once more)."""
-        return self.block_dim if self.model.device.is_cuda else None
+        a CPU (where it plays no part, and another value would compile Newton's kernels once more).
+
+        Raises:
+            ValueError: ``block_dim`` is neither None nor a multiple of 32 from 32 to 1024.
+        """
+        value = self.block_dim
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or not 32 <= value <= 1024
+                                  or value % 32):
+            raise ValueError(f"FusedXPBD.block_dim: must be None or a multiple of 32 from 32 to 1024, got {value!r}")
+        return value if self.model.device.is_cuda else None
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
