@@ -37,7 +37,7 @@ notes: >
   model and the world: 40 of 40 in 2.73 +- 2.20 s, at 83 iterations/s; RESULTS.md). Those figures applied the
   contacts' and then the joints' deltas in turn; since the seventh session the mode adds them and applies them
   once (FusedXPBD.summed_jacobi): the scripted grip carried 15 of 16 against 14 of 16, and on the CPU at K = 500,
-  seeds 0 to 19, 20 of 20 in 2.60 +- 0.72 s (the H200 in turn: 20 of 20 in 3.57 +- 3.10 s); no GPU has timed
+  seeds 0 to 39, 40 of 40 in 3.28 +- 2.10 s (the H200 in turn: 40 of 40 in 3.49 +- 3.55 s); no GPU has timed
   it yet. A CPU gains nothing from it
   (264 ms per iteration either way at K = 128, T = 6), and at K = 128 its picks took longer in turn (seeds 6 to
   17: 11 of 12 in 9.57 +- 5.24 s; summed 11 of 12 in 5.69 +- 3.25 s); jacobi_xpbd: false gives Newton's order.
