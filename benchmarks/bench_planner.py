@@ -77,10 +77,12 @@ def switches(fields):
         for key, value in fields.items():
             if key in SWITCHES:
                 if key == "block_dim":
-                    if value is not None and (isinstance(value, bool) or not isinstance(value, int)
-                                              or not 32 <= value <= 1024 or value % 32):
-                        raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write a multiple of 32 "
-                                         "from 32 to 1024, or null")
+                    from wmppi.fused_xpbd import check_block_dim
+
+                    try:
+                        check_block_dim(value, f"bench_planner: --variants: {key}")
+                    except ValueError as e:
+                        raise SystemExit(str(e)) from None
                 elif not isinstance(value, bool):
                     raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write true or false")
                 module, name = SWITCHES[key]

@@ -134,13 +134,12 @@ def apply_contact_and_joint_deltas_and_clear(
     if mimic_deltas:
         dj = dj + take_delta(mimic_deltas, tid)
     com, inertia, inv_m, inv_I = body_com[tid], body_I[tid], body_inv_m[tid], body_inv_I[tid]
-    if summed != 0:
-        tf, qd = apply_body_delta(q_in[tid], qd_in[tid], com, inertia, inv_m, inv_I, dc * weight + dj, 1.0, dt)
-        q_out[tid] = tf
-        qd_out[tid] = qd
-        return
-    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], com, inertia, inv_m, inv_I, dc, weight, dt)
-    tf, qd = apply_body_delta(tf, qd, com, inertia, inv_m, inv_I, dj, 1.0, dt)
+    first, first_weight = dc, weight  # in turn: the contacts' delta, then the joints'
+    if summed != 0:  # summed: one application of both
+        first, first_weight = dc * weight + dj, 1.0
+    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], com, inertia, inv_m, inv_I, first, first_weight, dt)
+    if summed == 0:
+        tf, qd = apply_body_delta(tf, qd, com, inertia, inv_m, inv_I, dj, 1.0, dt)
     q_out[tid] = tf
     qd_out[tid] = qd
 

@@ -27,6 +27,13 @@ def _poses(task, commands, device="cpu", streams=True):
     return _rollout(task, True, commands, worlds=commands.shape[0], device=device, streams=streams)[0]
 
 
+def _random_commands(task, steps, seed):
+    """Two worlds' commands drawn uniformly within the controls' limits, ``(2, steps, nu)``."""
+    lo = np.array([c.lower for c in task.robot.controls])
+    hi = np.array([c.upper for c in task.robot.controls])
+    return np.random.default_rng(seed).uniform(lo, hi, size=(2, steps, len(lo)))
+
+
 @pytest.mark.parametrize("summed", [False, True])
 @pytest.mark.parametrize("mimics", [True, False])
 def test_the_contact_and_joint_application_is_newtons(mimics, summed):
@@ -97,10 +104,7 @@ def test_the_summed_application_is_the_default_and_departs_from_the_one_in_turn(
     # pick's rollouts apply the summed deltas unless told otherwise; the two applications give other bits (the
     # joints' step starts from the pose the contacts' step left) but nearly the same motion
     task = _with(load_task("pick"), jacobi_xpbd=True)
-    rng = np.random.default_rng(2)
-    lo = np.array([c.lower for c in task.robot.controls])
-    hi = np.array([c.upper for c in task.robot.controls])
-    commands = rng.uniform(lo, hi, size=(2, 6, len(lo)))
+    commands = _random_commands(task, 6, seed=2)
     assert FusedXPBD.summed_jacobi
     summed = _poses(task, commands)
     monkeypatch.setattr(FusedXPBD, "summed_jacobi", False)
@@ -196,10 +200,7 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     if collision == "concurrent":
         monkeypatch.setattr(Simulator, "concurrent_collision", True)
     task = _with(load_task("pick"), jacobi_xpbd=True)
-    rng = np.random.default_rng(0)
-    lo = np.array([c.lower for c in task.robot.controls])
-    hi = np.array([c.upper for c in task.robot.controls])
-    commands = rng.uniform(lo, hi, size=(2, 8, len(lo)))
+    commands = _random_commands(task, 8, seed=0)
     serial = _poses(task, commands, device="cuda:0", streams=False)
     streams = []
     launch = wp.launch
@@ -230,10 +231,7 @@ def test_the_block_size_leaves_the_states(monkeypatch):
     # against Warp's 256: the same states up to the order of the contact solve's atomic additions
     monkeypatch.setattr(FusedXPBD, "summed_jacobi", True)
     task = _with(load_task("pick"), jacobi_xpbd=True)
-    rng = np.random.default_rng(1)
-    lo = np.array([c.lower for c in task.robot.controls])
-    hi = np.array([c.upper for c in task.robot.controls])
-    commands = rng.uniform(lo, hi, size=(2, 8, len(lo)))
+    commands = _random_commands(task, 8, seed=1)
     default = _poses(task, commands, device="cuda:0")
     monkeypatch.setattr(FusedXPBD, "block_dim", 64)
     blocks = []

@@ -43,7 +43,15 @@ from wmppi.kernels.xpbd import (
     apply_contact_and_joint_deltas_and_clear,
 )
 
-__all__ = ["FusedXPBD"]
+__all__ = ["FusedXPBD", "check_block_dim"]
+
+
+def check_block_dim(value, where: str):
+    """Raise ``ValueError`` naming ``where`` unless ``value`` is None or a multiple of 32 from 32 to 1024 (a CUDA
+    block size, in threads)."""
+    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or not 32 <= value <= 1024
+                              or value % 32):
+        raise ValueError(f"{where}: must be None or a multiple of 32 from 32 to 1024, got {value!r}")
 
 
 class FusedXPBD(SolverXPBD):
@@ -104,6 +112,7 @@ class FusedXPBD(SolverXPBD):
                 self._body_f = (wp.zeros(m.body_count, dtype=wp.spatial_vector)
                                 if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
+        self._block, self._summed = None, 1  # block_dim and summed_jacobi as the step in progress reads them
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
@@ -122,19 +131,15 @@ class FusedXPBD(SolverXPBD):
                 self._jacobi_streams = (wp.Stream(model.device),
                                         wp.Stream(model.device) if self._has_joint_mimics else None)
 
-    @property
-    def _block_dim(self):
+    def _launch_block_dim(self):
         """The threads per block of the iteration's launches: ``block_dim`` on a CUDA device, Warp's default on
         a CPU (where it plays no part, and another value would compile Newton's kernels once more).
 
         Raises:
             ValueError: ``block_dim`` is neither None nor a multiple of 32 from 32 to 1024.
         """
-        value = self.block_dim
-        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or not 32 <= value <= 1024
-                                  or value % 32):
-            raise ValueError(f"FusedXPBD.block_dim: must be None or a multiple of 32 from 32 to 1024, got {value!r}")
-        return value if self.model.device.is_cuda else None
+        check_block_dim(self.block_dim, "FusedXPBD.block_dim")
+        return self.block_dim if self.model.device.is_cuda else None
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
@@ -151,7 +156,7 @@ class FusedXPBD(SolverXPBD):
         else:
             q, qd, new_q, new_qd = state_in.body_q, state_in.body_qd, state_out.body_q, state_out.body_qd
         self._body_delta_counter = 1 - self._body_delta_counter
-        wp.launch(apply_body_deltas_and_clear, dim=self.model.body_count, block_dim=self._block_dim,
+        wp.launch(apply_body_deltas_and_clear, dim=self.model.body_count, block_dim=self._block,
                   inputs=[*self._application_inputs(q, qd, inv_weight), dt], outputs=[new_q, new_qd],
                   device=self.model.device)
         return new_q, new_qd
@@ -167,9 +172,9 @@ class FusedXPBD(SolverXPBD):
         (each body's thread reads its own pose before it writes it; every solve has finished): no ping-pong, so
         an odd number of iterations ends in ``state_out`` too."""
         q, qd = state_out.body_q, state_out.body_qd
-        wp.launch(apply_contact_and_joint_deltas_and_clear, dim=self.model.body_count, block_dim=self._block_dim,
+        wp.launch(apply_contact_and_joint_deltas_and_clear, dim=self.model.body_count, block_dim=self._block,
                   inputs=[*self._application_inputs(q, qd, inv_weight), self._joint_deltas, self._mimic_deltas,
-                          int(self.summed_jacobi), dt],
+                          self._summed, dt],
                   outputs=[q, qd], device=self.model.device)
         return q, qd
 
@@ -177,7 +182,7 @@ class FusedXPBD(SolverXPBD):
         """Newton's contact solve into ``self._deltas`` (and the contact counts), then, where contact forces are
         observed, the iteration's impulses added to ``impulse``."""
         model, d = self.model, self.model.device
-        wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max, block_dim=self._block_dim,
+        wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max, block_dim=self._block,
                   inputs=[body_q, body_qd, model.body_flags, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.shape_body, contacts.rigid_contact_count,
                           contacts.rigid_contact_point0, contacts.rigid_contact_point1,
@@ -190,7 +195,7 @@ class FusedXPBD(SolverXPBD):
                   outputs=[self._deltas, inv_weight, impulse_iter], device=d)
         if impulse_iter is not None:
             wp.launch(accumulate_weighted_contact_impulse_and_clear, dim=contacts.rigid_contact_max,
-                      block_dim=self._block_dim,
+                      block_dim=self._block,
                       inputs=[contacts.rigid_contact_count, impulse_iter, contacts.rigid_contact_shape0,
                               contacts.rigid_contact_shape1, model.shape_body, inv_weight],
                       outputs=[impulse], device=d)
@@ -198,7 +203,7 @@ class FusedXPBD(SolverXPBD):
     def _solve_joints(self, body_q, body_qd, control, deltas, dt, stream):
         """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
         model = self.model
-        wp.launch(solve_body_joints, dim=model.joint_count, stream=stream, block_dim=self._block_dim,
+        wp.launch(solve_body_joints, dim=model.joint_count, stream=stream, block_dim=self._block,
                   inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                           model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
@@ -212,7 +217,7 @@ class FusedXPBD(SolverXPBD):
     def _solve_mimics(self, body_q, deltas, dt, stream):
         """Newton's mimic solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
         model = self.model
-        wp.launch(solve_joint_mimics, dim=model.joint_count, stream=stream, block_dim=self._block_dim,
+        wp.launch(solve_joint_mimics, dim=model.joint_count, stream=stream, block_dim=self._block,
                   inputs=[body_q, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                           model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
@@ -241,6 +246,7 @@ class FusedXPBD(SolverXPBD):
         self._require_unreduced_contacts(contacts)
         self._particle_delta_counter = 0
         self._body_delta_counter = 0
+        self._block, self._summed = self._launch_block_dim(), int(self.summed_jacobi)  # once per step
         model = self.model
         d = model.device
         contact_f = (observables.contact_f if observables is not None
