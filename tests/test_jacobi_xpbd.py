@@ -157,6 +157,15 @@ def test_the_world_keeps_newtons_order():
     assert not SimulatedWorld(pick, device="cpu", capture=False).sim.solver.jacobi
 
 
+def test_rollout_iterations_set_the_model_not_the_world():
+    pick = _with(load_task("pick"), rollout_iterations=5)
+    assert pick.simulation.solver_options["iterations"] == 12
+    assert Planner(pick, samples=8, capture=False).sim.solver.iterations == 5  # the rollouts
+    assert SimulatedWorld(pick, device="cpu", capture=False).sim.solver.iterations == 12  # the plant
+    assert SimulatedWorld(pick, device="cpu", capture=False, model_physics=True).sim.solver.iterations == 5
+    assert Planner(load_task("pick"), samples=8, capture=False).sim.solver.iterations == 12  # unset: solver_options
+
+
 def test_bad_jacobi_settings_name_the_field():
     task = load_task("push_box")
     with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd.*solver 'semi_implicit'"):

@@ -55,6 +55,10 @@ class SimulationConfig:
             that a GPU runs the solves side by side. A different solver, not Newton's arithmetic: the simulated
             world steps with Newton's Gauss-Seidel order (unless built with ``model_physics``), and so do the
             gradient refiner's taped steps.
+        rollout_iterations: XPBD only, the planner's model only: the solver iterations of the rollouts (None:
+            ``solver_options``' ``iterations``, or Newton's default). Each iteration is a fixed cost of every
+            substep, so fewer make an iteration of the planner cheaper; the simulated world keeps
+            ``solver_options`` (unless built with ``model_physics``).
         armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
             prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
             explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
@@ -75,6 +79,7 @@ class SimulationConfig:
     contacts_per_world: int | None = None
     fused_xpbd: bool = True
     jacobi_xpbd: bool = False
+    rollout_iterations: int | None = None
     armature: float = 0.0
 
     def validate(self, source, path):
@@ -92,6 +97,12 @@ class SimulationConfig:
                   f"must be true or false, got {getattr(self, name)!r}")
         check(not self.jacobi_xpbd or (self.solver == "xpbd" and self.fused_xpbd), source, f"{path}.jacobi_xpbd",
               f"needs solver 'xpbd' with fused_xpbd true, got solver {self.solver!r}, fused_xpbd {self.fused_xpbd}")
+        if self.rollout_iterations is not None:
+            check(isinstance(self.rollout_iterations, int) and not isinstance(self.rollout_iterations, bool)
+                  and self.rollout_iterations >= 1, source, f"{path}.rollout_iterations",
+                  f"must be an integer >= 1, got {self.rollout_iterations!r}")
+            check(self.solver == "xpbd", source, f"{path}.rollout_iterations",
+                  f"needs solver 'xpbd', got {self.solver!r}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -49,17 +49,18 @@ class SimulatedWorld:
         device: the Warp device.
         randomize: randomize (default: the task's ``world_randomization``).
         capture: replay each control period from a captured graph.
-        model_physics: step with the rollouts' settings (``collide``, ``contacts_per_world``, ``jacobi_xpbd``)
-            instead of the plant's: what the planner's model predicts (``benchmarks/pick_physics.py --order jacobi``).
+        model_physics: step with the rollouts' settings (``collide``, ``contacts_per_world``, ``jacobi_xpbd``,
+            ``rollout_iterations``) instead of the plant's: what the planner's model predicts (``benchmarks/pick_physics.py --order jacobi``).
     """
 
     def __init__(self, task: TaskConfig, *, pose: str | None = None, seed: int = 0, device=None,
                  randomize: bool | None = None, capture: bool = True, model_physics: bool = False):
         self.task = task
         # the plant: contacts every substep in Newton's own buffer, Newton's solver order; collide,
-        # contacts_per_world and jacobi_xpbd trade accuracy for speed, which only the rollouts (the model) may do
+        # contacts_per_world, jacobi_xpbd and rollout_iterations trade accuracy for speed, which only the rollouts
+        # (the model) may do
         plant = task.simulation if model_physics else dataclasses.replace(
-            task.simulation, collide="substep", contacts_per_world=None, jacobi_xpbd=False)
+            task.simulation, collide="substep", contacts_per_world=None, jacobi_xpbd=False, rollout_iterations=None)
         self.sim = Simulator(dataclasses.replace(task, simulation=plant), 1, pose=pose, device=device)
         randomize = task.world_randomization if randomize is None else randomize
         self.randomization = self.sim.randomize(10_000 + seed, enabled=randomize)
