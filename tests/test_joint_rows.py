@@ -45,7 +45,7 @@ def _every_joint_type():
         b.add_joint_distance(links[7], links[8], min_distance=-1.0, max_distance=-1.0),  # no limits: no delta
     ]
     b.add_articulation(joints)
-    b.add_body(mass=2.0, xform=wp.transform(wp.vec3(0.0, 1.0, 0.3), wp.quat_identity()))  # a free joint
+    b.add_body(mass=2.0, inertia=wp.mat33(np.eye(3) * 0.01), xform=wp.transform(wp.vec3(0.0, 1.0, 0.3), wp.quat_identity()))  # a free joint
     return b.finalize(device="cpu")
 
 
@@ -120,14 +120,15 @@ def _with(task, **fields):
 
 
 @pytest.mark.parametrize("jacobi", [True, False])
-def test_pick_steps_alike_with_the_rows_split(monkeypatch, jacobi):
-    # the solver with six threads a joint against Newton's joint kernel, pick's rollouts over 8 control steps:
-    # the poses agree to float rounding grown over 384 iterations, and the switch reaches the launches
+def test_pick_steps_alike_with_the_rows_split(monkeypatch, jacobi, device):
+    # the solver with six threads a joint against Newton's joint kernel, pick's rollouts over 8 control steps on
+    # every device (a GPU adds atomically in any order): the poses agree to float rounding grown over 384
+    # iterations, and the switch reaches the launches
     task = _with(load_task("pick"), jacobi_xpbd=jacobi)
     rng = np.random.default_rng(5)
     lo = np.array([c.lower for c in task.robot.controls])
     hi = np.array([c.upper for c in task.robot.controls])
-    commands = wp.array(rng.uniform(lo, hi, size=(2, 8, len(lo))).astype(np.float32), dtype=float, device="cpu")
+    commands = wp.array(rng.uniform(lo, hi, size=(2, 8, len(lo))).astype(np.float32), dtype=float, device=device)
     launched = []
     launch = wp.launch
 
@@ -138,7 +139,7 @@ def test_pick_steps_alike_with_the_rows_split(monkeypatch, jacobi):
     poses = {}
     for threads in (None, 6):
         monkeypatch.setattr(FusedXPBD, "joint_threads", threads)
-        sim = Simulator(task, 2, device="cpu")
+        sim = Simulator(task, 2, device=device)
         sim.reset()
         launched.clear()
         monkeypatch.setattr(wp, "launch", spy)
@@ -149,7 +150,7 @@ def test_pick_steps_alike_with_the_rows_split(monkeypatch, jacobi):
         assert ("solve_body_joint_rows" in launched) == (threads is not None)
         assert ("solve_body_joints" in launched) == (threads is None)
         poses[threads] = sim.state.body_q.numpy()
-    moved = np.abs(poses[6][:, :3] - Simulator(task, 2, device="cpu").state.body_q.numpy()[:, :3]).max()
+    moved = np.abs(poses[6][:, :3] - Simulator(task, 2, device=device).state.body_q.numpy()[:, :3]).max()
     assert moved > 0.01
     np.testing.assert_allclose(poses[6], poses[None], atol=1e-3)
 
