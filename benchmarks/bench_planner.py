@@ -64,7 +64,6 @@ def parse_variant(text):
 SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "block_dim": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "joint_threads": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 
 
@@ -77,12 +76,11 @@ def switches(fields):
     try:
         for key, value in fields.items():
             if key in SWITCHES:
-                if key in ("block_dim", "joint_threads"):
-                    from wmppi.fused_xpbd import check_block_dim, check_joint_threads
+                if key == "block_dim":
+                    from wmppi.fused_xpbd import check_block_dim
 
-                    check = check_block_dim if key == "block_dim" else check_joint_threads
                     try:
-                        check(value, f"bench_planner: --variants: {key}")
+                        check_block_dim(value, f"bench_planner: --variants: {key}")
                     except ValueError as e:
                         raise SystemExit(str(e)) from None
                 elif not isinstance(value, bool):

@@ -235,7 +235,7 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="threads per block matter on a CUDA device")
-def test_the_block_size_leaves_the_states(monkeypatch):
+def test_the_block_size_leaves_the_states_on_cuda(monkeypatch):
     # pick in the Jacobi mode with the summed application, its iteration's launches in blocks of 64 threads,
     # against Warp's 256: the same states up to the order of the contact solve's atomic additions
     monkeypatch.setattr(FusedXPBD, "summed_jacobi", True)

@@ -37,14 +37,13 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_body_joints,
     solve_joint_mimics,
 )
-from wmppi.kernels.joint_rows import PARTS, solve_body_joint_rows
 from wmppi.kernels.xpbd import (
     accumulate_weighted_contact_impulse_and_clear,
     apply_body_deltas_and_clear,
     apply_contact_and_joint_deltas_and_clear,
 )
 
-__all__ = ["FusedXPBD", "check_block_dim", "check_joint_threads"]
+__all__ = ["FusedXPBD", "check_block_dim"]
 
 
 def check_block_dim(value, where: str):
@@ -53,14 +52,6 @@ def check_block_dim(value, where: str):
     if value is not None and (isinstance(value, bool) or not isinstance(value, int) or not 32 <= value <= 1024
                               or value % 32):
         raise ValueError(f"{where}: must be None or a multiple of 32 from 32 to 1024, got {value!r}")
-
-
-def check_joint_threads(value, where: str):
-    """Return ``value`` (threads per joint of the joint solve) if it is None or one of 1, 2, 3 and 6; else raise
-    ``ValueError`` naming ``where``."""
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value not in PARTS):
-        raise ValueError(f"{where}: must be None or one of {', '.join(map(str, PARTS))}, got {value!r}")
-    return value
 
 
 class FusedXPBD(SolverXPBD):
@@ -97,16 +88,11 @@ class FusedXPBD(SolverXPBD):
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with).
-        joint_threads: threads per joint of the joint solve (None: Newton's ``solve_body_joints``, one; 1, 2, 3
-            or 6: :func:`wmppi.kernels.joint_rows.solve_body_joint_rows`, its rows split among that many threads,
-            Newton's deltas up to the order of the rows' floating-point sums); the class default, read at every
-            step (as ``block_dim``).
     """
 
     concurrent_mimics: bool = False
     summed_jacobi: bool = True
     block_dim: int | None = None
-    joint_threads: int | None = None
 
     def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
         super().__init__(model, **options)
@@ -126,8 +112,7 @@ class FusedXPBD(SolverXPBD):
                 self._body_f = (wp.zeros(m.body_count, dtype=wp.spatial_vector)
                                 if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
-        self._block, self._summed, self._rows = None, 1, None  # block_dim, summed_jacobi, joint_threads as read by
-        # the step in progress
+        self._block, self._summed = None, 1  # block_dim and summed_jacobi as the step in progress reads them
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
@@ -216,14 +201,9 @@ class FusedXPBD(SolverXPBD):
                       outputs=[impulse], device=d)
 
     def _solve_joints(self, body_q, body_qd, control, deltas, dt, stream):
-        """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one); with
-        ``joint_threads``, its rows split among that many threads a joint."""
+        """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
         model = self.model
-        if self._rows is not None:
-            kernel, dim, tail, outputs = solve_body_joint_rows, (self._rows, model.joint_count), [self._rows], [deltas]
-        else:
-            kernel, dim, tail, outputs = solve_body_joints, model.joint_count, [], [deltas, None]
-        wp.launch(kernel, dim=dim, stream=stream, block_dim=self._block,
+        wp.launch(solve_body_joints, dim=model.joint_count, stream=stream, block_dim=self._block,
                   inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                           model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
@@ -231,8 +211,8 @@ class FusedXPBD(SolverXPBD):
                           model.joint_target_q_start, model.joint_dof_dim, model.joint_axis,
                           control.joint_target_q, control.joint_target_qd, model.joint_target_ke,
                           model.joint_target_kd, self.joint_linear_compliance, self.joint_angular_compliance,
-                          self.joint_angular_relaxation, self.joint_linear_relaxation, dt, *tail],
-                  outputs=outputs, device=model.device)
+                          self.joint_angular_relaxation, self.joint_linear_relaxation, dt],
+                  outputs=[deltas, None], device=model.device)
 
     def _solve_mimics(self, body_q, deltas, dt, stream):
         """Newton's mimic solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
@@ -267,7 +247,6 @@ class FusedXPBD(SolverXPBD):
         self._particle_delta_counter = 0
         self._body_delta_counter = 0
         self._block, self._summed = self._launch_block_dim(), int(self.summed_jacobi)  # once per step
-        self._rows = check_joint_threads(self.joint_threads, "FusedXPBD.joint_threads")
         model = self.model
         d = model.device
         contact_f = (observables.contact_f if observables is not None
