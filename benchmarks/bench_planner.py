@@ -14,7 +14,11 @@ the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a
 ``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
 contact and joint deltas applied in turn; ``block_dim=64``: threads per block of FusedXPBD's iteration launches,
 ``null`` for Warp's), values in YAML, on top of each task's file;
-``default`` is the task as it is.
+``default`` is the task as it is. One what-if times a cost, not a setting: ``extra_application=true`` launches
+the Jacobi mode's application twice per solver iteration (the second applies the zero deltas the first left,
+which moves nothing beyond float rounding and the snapping of velocities below 1e-4), so the difference from
+``default`` is what one application node adds to the critical path, and so what folding the application into
+the next iteration's solves could save at most.
 """
 
 from __future__ import annotations
@@ -68,14 +72,44 @@ SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
 
 
 @contextlib.contextmanager
+def extra_application():
+    """The what-if ``extra_application=true``: each Jacobi application followed by a second one (of zeros)."""
+    from wmppi.fused_xpbd import FusedXPBD
+
+    once = FusedXPBD._apply_jacobi_and_clear
+
+    def twice(self, state_out, dt, inv_weight):
+        once(self, state_out, dt, inv_weight)
+        return once(self, state_out, dt, inv_weight)
+
+    FusedXPBD._apply_jacobi_and_clear = twice
+    try:
+        yield
+    finally:
+        FusedXPBD._apply_jacobi_and_clear = once
+
+
+WHAT_IFS = {"extra_application": extra_application}
+
+
+@contextlib.contextmanager
 def switches(fields):
-    """Sets the ``SWITCHES`` a variant names on their classes, and restores them on exit."""
+    """Sets the ``SWITCHES`` a variant names on their classes and enters its ``WHAT_IFS``; restores both on
+    exit."""
     import importlib
 
     saved = []
     try:
-        for key, value in fields.items():
-            if key in SWITCHES:
+        with contextlib.ExitStack() as what_ifs:
+            for key, value in fields.items():
+                if key in WHAT_IFS:
+                    if not isinstance(value, bool):
+                        raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write true or false")
+                    if value:
+                        what_ifs.enter_context(WHAT_IFS[key]())
+                    continue
+                if key not in SWITCHES:
+                    continue
                 if key == "block_dim":
                     from wmppi.fused_xpbd import check_block_dim
 
@@ -89,7 +123,7 @@ def switches(fields):
                 cls = getattr(importlib.import_module(module), name)
                 saved.append((cls, key, getattr(cls, key)))
                 setattr(cls, key, value)
-        yield
+            yield
     finally:
         for cls, key, value in reversed(saved):
             setattr(cls, key, value)
@@ -102,11 +136,13 @@ def with_simulation(task, fields, variant="default"):
 
     known = {f.name for f in dataclasses.fields(SimulationConfig)}
     mppi = {key.split(".", 1)[1]: value for key, value in fields.items() if key.startswith("mppi.")}
-    fields = {key: value for key, value in fields.items() if not key.startswith("mppi.") and key not in SWITCHES}
+    fields = {key: value for key, value in fields.items()
+              if not key.startswith("mppi.") and key not in SWITCHES and key not in WHAT_IFS}
     for key in fields:
         if not key.startswith("solver_options.") and key not in known:
-            raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} "
-                             f"(known: {', '.join(sorted(known))}, solver_options.KEY, mppi.KEY, {', '.join(SWITCHES)})")
+            raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} (known: "
+                             f"{', '.join(sorted(known))}, solver_options.KEY, mppi.KEY, {', '.join(SWITCHES)}, "
+                             f"{', '.join(WHAT_IFS)})")
     sim = task.simulation
     options = dict(sim.solver_options)
     plain = {}

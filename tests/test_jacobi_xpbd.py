@@ -18,6 +18,7 @@ from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
+from bench_planner import switches  # noqa: E402
 from profile_iteration import count_launches  # noqa: E402
 from test_fused_xpbd import _push_commands, _replayed, _rollout, _with  # noqa: E402  (the same scenes and rollout)
 
@@ -145,6 +146,28 @@ def test_an_iteration_applies_its_deltas_once(name):
         assert counts[True][solve] == counts[False][solve] == iterations
     assert counts[True]["copy"] <= counts[False]["copy"]
     assert sum(counts[False].values()) - sum(counts[True].values()) >= iterations
+
+
+def test_the_extra_application_what_if_adds_a_node_and_moves_nothing():
+    # bench_planner's extra_application=true: a second application per iteration, of the zeros the first left;
+    # the poses stay those of one application (to float rounding, over 8 steps of pick), and leaving the
+    # what-if restores one application
+    task = load_task("pick")
+    commands = _random_commands(task, 8, seed=2)
+    iterations = task.simulation.solver_options["iterations"] * task.simulation.substeps
+    poses, counts = {}, {}
+    for extra in (False, True, False):
+        with switches({"extra_application": extra}):
+            sim = Simulator(task, 2, device="cpu")
+            sim.reset()
+            counts[extra] = count_launches(lambda: sim.launch_steps(0))["apply_contact_and_joint_deltas_and_clear"]
+            poses[extra] = _poses(task, commands)
+    assert counts == {False: iterations, True: 2 * iterations}
+    assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01  # the commands moved the robot
+    np.testing.assert_allclose(poses[True], poses[False], atol=1e-3)
+    with pytest.raises(SystemExit, match="extra_application=1: write true or false"):
+        with switches({"extra_application": 1}):
+            pass
 
 
 def test_the_world_keeps_newtons_order():
