@@ -8,7 +8,8 @@ set -uo pipefail
 . /tmp/gpu-payload/env.sh
 python3 -m pip install -q --no-deps --no-build-isolation -e . >/dev/null 2>&1 || python3 -m pip install --no-deps --no-build-isolation -e . | tail -3
 OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
-# Warp's kernel cache can travel between visits (part savecache writes it; carry it back as .gpu/cache)
+# Warp's kernel cache can travel between visits (part savecache writes it, carried back as .gpu/cache; or
+# benchmarks/prebuild_cuda_cache.py builds it on the CPU machine)
 export WARP_CACHE_PATH=/tmp/warpcache; mkdir -p $WARP_CACHE_PATH
 if [ -f .gpu/cache/warpcache.tgz ] && [ ! -f $WARP_CACHE_PATH/.restored ]; then
   tar xzf .gpu/cache/warpcache.tgz -C $WARP_CACHE_PATH && touch $WARP_CACHE_PATH/.restored
