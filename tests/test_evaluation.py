@@ -26,6 +26,25 @@ def _result(episodes, poses, runs):
                             max_time=30.0, dt=0.04, poses=poses, runs=runs, episodes=episodes, commit=None)
 
 
+def test_the_commit_is_read_before_the_first_episode(monkeypatch):
+    # a commit made while a long evaluation runs must not relabel it: the stamp is the HEAD at the start
+    import wmppi.episode
+    import wmppi.evaluation
+
+    head = ["a" * 40]
+    monkeypatch.setattr(wmppi.evaluation, "git_commit", lambda: head[0])
+    real = wmppi.episode.run_episode
+
+    def episode(*args, **kwargs):
+        result = real(*args, **kwargs)
+        head[0] = "b" * 40  # committed while the episode ran
+        return result
+
+    monkeypatch.setattr(wmppi.episode, "run_episode", episode)
+    result = evaluate("push_box", poses=["1"], runs=1, samples=8, max_time=0.08, progress=False)
+    assert head[0] == "b" * 40 and result.commit == "a" * 40
+
+
 def test_wmppi_eval_writes_results_table_and_plot(tmp_path, capsys):
     out = tmp_path / "eval"
     rc = main(["eval", "push_box", "--pose", "1", "--runs", "1", "--samples", "16", "--max-time", "0.4",

@@ -385,6 +385,7 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
     if progress:
         bar = ProgressBar(len(selected) * runs, stream=None if progress is True else progress)
     episodes: list[EpisodeRecord] = []
+    commit = git_commit()  # the code the runs use: a commit made during a long evaluation does not relabel it
     t0 = time.perf_counter()
     try:
         for pose in selected:
@@ -403,7 +404,7 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
             bar.close()
     return EvaluationResult(task_name=task.name, device=str(dev.alias), device_name=str(dev.name), samples=int(k),
                             seed=int(seed), max_time=limit, dt=float(task.simulation.dt), poses=selected,
-                            runs=int(runs), episodes=episodes, commit=git_commit(),
+                            runs=int(runs), episodes=episodes, commit=commit,
                             wall_time=time.perf_counter() - t0, task=task, hold_time=task.success.hold_time)
 
 
