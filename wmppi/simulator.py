@@ -601,6 +601,11 @@ class Simulator:
 
         Returns the per-world scales drawn, by ``"actor.mass"``, ``"actor.friction"``, ``"actor.size"``.
         The model arrays are edited in place (a captured graph stays valid) and the solver notified.
+
+        A resized free object is lifted at each reset by its size change from the nominal size (a world's
+        ball of radius r starts at the observed height + r - r_nominal). The observation is taken as the
+        nominal object: a world whose object is smaller or larger than nominal, which the planner cannot know,
+        starts every rollout's object that much below or above its rest height.
         """
         rng = np.random.default_rng(seed)
         K = self.world_count
