@@ -92,33 +92,42 @@ def extra_application():
 WHAT_IFS = {"extra_application": extra_application}
 
 
+def check_switches(fields, variant, task=None):
+    """Exit naming ``variant`` where a switch or what-if has a bad value, or (given ``task``) where a what-if
+    would not reach the task's solver."""
+    where = f"bench_planner: --variants {variant}" if variant else "bench_planner: --variants"
+    for key, value in fields.items():
+        if key == "block_dim":
+            from wmppi.fused_xpbd import check_block_dim
+
+            try:
+                check_block_dim(value, f"{where}: {key}")
+            except ValueError as e:
+                raise SystemExit(str(e)) from None
+        elif (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
+            raise SystemExit(f"{where}: {key}={value!r}: write true or false")
+        elif key == "extra_application" and value and task is not None and not task.simulation.jacobi_xpbd:
+            raise SystemExit(f"{where}: extra_application needs a task with "
+                             f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")
+
+
 @contextlib.contextmanager
 def switches(fields):
     """Sets the ``SWITCHES`` a variant names on their classes and enters its ``WHAT_IFS``; restores both on
     exit."""
     import importlib
 
+    check_switches(fields, None)
     saved = []
     try:
         with contextlib.ExitStack() as what_ifs:
             for key, value in fields.items():
                 if key in WHAT_IFS:
-                    if not isinstance(value, bool):
-                        raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write true or false")
                     if value:
                         what_ifs.enter_context(WHAT_IFS[key]())
                     continue
                 if key not in SWITCHES:
                     continue
-                if key == "block_dim":
-                    from wmppi.fused_xpbd import check_block_dim
-
-                    try:
-                        check_block_dim(value, f"bench_planner: --variants: {key}")
-                    except ValueError as e:
-                        raise SystemExit(str(e)) from None
-                elif not isinstance(value, bool):
-                    raise SystemExit(f"bench_planner: --variants: {key}={value!r}: write true or false")
                 module, name = SWITCHES[key]
                 cls = getattr(importlib.import_module(module), name)
                 saved.append((cls, key, getattr(cls, key)))
@@ -192,7 +201,8 @@ def main(argv=None):
     variants = [parse_variant(v) for v in args.variants]
     for name, fields in variants:  # every variant checked before the first is timed
         for task_name in args.tasks:
-            with_simulation(load_task(task_name), fields, name)
+            task = with_simulation(load_task(task_name), fields, name)
+            check_switches(fields, name, task)
     print("| task | solver | variant | K | T | rollout alone [ms] | iteration [ms] | ratio | iterations/s | "
           "memory [MiB] |")
     print("|---|---|---|---|---|---|---|---|---|---|")

@@ -38,7 +38,9 @@ notes: >
   contacts' and then the joints' deltas in turn; since the seventh session the mode adds them and applies them
   once (FusedXPBD.summed_jacobi): the scripted grip carried 15 of 16 against 14 of 16, and on the CPU at K = 500,
   seeds 0 to 39, 40 of 40 in 3.28 +- 2.10 s (the H200 in turn: 40 of 40 in 3.49 +- 3.55 s); on an H200 it runs
-  at 105 iterations/s against 104 in turn (eighth session). On a CPU the mode in turn is no faster than Newton's order (264 ms per iteration either way at K = 128,
+  at 105 iterations/s against 104 in turn (eighth session). 10 iterations in the rollouts only
+  (simulation.rollout_iterations: 10; the world keeps 12) ran at 120/s on the H200 but picked no better on the
+  CPU at K = 500 (seeds 0 to 19: 19 of 20 in 3.54 +- 2.87 s), so the rollouts keep 12. On a CPU the mode in turn is no faster than Newton's order (264 ms per iteration either way at K = 128,
   T = 6) and the summed application takes 237 ms; at K = 128 the picks took longer in turn (seeds 6 to 17: 11 of
   12 in 9.57 +- 5.24 s; summed 11 of 12 in 5.69 +- 3.25 s); jacobi_xpbd: false gives Newton's order.
 simulation:

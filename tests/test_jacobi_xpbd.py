@@ -187,6 +187,10 @@ def test_rollout_iterations_set_the_model_not_the_world():
     assert SimulatedWorld(pick, device="cpu", capture=False).sim.solver.iterations == 12  # the plant
     assert SimulatedWorld(pick, device="cpu", capture=False, model_physics=True).sim.solver.iterations == 5
     assert Planner(load_task("pick"), samples=8, capture=False).sim.solver.iterations == 12  # unset: solver_options
+    # a gradient refiner tapes its own solver from the same config: the model's XPBD iterations stay out of it
+    push = _with(load_task("push_box"), rollout_iterations=2)
+    planner = Planner(push, samples=8, capture=False, refine={"steps": 1})
+    assert planner.sim.solver.iterations == 2 and type(planner.refiner.sim.solver).__name__ != "FusedXPBD"
 
 
 def test_bad_jacobi_settings_name_the_field():

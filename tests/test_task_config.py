@@ -43,6 +43,7 @@ def test_shipped_task_loads():
     (lambda d: d["simulation"].update(armature=-0.1), "simulation.armature"),
     (lambda d: d["simulation"].update(rollout_iterations=0), "simulation.rollout_iterations"),
     (lambda d: d["simulation"].update(rollout_iterations=2.5), "simulation.rollout_iterations"),
+    (lambda d: d["simulation"].update(rollout_iterations=True), "simulation.rollout_iterations"),
     (lambda d: d["simulation"].update(solver="semi_implicit", rollout_iterations=4), "simulation.rollout_iterations"),
     (lambda d: d["objective"][0].update(target="tabel"), "objective[0].target"),
     (lambda d: d["objective"][0].update(offset=[0.25, 0.0]), "objective[0].offset"),
