@@ -43,8 +43,9 @@ FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 def _variant(task, iterations, fingers, jacobi=False):
     """The task with its XPBD iterations, its finger controls and its solver order replaced; the closing command."""
     sim = dataclasses.replace(task.simulation, jacobi_xpbd=jacobi)
-    if iterations:
-        sim = dataclasses.replace(sim, solver_options={**sim.solver_options, "iterations": iterations})
+    if iterations:  # the one count of the check's world (a task's rollout_iterations would override it)
+        sim = dataclasses.replace(sim, solver_options={**sim.solver_options, "iterations": iterations},
+                                  rollout_iterations=None)
     controls = list(task.robot.controls)
     for i, c in enumerate(controls):
         if c.joint in FINGERS and fingers != "task":
@@ -188,7 +189,9 @@ def main():
     print("| check | fingers | XPBD iterations | order | result |\n|---|---|---|---|---|")
     for fingers, iterations, order in itertools.product(args.fingers, args.iterations, args.order):
         task, close = _variant(base, iterations, fingers, order != "serial")
-        its = task.simulation.solver_options.get("iterations")
+        sim = task.simulation  # the model's physics (jacobi orders) steps rollout_iterations where a task sets it
+        its = (sim.rollout_iterations if sim.jacobi_xpbd and sim.rollout_iterations
+               else sim.solver_options.get("iterations"))
         FusedXPBD.summed_jacobi = order != "jacobi-in-turn"
         if args.check == "grip":
             ok = [grip_trial(task, close, seed) for seed in range(1, args.trials + 1)]

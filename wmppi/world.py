@@ -50,7 +50,8 @@ class SimulatedWorld:
         randomize: randomize (default: the task's ``world_randomization``).
         capture: replay each control period from a captured graph.
         model_physics: step with the rollouts' settings (``collide``, ``contacts_per_world``, ``jacobi_xpbd``,
-            ``rollout_iterations``) instead of the plant's: what the planner's model predicts (``benchmarks/pick_physics.py --order jacobi``).
+            ``rollout_iterations``) instead of the plant's: what the planner's model predicts
+            (``benchmarks/pick_physics.py --order jacobi``).
     """
 
     def __init__(self, task: TaskConfig, *, pose: str | None = None, seed: int = 0, device=None,
