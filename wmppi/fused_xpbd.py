@@ -87,7 +87,8 @@ class FusedXPBD(SolverXPBD):
             and then the joints' in turn; the class default, read at every step (as ``block_dim``).
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
-            default, read at every step (a captured graph keeps the value it was captured with).
+            default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
+            iteration 12% slower on an H200 (``benchmarks/RESULTS.md``).
     """
 
     concurrent_mimics: bool = False
