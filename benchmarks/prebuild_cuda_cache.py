@@ -4,7 +4,8 @@
 
 A GPU machine that starts with an empty kernel cache compiles every module the planner touches before its first
 figure (more than 300 s for pick on an H200, eighth session). Warp can compile CUDA modules with NVRTC where no
-driver is loaded. This script plans one step of each task on the CPU (which loads the modules it uses), then
+driver is loaded. This script plans one step of each task on the CPU and steps its simulated world once (which
+loads the modules they use), then
 compiles each loaded module ahead of time for ``--arch`` (90: H100 and H200) into Warp's kernel cache, and
 packs the cache's CUDA artifacts for that arch (sources, metadata and cubins, not the CPU objects) into ``--out``.
 ``benchmarks/gpu_session.sh`` unpacks ``.gpu/cache/warpcache.tgz`` into the GPU machine's kernel cache.
@@ -43,23 +44,22 @@ def main():
         task = load_task(name)
         planner = Planner(task, samples=args.samples, device="cpu")
         world = SimulatedWorld(task, device="cpu")
-        planner.compute_action(world.observe())
+        world.apply(planner.compute_action(world.observe()))
+        world.advance()  # the world's step too (Newton's order where the rollouts run the Jacobi mode)
     modules = [m for m in warp_context.user_modules.values() if m.execs]
     t0 = time.perf_counter()
-    failed = []
+    failed, folders = [], set()
     for module in modules:
         try:
-            wp.compile_aot_module(module, arch=args.arch)
+            folders.update(Path(p).parent for p in wp.compile_aot_module(module, arch=args.arch))
         except Exception as e:  # a module NVRTC cannot build here is left to the GPU
             failed.append(f"{module.name}: {type(e).__name__}: {str(e).splitlines()[0][:120]}")
     seconds = time.perf_counter() - t0
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     root = Path(wp.config.kernel_cache_dir)  # the cache's version folder (1.19.0), kept in the pack
-    # a CUDA module's folder holds its .cu source, .meta and .sm<arch>.cubin (a CPU module's, .cpp and .o): every
-    # folder of the cache built for this arch
-    files = [p for d in sorted(root.iterdir()) if d.is_dir() and any(d.glob(f"*.sm{args.arch}*"))
-             for p in sorted(d.iterdir()) if p.suffix in (".cu", ".meta", ".cubin", ".ptx")]
+    # each compiled module's folder: its .cu source, .meta and .sm<arch>.cubin
+    files = [p for d in sorted(folders) for p in sorted(d.iterdir()) if p.suffix in (".cu", ".meta", ".cubin", ".ptx")]
     with tarfile.open(out, "w:gz") as tar:
         for path in files:
             tar.add(path, arcname=str(path.relative_to(root.parent)))
