@@ -5,9 +5,9 @@
 A GPU machine that starts with an empty kernel cache compiles every module the planner touches before its first
 figure (more than 300 s for pick on an H200, eighth session). Warp can compile CUDA modules with NVRTC where no
 driver is loaded. This script plans one step of each task on the CPU and steps its simulated world once (which
-loads the modules they use), then
-compiles each loaded module ahead of time for ``--arch`` (90: H100 and H200) into Warp's kernel cache, and
-packs the cache's CUDA artifacts for that arch (sources, metadata and cubins, not the CPU objects) into ``--out``.
+loads the modules they use), then compiles each loaded module ahead of time for ``--arch`` (90: H100 and H200)
+into Warp's kernel cache, and packs those modules' CUDA artifacts (sources, metadata and cubins, not the CPU
+objects) into ``--out``.
 ``benchmarks/gpu_session.sh`` unpacks ``.gpu/cache/warpcache.tgz`` into the GPU machine's kernel cache.
 
 What it cannot know: modules that only a GPU run loads (CUDA-only code paths) are not in the pack, and a
