@@ -95,11 +95,11 @@ WHAT_IFS = {"extra_application": extra_application}
 def check_switches(fields, variant, task=None):
     """Exit naming ``variant`` where a switch or what-if has a bad value, or (given ``task``) where a what-if
     would not reach the task's solver."""
+    from wmppi.fused_xpbd import check_block_dim
+
     where = f"bench_planner: --variants {variant}" if variant else "bench_planner: --variants"
     for key, value in fields.items():
         if key == "block_dim":
-            from wmppi.fused_xpbd import check_block_dim
-
             try:
                 check_block_dim(value, f"{where}: {key}")
             except ValueError as e:

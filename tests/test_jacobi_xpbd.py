@@ -28,6 +28,24 @@ def _poses(task, commands, device="cpu", streams=True):
     return _rollout(task, True, commands, worlds=commands.shape[0], device=device, streams=streams)[0]
 
 
+def _launch_arguments(monkeypatch, keys, argument, work):
+    """``work()``'s launches of the kernels ``keys`` as (key, the launch's keyword ``argument``), in order."""
+    seen = []
+    launch = wp.launch
+
+    def spy(kernel, *args, **kwargs):
+        key = getattr(kernel, "key", "")
+        if key in keys:
+            seen.append((key, kwargs.get(argument)))
+        return launch(kernel, *args, **kwargs)
+
+    monkeypatch.setattr(wp, "launch", spy)
+    try:
+        return seen, work()
+    finally:
+        monkeypatch.setattr(wp, "launch", launch)
+
+
 def _random_commands(task, steps, seed):
     """Two worlds' commands drawn uniformly within the controls' limits, ``(2, steps, nu)``."""
     lo = np.array([c.lower for c in task.robot.controls])
@@ -238,18 +256,8 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     task = _with(load_task("pick"), jacobi_xpbd=True)
     commands = _random_commands(task, 8, seed=0)
     serial = _poses(task, commands, device="cuda:0", streams=False)
-    streams = []
-    launch = wp.launch
-
-    def spy_launch(kernel, *args, **kwargs):
-        key = getattr(kernel, "key", "")
-        if key in ("solve_body_joints", "solve_joint_mimics"):
-            streams.append((key, kwargs.get("stream")))
-        return launch(kernel, *args, **kwargs)
-
-    monkeypatch.setattr(wp, "launch", spy_launch)
-    branched = _poses(task, commands, device="cuda:0")
-    monkeypatch.setattr(wp, "launch", launch)
+    streams, branched = _launch_arguments(monkeypatch, ("solve_body_joints", "solve_joint_mimics"), "stream",
+                                          lambda: _poses(task, commands, device="cuda:0"))
     default = wp.get_stream("cuda:0")
     joint_streams = {id(s) for key, s in streams if key == "solve_body_joints"}
     mimic_streams = {id(s) for key, s in streams if key == "solve_joint_mimics"}
@@ -270,17 +278,8 @@ def test_the_block_size_leaves_the_states_on_cuda(monkeypatch):
     commands = _random_commands(task, 8, seed=1)
     default = _poses(task, commands, device="cuda:0")
     monkeypatch.setattr(FusedXPBD, "block_dim", 64)
-    blocks = []
-    launch = wp.launch
-
-    def spy_launch(kernel, *args, **kwargs):
-        if getattr(kernel, "key", "") in ("solve_body_joints", "apply_contact_and_joint_deltas_and_clear"):
-            blocks.append(kwargs.get("block_dim"))
-        return launch(kernel, *args, **kwargs)
-
-    monkeypatch.setattr(wp, "launch", spy_launch)
-    small = _poses(task, commands, device="cuda:0")
-    monkeypatch.setattr(wp, "launch", launch)
-    assert blocks and set(blocks) == {64}
+    blocks, small = _launch_arguments(monkeypatch, ("solve_body_joints", "apply_contact_and_joint_deltas_and_clear"),
+                                      "block_dim", lambda: _poses(task, commands, device="cuda:0"))
+    assert blocks and {block for _, block in blocks} == {64}
     assert np.abs(default[-1] - default[0]).max() > 0.01
     np.testing.assert_allclose(small, default, rtol=0, atol=1e-4)

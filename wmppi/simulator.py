@@ -328,8 +328,9 @@ class Simulator:
         if name == "xpbd" and self.task.simulation.fused_xpbd:
             cls = FusedXPBD
         options = dict(self.task.simulation.solver_options)
-        if name == "xpbd" and self.task.simulation.rollout_iterations is not None:  # (a refiner's tape steps
-            options["iterations"] = self.task.simulation.rollout_iterations  # another solver from this config)
+        # an XPBD setting: a config derived with another solver (bench_planner --solvers) keeps it unused
+        if name == "xpbd" and self.task.simulation.rollout_iterations is not None:
+            options["iterations"] = self.task.simulation.rollout_iterations
         if name == "mujoco":
             options.setdefault("use_mujoco_contacts", False)
         if cls is FusedXPBD:  # joint_f is written only for effort-controlled joints
