@@ -12,7 +12,8 @@ Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation``
 ``substeps``, ``contacts_per_world``, ``solver_options.KEY``), ``mppi.KEY`` options (``mppi.horizon=6``) and
 the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
 ``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
-contact and joint deltas applied in turn; ``block_dim=64``: threads per block of FusedXPBD's iteration launches,
+contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
+next iteration's launch; ``block_dim=64``: threads per block of FusedXPBD's iteration launches,
 ``null`` for Warp's), values in YAML, on top of each task's file;
 ``default`` is the task as it is. One what-if times a cost, not a setting: ``extra_application=true`` launches
 the Jacobi mode's application twice per solver iteration (the second applies the zero deltas the first left,
@@ -67,6 +68,7 @@ def parse_variant(text):
 # built and its graphs captured (they are read at capture; the replays need them no more)
 SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "folded_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "block_dim": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 

@@ -29,6 +29,8 @@ def main():
     parser.add_argument("--arch", type=int, default=90, help="CUDA compute capability x 10 (90: H100, H200)")
     parser.add_argument("--samples", type=int, default=8, help="K of the CPU planning step that loads the modules")
     parser.add_argument("--out", default=".gpu/cache/warpcache.tgz")
+    parser.add_argument("--folded", action="store_true",
+                        help="plan a second step with FusedXPBD.folded_jacobi (loads its module too)")
     args = parser.parse_args()
 
     import warp as wp
@@ -46,6 +48,12 @@ def main():
         world = SimulatedWorld(task, device="cpu")
         world.apply(planner.compute_action(world.observe()))
         world.advance()  # the world's step too (Newton's order where the rollouts run the Jacobi mode)
+        if args.folded and task.simulation.jacobi_xpbd:
+            from wmppi.fused_xpbd import FusedXPBD
+
+            FusedXPBD.folded_jacobi = True
+            Planner(task, samples=args.samples, device="cpu").compute_action(world.observe())
+            FusedXPBD.folded_jacobi = False
     modules = [m for m in warp_context.user_modules.values() if m.execs]
     t0 = time.perf_counter()
     failed, folders = [], set()

@@ -60,6 +60,52 @@ def apply_body_delta(
     return wp.transform(p1, q1), wp.spatial_vector(v1, w1)
 
 
+@wp.struct
+class FoldedBodies:
+    """What a folded Jacobi iteration's solves read of the bodies: the poses and velocities the previous
+    iteration read, and the deltas it left, not yet applied (``pending`` 0: none, ``q`` and ``qd`` are current)."""
+
+    q: wp.array[wp.transform]
+    qd: wp.array[wp.spatial_vector]
+    com: wp.array[wp.vec3]
+    inertia: wp.array[wp.mat33]
+    inv_m: wp.array[float]
+    inv_I: wp.array[wp.mat33]
+    contact_deltas: wp.array[wp.spatial_vector]
+    counts: wp.array[float]
+    joint_deltas: wp.array[wp.spatial_vector]
+    mimic_deltas: wp.array[wp.spatial_vector]
+    pending: int
+
+
+@wp.func
+def summed_delta(bodies: FoldedBodies, b: int) -> wp.spatial_vector:
+    """Body ``b``'s pending delta as the summed Jacobi application forms it: the contacts' delta weighted by
+    ``1 / n`` for ``n`` > 0 contacts, plus the joints' and the mimics' (the arithmetic of
+    ``apply_contact_and_joint_deltas_and_clear`` with ``summed`` != 0)."""
+    weight = 1.0
+    if bodies.counts:
+        n = bodies.counts[b]
+        if n > 0.0:
+            weight = 1.0 / n
+    dj = bodies.joint_deltas[b]
+    if bodies.mimic_deltas:
+        dj = dj + bodies.mimic_deltas[b]
+    return bodies.contact_deltas[b] * weight + dj
+
+
+@wp.func
+def folded_body(bodies: FoldedBodies, b: int, dt: float):
+    """Body ``b``'s pose and velocity with its pending delta applied (the summed Jacobi application of one body,
+    computed where it is read); ``dt`` is the substep [s]."""
+    tf = bodies.q[b]
+    qd = bodies.qd[b]
+    if bodies.pending != 0:
+        tf, qd = apply_body_delta(tf, qd, bodies.com[b], bodies.inertia[b], bodies.inv_m[b], bodies.inv_I[b],
+                                  summed_delta(bodies, b), 1.0, dt)
+    return tf, qd
+
+
 @wp.func
 def take_delta(deltas: wp.array[wp.spatial_vector], tid: int) -> wp.spatial_vector:
     """A body's accumulated delta, cleared once read."""
@@ -144,21 +190,19 @@ def apply_contact_and_joint_deltas_and_clear(
     qd_out[tid] = qd
 
 
-@wp.kernel
-def accumulate_weighted_contact_impulse_and_clear(
+@wp.func
+def accumulate_weighted_contact_impulse_row(
     contact_count: wp.array[int],
     contact_impulse_iter: wp.array[wp.spatial_vector],
     contact_shape0: wp.array[int],
     contact_shape1: wp.array[int],
     shape_body: wp.array[int],
     constraint_inv_weight: wp.array[float],
-    # output (accumulated across iterations)
     contact_impulse: wp.array[wp.spatial_vector],
+    tid: int,
 ):
-    """Newton 1.8's ``accumulate_weighted_contact_impulse`` (same arithmetic) that zeroes the iteration's impulse
-    once read, so the next contact solve needs no memset. The contact solve adds only to ``tid < count``, the
-    rows this kernel reads and clears, so the rows stay zero between iterations and between steps."""
-    tid = wp.tid()
+    """Newton 1.8's ``accumulate_weighted_contact_impulse`` for contact row ``tid`` (same arithmetic), zeroing
+    the iteration's impulse once read."""
     count = contact_count[0]
     if tid >= count:
         return
@@ -194,3 +238,21 @@ def accumulate_weighted_contact_impulse_and_clear(
         wp.spatial_bottom(impulse) * weight,
     )
     wp.atomic_add(contact_impulse, tid, scaled)
+
+
+@wp.kernel
+def accumulate_weighted_contact_impulse_and_clear(
+    contact_count: wp.array[int],
+    contact_impulse_iter: wp.array[wp.spatial_vector],
+    contact_shape0: wp.array[int],
+    contact_shape1: wp.array[int],
+    shape_body: wp.array[int],
+    constraint_inv_weight: wp.array[float],
+    # output (accumulated across iterations)
+    contact_impulse: wp.array[wp.spatial_vector],
+):
+    """Newton 1.8's ``accumulate_weighted_contact_impulse`` (same arithmetic) that zeroes the iteration's impulse
+    once read, so the next contact solve needs no memset. The contact solve adds only to ``tid < count``, the
+    rows this kernel reads and clears, so the rows stay zero between iterations and between steps."""
+    accumulate_weighted_contact_impulse_row(contact_count, contact_impulse_iter, contact_shape0, contact_shape1,
+                                            shape_body, constraint_inv_weight, contact_impulse, wp.tid())

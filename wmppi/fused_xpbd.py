@@ -18,6 +18,8 @@ keeps Newton's kernel and inputs, in Newton's order, so the states it produces a
 ``jacobi=True`` (``simulation.jacobi_xpbd``, for the rollouts only) is another solver: the contact, joint and mimic
 solves of an iteration read the same poses and write their own deltas, which one launch applies (by default as one
 summed delta), so a captured graph runs the three solves as parallel branches (``tests/test_jacobi_xpbd.py``).
+With ``folded_jacobi`` the summed mode runs each iteration as one launch, the previous application folded into
+its solves (:mod:`wmppi.folded_jacobi`; the same poses bit for bit on a CPU, ``tests/test_folded_jacobi.py``).
 
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
 or a call outside that (particles, springs, tendons, restitution, gradients, ``body_parent_f``)
@@ -37,6 +39,7 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_body_joints,
     solve_joint_mimics,
 )
+from wmppi.folded_jacobi import FoldedIterations
 from wmppi.kernels.xpbd import (
     accumulate_weighted_contact_impulse_and_clear,
     apply_body_deltas_and_clear,
@@ -85,6 +88,11 @@ class FusedXPBD(SolverXPBD):
         summed_jacobi: in the Jacobi mode, apply the count-weighted contact delta plus the joints' (and the
             mimics') as one delta, from the poses all three solves read (the default), instead of the contacts'
             and then the joints' in turn; the class default, read at every step (as ``block_dim``).
+        folded_jacobi: in the Jacobi mode (with ``summed_jacobi``), run each solver iteration as one launch that
+            also applies the previous iteration's deltas where its solves read the bodies
+            (:class:`wmppi.folded_jacobi.FoldedIterations`): one dependent node per iteration instead of two, the
+            same poses to float rounding, more arithmetic (each read of a body repeats its application); the class
+            default, read at every step.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
@@ -93,6 +101,7 @@ class FusedXPBD(SolverXPBD):
 
     concurrent_mimics: bool = False
     summed_jacobi: bool = True
+    folded_jacobi: bool = False
     block_dim: int | None = None
 
     def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
@@ -114,6 +123,7 @@ class FusedXPBD(SolverXPBD):
                                 if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
         self._block, self._summed = None, 1  # block_dim and summed_jacobi as the step in progress reads them
+        self._folded, self._folder = False, None  # folded_jacobi as the step reads it; its buffers, once used
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
@@ -141,6 +151,19 @@ class FusedXPBD(SolverXPBD):
         """
         check_block_dim(self.block_dim, "FusedXPBD.block_dim")
         return self.block_dim if self.model.device.is_cuda else None
+
+    def _fold(self) -> bool:
+        """Whether this step folds the applications (``folded_jacobi``; the Jacobi mode only).
+
+        Raises:
+            ValueError: ``folded_jacobi`` is set with ``summed_jacobi`` off (only the summed application folds).
+        """
+        if not (self.folded_jacobi and self.jacobi):
+            return False
+        if not self.summed_jacobi:
+            raise ValueError("FusedXPBD.folded_jacobi needs FusedXPBD.summed_jacobi: only the summed application "
+                             "folds into the next iteration")
+        return True
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
@@ -248,6 +271,7 @@ class FusedXPBD(SolverXPBD):
         self._particle_delta_counter = 0
         self._body_delta_counter = 0
         self._block, self._summed = self._launch_block_dim(), int(self.summed_jacobi)  # once per step
+        self._folded = self._fold()
         model = self.model
         d = model.device
         contact_f = (observables.contact_f if observables is not None
@@ -281,7 +305,11 @@ class FusedXPBD(SolverXPBD):
         jacobi = self._joint_deltas is not None and contacts is not None
         sides = [side for side in self._jacobi_streams if side is not None] if jacobi else []
         main = wp.get_stream(d) if sides else None
-        for _ in range(self.iterations):
+        if jacobi and self._folded:
+            if self._folder is None:
+                self._folder = FoldedIterations(self)
+            self._folder.run(state_out, control, contacts, contact_impulse, dt)
+        for _ in range(0 if jacobi and self._folded else self.iterations):
             if jacobi:  # contacts, joints and mimics from the same poses, on three streams where there are streams
                 for side in sides:  # fork
                     side.wait_stream(main)
