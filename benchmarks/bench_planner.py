@@ -108,8 +108,9 @@ def check_switches(fields, variant, task=None):
                 raise SystemExit(str(e)) from None
         elif (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
             raise SystemExit(f"{where}: {key}={value!r}: write true or false")
-        elif key == "extra_application" and value and task is not None and not task.simulation.jacobi_xpbd:
-            raise SystemExit(f"{where}: extra_application needs a task with "
+        elif key in ("extra_application", "folded_jacobi") and value and task is not None \
+                and not task.simulation.jacobi_xpbd:
+            raise SystemExit(f"{where}: {key} needs a task with "
                              f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")
 
 

@@ -109,6 +109,15 @@ def test_newtons_order_ignores_the_fold(monkeypatch):
     np.testing.assert_array_equal(folded, poses)
 
 
+@pytest.mark.parametrize("key", ["folded_jacobi", "extra_application"])
+def test_the_benchmark_refuses_jacobi_switches_for_newtons_order(key):
+    from bench_planner import check_switches
+
+    check_switches({key: True}, "v", task=load_task("pick"))  # pick's rollouts run the Jacobi mode
+    with pytest.raises(SystemExit, match=f"--variants v: {key} needs a task with simulation.jacobi_xpbd true"):
+        check_switches({key: True}, "v", task=load_task("push_box"))
+
+
 @pytest.mark.skipif(newton.__version__ != xpbd_folded_solves.NEWTON_VERSION,
                     reason=f"the vendored solves were written from Newton {xpbd_folded_solves.NEWTON_VERSION}")
 def test_the_vendored_solves_are_newtons_but_for_the_listed_edits():
