@@ -109,6 +109,21 @@ def test_newtons_order_ignores_the_fold(monkeypatch):
     np.testing.assert_array_equal(folded, poses)
 
 
+def test_the_folded_kernels_take_newtons_module_options():
+    # Newton's XPBD sets its kernels' module options (its deterministic mode) per solver; the folded copies
+    # follow them, so a deterministic solver stays deterministic folded
+    from newton._src.solvers.xpbd import kernels as newton_kernels
+
+    from wmppi.folded_jacobi import FoldedIterations
+    from wmppi.kernels import xpbd_folded
+
+    solver = Simulator(_jacobi("pick"), 1, device="cpu").solver
+    FoldedIterations(solver)
+    options = solver._module_options
+    assert options[xpbd_folded] == options[newton_kernels]
+    assert "deterministic" in options[xpbd_folded]
+
+
 @pytest.mark.parametrize("key", ["folded_jacobi", "extra_application"])
 def test_the_benchmark_refuses_jacobi_switches_for_newtons_order(key):
     from bench_planner import check_switches

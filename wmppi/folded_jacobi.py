@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import warp as wp
 
+from wmppi.kernels import xpbd_folded
 from wmppi.kernels.xpbd import FoldedBodies
 from wmppi.kernels.xpbd_folded import FoldedSlot, folded_jacobi_iteration
 
@@ -29,6 +30,8 @@ class FoldedIterations:
 
     def __init__(self, solver):
         self.solver = solver
+        # Newton's module options for its XPBD kernels (its deterministic mode) hold for their folded copies too
+        solver._set_module_options(solver._restitution_module_options, module=xpbd_folded)
         model = solver.model
         n, d = model.body_count, model.device
         mimics = solver._has_joint_mimics
