@@ -52,8 +52,10 @@ def main():
             from wmppi.fused_xpbd import FusedXPBD
 
             FusedXPBD.folded_jacobi = True
-            Planner(task, samples=args.samples, device="cpu").compute_action(world.observe())
-            FusedXPBD.folded_jacobi = False
+            try:
+                Planner(task, samples=args.samples, device="cpu").compute_action(world.observe())
+            finally:
+                FusedXPBD.folded_jacobi = False
     modules = [m for m in warp_context.user_modules.values() if m.execs]
     t0 = time.perf_counter()
     failed, folders = [], set()

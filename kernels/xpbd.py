@@ -61,6 +61,17 @@ def apply_body_delta(
 
 
 @wp.struct
+class FoldedSlot:
+    """The deltas and contact counts one folded Jacobi iteration adds to (``counts`` and ``mimic_deltas`` may be
+    empty)."""
+
+    contact_deltas: wp.array[wp.spatial_vector]
+    counts: wp.array[float]
+    joint_deltas: wp.array[wp.spatial_vector]
+    mimic_deltas: wp.array[wp.spatial_vector]
+
+
+@wp.struct
 class FoldedBodies:
     """What a folded Jacobi iteration's solves read of the bodies: the poses and velocities the previous
     iteration read, and the deltas it left, not yet applied (``pending`` 0: none, ``q`` and ``qd`` are current)."""
@@ -71,27 +82,41 @@ class FoldedBodies:
     inertia: wp.array[wp.mat33]
     inv_m: wp.array[float]
     inv_I: wp.array[wp.mat33]
-    contact_deltas: wp.array[wp.spatial_vector]
-    counts: wp.array[float]
-    joint_deltas: wp.array[wp.spatial_vector]
-    mimic_deltas: wp.array[wp.spatial_vector]
+    deltas: FoldedSlot
     pending: int
 
 
 @wp.func
-def summed_delta(bodies: FoldedBodies, b: int) -> wp.spatial_vector:
-    """Body ``b``'s pending delta as the summed Jacobi application forms it: the contacts' delta weighted by
-    ``1 / n`` for ``n`` > 0 contacts, plus the joints' and the mimics' (the arithmetic of
-    ``apply_contact_and_joint_deltas_and_clear`` with ``summed`` != 0)."""
+def contact_weight(counts: wp.array[float], b: int) -> float:
+    """``1 / n`` for a body that ``n`` > 0 contacts moved (1 without weighting, or with none)."""
     weight = 1.0
-    if bodies.counts:
-        n = bodies.counts[b]
+    if counts:
+        n = counts[b]
         if n > 0.0:
             weight = 1.0 / n
-    dj = bodies.joint_deltas[b]
-    if bodies.mimic_deltas:
-        dj = dj + bodies.mimic_deltas[b]
-    return bodies.contact_deltas[b] * weight + dj
+    return weight
+
+
+@wp.func
+def summed_delta(deltas: FoldedSlot, b: int) -> wp.spatial_vector:
+    """Body ``b``'s delta as the summed Jacobi application forms it: the contacts' delta weighted by
+    :func:`contact_weight`, plus the joints' and the mimics' (the arithmetic of
+    ``apply_contact_and_joint_deltas_and_clear`` with ``summed`` != 0)."""
+    dj = deltas.joint_deltas[b]
+    if deltas.mimic_deltas:
+        dj = dj + deltas.mimic_deltas[b]
+    return deltas.contact_deltas[b] * contact_weight(deltas.counts, b) + dj
+
+
+@wp.func
+def clear_body(deltas: FoldedSlot, b: int, counts: int):
+    """Zero body ``b``'s deltas, and its contact count where ``counts`` != 0."""
+    deltas.contact_deltas[b] = wp.spatial_vector()
+    deltas.joint_deltas[b] = wp.spatial_vector()
+    if deltas.mimic_deltas:
+        deltas.mimic_deltas[b] = wp.spatial_vector()
+    if counts != 0 and deltas.counts:
+        deltas.counts[b] = 0.0
 
 
 @wp.func
@@ -102,7 +127,7 @@ def folded_body(bodies: FoldedBodies, b: int, dt: float):
     qd = bodies.qd[b]
     if bodies.pending != 0:
         tf, qd = apply_body_delta(tf, qd, bodies.com[b], bodies.inertia[b], bodies.inv_m[b], bodies.inv_I[b],
-                                  summed_delta(bodies, b), 1.0, dt)
+                                  summed_delta(bodies.deltas, b), 1.0, dt)
     return tf, qd
 
 
@@ -116,13 +141,10 @@ def take_delta(deltas: wp.array[wp.spatial_vector], tid: int) -> wp.spatial_vect
 
 @wp.func
 def take_weight(constraint_inv_weights: wp.array[float], tid: int) -> float:
-    """``1 / n`` for a body that ``n`` > 0 contacts moved (1 without weighting), the count cleared once read."""
-    weight = 1.0
+    """:func:`contact_weight`, the count cleared once read."""
+    weight = contact_weight(constraint_inv_weights, tid)
     if constraint_inv_weights:
-        inv_weight = constraint_inv_weights[tid]
         constraint_inv_weights[tid] = 0.0
-        if inv_weight > 0.0:
-            weight = 1.0 / inv_weight
     return weight
 
 

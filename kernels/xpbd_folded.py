@@ -15,34 +15,18 @@ follower, a contact row or a body, in that order.
 
 import warp as wp
 
-from wmppi.kernels.xpbd import FoldedBodies, accumulate_weighted_contact_impulse_row, folded_body
+from wmppi.kernels.xpbd import (
+    FoldedBodies,
+    FoldedSlot,
+    accumulate_weighted_contact_impulse_row,
+    clear_body,
+    folded_body,
+)
 from wmppi.kernels.xpbd_folded_solves import (
     solve_body_contact_folded,
     solve_body_joints_folded,
     solve_joint_mimics_folded,
 )
-
-
-@wp.struct
-class FoldedSlot:
-    """The deltas, contact counts and contact impulses of one solver iteration (impulses may be empty)."""
-
-    contact_deltas: wp.array[wp.spatial_vector]
-    counts: wp.array[float]
-    joint_deltas: wp.array[wp.spatial_vector]
-    mimic_deltas: wp.array[wp.spatial_vector]
-    impulses: wp.array[wp.spatial_vector]
-
-
-@wp.func
-def clear_body(slot: FoldedSlot, b: int, counts: int):
-    """Zero body ``b``'s deltas in ``slot``, and its contact count where ``counts`` != 0."""
-    slot.contact_deltas[b] = wp.spatial_vector()
-    slot.joint_deltas[b] = wp.spatial_vector()
-    if slot.mimic_deltas:
-        slot.mimic_deltas[b] = wp.spatial_vector()
-    if counts != 0 and slot.counts:
-        slot.counts[b] = 0.0
 
 
 @wp.kernel
@@ -98,6 +82,7 @@ def folded_jacobi_iteration(
     # outputs
     out: FoldedSlot,
     clear: FoldedSlot,
+    impulses: wp.array[wp.spatial_vector],
     previous_impulses: wp.array[wp.spatial_vector],
     contact_impulse: wp.array[wp.spatial_vector],
     q_out: wp.array[wp.transform],
@@ -107,8 +92,9 @@ def folded_jacobi_iteration(
 
     Threads ``[0, joint_rows)`` solve a joint into ``out.joint_deltas``, the next ``mimic_rows`` (0 or the joint
     count) a mimic follower into ``out.mimic_deltas``, the next ``contact_rows`` a contact row into
-    ``out.contact_deltas``, ``out.counts`` and ``out.impulses``, after adding the previous iteration's impulse of
-    that row (``previous_impulses``, weighted by ``bodies.counts``) to ``contact_impulse`` where that is given;
+    ``out.contact_deltas``, ``out.counts`` and ``impulses``, after adding the previous iteration's impulse of
+    that row (``previous_impulses``, weighted by ``bodies.deltas.counts``) to ``contact_impulse`` where that is
+    given;
     each solve reads its bodies through ``folded_body``. The remaining threads, one a body, write the body's
     folded pose and velocity to ``q_out`` and ``qd_out`` (where ``bodies.pending``) and clear its rows of
     ``clear``; the last launch (``solve`` 0) also clears the deltas it applied (their counts too, unless the
@@ -136,7 +122,7 @@ def folded_jacobi_iteration(
     if tid < contact_rows:
         if bodies.pending != 0 and contact_impulse:
             accumulate_weighted_contact_impulse_row(contact_count, previous_impulses, contact_shape0, contact_shape1,
-                                                    shape_body, bodies.counts, contact_impulse, tid)
+                                                    shape_body, bodies.deltas.counts, contact_impulse, tid)
         if solve != 0:
             surface_velocity = wp.vec3(0.0)
             if contact_surface_velocity:
@@ -146,7 +132,7 @@ def folded_jacobi_iteration(
                 contact_point0, contact_point1, surface_velocity, contact_offset0, contact_offset1, contact_normal,
                 contact_thickness0, contact_thickness1, contact_shape0, contact_shape1, shape_material_mu,
                 shape_material_mu_torsional, shape_material_mu_rolling, contact_relaxation, dt, out.contact_deltas,
-                out.counts, out.impulses, tid)
+                out.counts, impulses, tid)
         return
     b = tid - contact_rows
     if bodies.pending != 0:
@@ -154,13 +140,8 @@ def folded_jacobi_iteration(
         q_out[b] = tf
         qd_out[b] = qd
         if solve == 0:  # the applied deltas: nothing reads them any more (the counts, unless impulses do)
-            bodies.contact_deltas[b] = wp.spatial_vector()
-            bodies.joint_deltas[b] = wp.spatial_vector()
-            if bodies.mimic_deltas:
-                bodies.mimic_deltas[b] = wp.spatial_vector()
-            observed = 0
+            counts = 1
             if contact_impulse:
-                observed = 1
-            if bodies.counts and observed == 0:
-                bodies.counts[b] = 0.0
+                counts = 0
+            clear_body(bodies.deltas, b, counts)
     clear_body(clear, b, 1)

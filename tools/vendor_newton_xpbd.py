@@ -118,9 +118,7 @@ def vendored(spec) -> str:
     import importlib
 
     module, name, ours, edits = spec
-    text = inspect.getsource(getattr(importlib.import_module(module), name).func)
-    if not text.startswith("@wp."):  # a wp.func's source starts at its def: keep the decorator
-        text = "@wp.func\n" + text
+    text = inspect.getsource(getattr(importlib.import_module(module), name).func)  # with its decorator
     for old, new, times in edits:
         found = text.count(old)
         if found != times:

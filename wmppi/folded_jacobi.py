@@ -15,8 +15,8 @@ from __future__ import annotations
 import warp as wp
 
 from wmppi.kernels import xpbd_folded
-from wmppi.kernels.xpbd import FoldedBodies
-from wmppi.kernels.xpbd_folded import FoldedSlot, folded_jacobi_iteration
+from wmppi.kernels.xpbd import FoldedBodies, FoldedSlot
+from wmppi.kernels.xpbd_folded import folded_jacobi_iteration
 
 __all__ = ["FoldedIterations"]
 
@@ -48,7 +48,6 @@ class FoldedIterations:
         self.q = wp.zeros(n, dtype=wp.transform, device=d)  # the second pose buffer
         self.qd = wp.zeros(n, dtype=wp.spatial_vector, device=d)
         self._impulses = None  # two per-iteration impulse buffers, sized by the contacts, where forces are asked
-        self._no_impulse = wp.empty(0, dtype=wp.spatial_vector, device=d)
 
     def _impulse_buffers(self, rows):
         if self._impulses is None or self._impulses[0].shape[0] != rows:  # kept zero by the launch that reads them
@@ -57,6 +56,11 @@ class FoldedIterations:
                               wp.zeros(rows, dtype=wp.spatial_vector, device=d))
         return self._impulses
 
+    @staticmethod
+    def _impulse_pair(impulses, i):
+        """Launch ``i``'s per-iteration impulses and the previous launch's (None, None where forces are not asked)."""
+        return (impulses[i % 2], impulses[(i - 1) % 2]) if impulses is not None else (None, None)
+
     def _bodies(self, q, qd, pending):
         """What a launch's solves read: poses ``q``, ``qd`` and the deltas of slot ``pending`` (None: none)."""
         solver, model = self.solver, self.solver.model
@@ -64,9 +68,7 @@ class FoldedIterations:
         b.q, b.qd = q, qd
         b.com, b.inertia = model.body_com, model.body_inertia
         b.inv_m, b.inv_I = solver.body_inv_mass_effective, solver.body_inv_inertia_effective
-        s = self.slots[0 if pending is None else pending]
-        b.contact_deltas, b.counts, b.joint_deltas, b.mimic_deltas = (s.contact_deltas, s.counts, s.joint_deltas,
-                                                                      s.mimic_deltas)
+        b.deltas = self.slots[0 if pending is None else pending]
         b.pending = 0 if pending is None else 1
         return b
 
@@ -92,20 +94,18 @@ class FoldedIterations:
                  contacts.rigid_contact_offset0, contacts.rigid_contact_offset1, contacts.rigid_contact_normal,
                  contacts.rigid_contact_margin0, contacts.rigid_contact_margin1, contacts.rigid_contact_shape0,
                  contacts.rigid_contact_shape1, model.shape_material_mu, model.shape_material_mu_torsional,
-                 model.shape_material_mu_rolling, solver.rigid_contact_relaxation, dt, self._no_impulse]
+                 model.shape_material_mu_rolling, solver.rigid_contact_relaxation, dt, None]  # no joint impulses
         poses = ((state_out.body_q, state_out.body_qd), (self.q, self.qd))  # iteration i >= 1 reads poses[(i-1)%2]
         iterations = solver.iterations
         for i in range(iterations + 1):
             solve = i < iterations
             read = poses[(i - 1) % 2] if i else poses[0]
             write = poses[i % 2] if solve else poses[0]  # the last launch ends in state_out
-            out = self.slots[i % 3]
-            out.impulses = impulses[i % 2] if impulses is not None else None
             wp.launch(folded_jacobi_iteration, dim=dim, block_dim=block, device=model.device,
                       inputs=[self._bodies(*read, (i - 1) % 3 if i else None), int(solve), joint_rows, mimic_rows,
                               contact_rows, *fixed],
-                      outputs=[out, self.slots[(i + 1) % 3],
-                               impulses[(i - 1) % 2] if impulses is not None else None, contact_impulse, *write])
+                      outputs=[self.slots[i % 3], self.slots[(i + 1) % 3], *self._impulse_pair(impulses, i),
+                               contact_impulse, *write])
         last = self.slots[(iterations - 1) % 3]
         if contact_impulse is not None and last.counts is not None:  # the last launch read them for the impulses
             last.counts.zero_()

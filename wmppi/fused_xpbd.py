@@ -123,7 +123,7 @@ class FusedXPBD(SolverXPBD):
                                 if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
         self._block, self._summed = None, 1  # block_dim and summed_jacobi as the step in progress reads them
-        self._folded, self._folder = False, None  # folded_jacobi as the step reads it; its buffers, once used
+        self._folder = None  # the folded iterations' buffers, once used
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
@@ -153,12 +153,12 @@ class FusedXPBD(SolverXPBD):
         return self.block_dim if self.model.device.is_cuda else None
 
     def _fold(self) -> bool:
-        """Whether this step folds the applications (``folded_jacobi``; the Jacobi mode only).
+        """Whether a Jacobi step folds the applications (``folded_jacobi``).
 
         Raises:
             ValueError: ``folded_jacobi`` is set with ``summed_jacobi`` off (only the summed application folds).
         """
-        if not (self.folded_jacobi and self.jacobi):
+        if not self.folded_jacobi:
             return False
         if not self.summed_jacobi:
             raise ValueError("FusedXPBD.folded_jacobi needs FusedXPBD.summed_jacobi: only the summed application "
@@ -271,7 +271,6 @@ class FusedXPBD(SolverXPBD):
         self._particle_delta_counter = 0
         self._body_delta_counter = 0
         self._block, self._summed = self._launch_block_dim(), int(self.summed_jacobi)  # once per step
-        self._folded = self._fold()
         model = self.model
         d = model.device
         contact_f = (observables.contact_f if observables is not None
@@ -303,13 +302,14 @@ class FusedXPBD(SolverXPBD):
             wp.get_stream(d).wait_stream(join)
         body_q, body_qd = state_out.body_q, state_out.body_qd
         jacobi = self._joint_deltas is not None and contacts is not None
+        folded = jacobi and self._fold()
         sides = [side for side in self._jacobi_streams if side is not None] if jacobi else []
         main = wp.get_stream(d) if sides else None
-        if jacobi and self._folded:
+        if folded:
             if self._folder is None:
                 self._folder = FoldedIterations(self)
             self._folder.run(state_out, control, contacts, contact_impulse, dt)
-        for _ in range(0 if jacobi and self._folded else self.iterations):
+        for _ in range(0 if folded else self.iterations):
             if jacobi:  # contacts, joints and mimics from the same poses, on three streams where there are streams
                 for side in sides:  # fork
                     side.wait_stream(main)
