@@ -193,8 +193,10 @@ def main(argv=None):
     p.add_argument("--samples", type=int, nargs="+", default=[256, 1024, 4096, 16384])
     p.add_argument("--replays", type=int, default=20)
     p.add_argument("--variants", nargs="+", default=["default"], help="NAME:FIELD=VALUE,... (see above)")
+    p.add_argument("--module-loads", action="store_true",
+                   help="print Warp's line for each module load: its time, and whether it was cached or compiled")
     args = p.parse_args(argv)
-    wp.config.log_level = wp.LOG_WARNING
+    wp.config.log_level = wp.LOG_INFO if args.module_loads else wp.LOG_WARNING
     from wmppi.planner import Planner
     from wmppi.task import load_task
 

@@ -32,9 +32,10 @@ for part in $parts; do
         2>&1 | tee "$OUT/planner.md"
       timeout 120 python3 benchmarks/bench_planner.py --device cuda:0 --tasks push_box --solvers semi_implicit \
         2>&1 | tee -a "$OUT/planner.md" ;;
-    variants)   # the simulation settings of issue 6, side by side
+    variants)   # the simulation settings of issue 6, side by side (MODULE_LOADS=1: Warp's cached/compiled line per module)
       timeout ${VARIANT_LIMIT:-500} python3 benchmarks/bench_planner.py --device cuda:0 --tasks ${VARIANT_TASKS:-push_box} \
-        --samples ${VARIANT_SAMPLES:-256 1024 4096 16384} --variants ${VARIANTS:-default} 2>&1 | tee -a "$OUT/variants.md" ;;
+        --samples ${VARIANT_SAMPLES:-256 1024 4096 16384} --variants ${VARIANTS:-default} \
+        ${MODULE_LOADS:+--module-loads} 2>&1 | tee -a "$OUT/variants.md" ;;
     profile)    # where an iteration's device time goes (CUDA activity timing of each kernel and memset)
       timeout ${PROFILE_LIMIT:-300} python3 benchmarks/profile_iteration.py --device cuda:0 --tasks ${PROFILE_TASKS:-push_box} \
         --samples ${PROFILE_SAMPLES:-1024} --variants ${PROFILE_VARIANTS:-default} 2>&1 | tee -a "$OUT/profile.md" ;;

@@ -28,6 +28,11 @@ from wmppi.kernels.xpbd_folded_solves import (
     solve_joint_mimics_folded,
 )
 
+# No adjoint: FusedXPBD steps a differentiable state through Newton's own kernels, never this one, and the adjoint
+# of its one large kernel made the CUDA build 14 times as long (sm_90 with NVRTC on 2 CPU cores: 731.0 s with it,
+# 53.5 s without; benchmarks/RESULTS.md), longer than a GPU visit's call could wait.
+wp.set_module_options({"enable_backward": False})
+
 
 @wp.kernel
 def folded_jacobi_iteration(

@@ -124,6 +124,24 @@ def test_the_folded_kernels_take_newtons_module_options():
     assert "deterministic" in options[xpbd_folded]
 
 
+def test_the_folded_kernel_has_no_adjoint_and_a_recorded_rollout_never_launches_it(monkeypatch):
+    # its backward made the CUDA build last minutes; a differentiable state steps through Newton's kernels
+    from wmppi.folded_jacobi import FoldedIterations
+    from wmppi.kernels import xpbd_folded
+
+    monkeypatch.setattr(FusedXPBD, "folded_jacobi", True)
+    task = _jacobi("pick")
+    sim = Simulator(task, 1, device="cpu", requires_grad=True)
+    FoldedIterations(sim.solver)  # Newton's module options applied: the adjoint stays off
+    assert wp.get_module_options(module=xpbd_folded)["enable_backward"] is False
+    sim.enable_recording(1)
+    sim.reset()
+    counts = count_launches(lambda: sim.launch_steps(0))
+    assert "folded_jacobi_iteration" not in counts
+    assert counts["solve_body_joints"] > 0  # it stepped, in Newton's kernels
+    assert sim.step_solvers[0]._folder is None
+
+
 @pytest.mark.parametrize("key", ["folded_jacobi", "extra_application"])
 def test_the_benchmark_refuses_jacobi_switches_for_newtons_order(key):
     from bench_planner import check_switches
