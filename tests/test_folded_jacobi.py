@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import warp as wp
 
+from wmppi.folded_jacobi import FoldedIterations
 from wmppi.fused_xpbd import FusedXPBD
-from wmppi.kernels import xpbd_folded_solves
+from wmppi.kernels import xpbd_folded, xpbd_folded_solves
 from wmppi.simulator import Simulator
 from wmppi.task import load_task
 
@@ -114,8 +115,6 @@ def test_the_folded_kernels_take_newtons_module_options():
     # follow them, so a deterministic solver stays deterministic folded
     from newton._src.solvers.xpbd import kernels as newton_kernels
 
-    from wmppi.folded_jacobi import FoldedIterations
-    from wmppi.kernels import xpbd_folded
 
     solver = Simulator(_jacobi("pick"), 1, device="cpu").solver
     FoldedIterations(solver)
@@ -126,8 +125,6 @@ def test_the_folded_kernels_take_newtons_module_options():
 
 def test_the_folded_kernel_has_no_adjoint_and_a_recorded_rollout_never_launches_it(monkeypatch):
     # its backward made the CUDA build last minutes; a differentiable state steps through Newton's kernels
-    from wmppi.folded_jacobi import FoldedIterations
-    from wmppi.kernels import xpbd_folded
 
     monkeypatch.setattr(FusedXPBD, "folded_jacobi", True)
     task = _jacobi("pick")
