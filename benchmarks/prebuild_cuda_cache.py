@@ -51,11 +51,11 @@ def main():
         if args.folded and task.simulation.jacobi_xpbd:
             from wmppi.fused_xpbd import FusedXPBD
 
-            FusedXPBD.folded_jacobi = True
+            saved, FusedXPBD.folded_jacobi = FusedXPBD.folded_jacobi, True  # a CPU does not fold by default
             try:
                 Planner(task, samples=args.samples, device="cpu").compute_action(world.observe())
             finally:
-                FusedXPBD.folded_jacobi = False
+                FusedXPBD.folded_jacobi = saved
     modules = [m for m in warp_context.user_modules.values() if m.execs]
     t0 = time.perf_counter()
     failed, folders = [], set()
