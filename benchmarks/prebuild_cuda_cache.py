@@ -51,7 +51,7 @@ def main():
         if args.folded and task.simulation.jacobi_xpbd:
             from wmppi.fused_xpbd import FusedXPBD
 
-            saved, FusedXPBD.folded_jacobi = FusedXPBD.folded_jacobi, True  # a CPU does not fold by default
+            saved, FusedXPBD.folded_jacobi = FusedXPBD.folded_jacobi, True  # the class default, restored
             try:
                 Planner(task, samples=args.samples, device="cpu").compute_action(world.observe())
             finally:

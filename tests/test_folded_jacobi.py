@@ -115,7 +115,6 @@ def test_the_folded_kernels_take_newtons_module_options():
     # follow them, so a deterministic solver stays deterministic folded
     from newton._src.solvers.xpbd import kernels as newton_kernels
 
-
     solver = Simulator(_jacobi("pick"), 1, device="cpu").solver
     FoldedIterations(solver)
     options = solver._module_options
@@ -125,7 +124,6 @@ def test_the_folded_kernels_take_newtons_module_options():
 
 def test_the_folded_kernel_has_no_adjoint_and_a_recorded_rollout_never_launches_it(monkeypatch):
     # its backward made the CUDA build last minutes; a differentiable state steps through Newton's kernels
-
     monkeypatch.setattr(FusedXPBD, "folded_jacobi", True)
     task = _jacobi("pick")
     sim = Simulator(task, 1, device="cpu", requires_grad=True)
