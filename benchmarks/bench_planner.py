@@ -69,6 +69,7 @@ def parse_variant(text):
 SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "folded_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "world_blocks": ("wmppi.fused_xpbd", "FusedXPBD"),
             "block_dim": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 
@@ -108,7 +109,7 @@ def check_switches(fields, variant, task=None):
                 raise SystemExit(str(e)) from None
         elif (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
             raise SystemExit(f"{where}: {key}={value!r}: write true or false")
-        elif key in ("extra_application", "folded_jacobi") and value and task is not None \
+        elif key in ("extra_application", "folded_jacobi", "world_blocks") and value and task is not None \
                 and not task.simulation.jacobi_xpbd:
             raise SystemExit(f"{where}: {key} needs a task with "
                              f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")

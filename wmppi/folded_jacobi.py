@@ -18,7 +18,26 @@ from wmppi.kernels import xpbd_folded
 from wmppi.kernels.xpbd import FoldedBodies, FoldedSlot
 from wmppi.kernels.xpbd_folded import folded_jacobi_iteration
 
-__all__ = ["FoldedIterations"]
+__all__ = ["FoldedIterations", "solve_inputs"]
+
+
+def solve_inputs(solver, control, contacts, dt):
+    """The inputs of the vendored joint, mimic and contact solves that stay fixed through a substep, in the order
+    of the launches of :mod:`wmppi.kernels.xpbd_folded` and :mod:`wmppi.kernels.xpbd_world_blocks` (Newton's
+    solves' inputs but the poses; no joint impulses). ``dt`` is the substep [s]."""
+    model = solver.model
+    return [model.body_flags, model.joint_type, model.joint_enabled, model.joint_parent, model.joint_child,
+            model.joint_X_p, model.joint_X_c, model.joint_limit_lower, model.joint_limit_upper,
+            model.joint_qd_start, model.joint_target_q_start, model.joint_dof_dim, model.joint_axis,
+            control.joint_target_q, control.joint_target_qd, model.joint_target_ke, model.joint_target_kd,
+            model.joint_mimic_joint, model.joint_mimic_coeffs, solver.joint_linear_compliance,
+            solver.joint_angular_compliance, solver.joint_angular_relaxation, solver.joint_linear_relaxation,
+            model.shape_body, contacts.rigid_contact_count, contacts.rigid_contact_point0,
+            contacts.rigid_contact_point1, contacts.rigid_contact_surface_velocity,
+            contacts.rigid_contact_offset0, contacts.rigid_contact_offset1, contacts.rigid_contact_normal,
+            contacts.rigid_contact_margin0, contacts.rigid_contact_margin1, contacts.rigid_contact_shape0,
+            contacts.rigid_contact_shape1, model.shape_material_mu, model.shape_material_mu_torsional,
+            model.shape_material_mu_rolling, solver.rigid_contact_relaxation, dt, None]
 
 
 class FoldedIterations:
@@ -83,18 +102,7 @@ class FoldedIterations:
         mimic_rows = model.joint_count if solver._has_joint_mimics else 0
         contact_rows = contacts.rigid_contact_max
         dim = joint_rows + mimic_rows + contact_rows + model.body_count
-        fixed = [model.body_flags, model.joint_type, model.joint_enabled, model.joint_parent, model.joint_child,
-                 model.joint_X_p, model.joint_X_c, model.joint_limit_lower, model.joint_limit_upper,
-                 model.joint_qd_start, model.joint_target_q_start, model.joint_dof_dim, model.joint_axis,
-                 control.joint_target_q, control.joint_target_qd, model.joint_target_ke, model.joint_target_kd,
-                 model.joint_mimic_joint, model.joint_mimic_coeffs, solver.joint_linear_compliance,
-                 solver.joint_angular_compliance, solver.joint_angular_relaxation, solver.joint_linear_relaxation,
-                 model.shape_body, contacts.rigid_contact_count, contacts.rigid_contact_point0,
-                 contacts.rigid_contact_point1, contacts.rigid_contact_surface_velocity,
-                 contacts.rigid_contact_offset0, contacts.rigid_contact_offset1, contacts.rigid_contact_normal,
-                 contacts.rigid_contact_margin0, contacts.rigid_contact_margin1, contacts.rigid_contact_shape0,
-                 contacts.rigid_contact_shape1, model.shape_material_mu, model.shape_material_mu_torsional,
-                 model.shape_material_mu_rolling, solver.rigid_contact_relaxation, dt, None]  # no joint impulses
+        fixed = solve_inputs(solver, control, contacts, dt)
         poses = ((state_out.body_q, state_out.body_qd), (self.q, self.qd))  # iteration i >= 1 reads poses[(i-1)%2]
         iterations = solver.iterations
         for i in range(iterations + 1):

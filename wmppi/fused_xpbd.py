@@ -19,7 +19,9 @@ keeps Newton's kernel and inputs, in Newton's order, so the states it produces a
 solves of an iteration read the same poses and write their own deltas, which one launch applies (by default as one
 summed delta), so a captured graph runs the three solves as parallel branches (``tests/test_jacobi_xpbd.py``).
 With ``folded_jacobi`` the summed mode runs each iteration as one launch, the previous application folded into
-its solves (:mod:`wmppi.folded_jacobi`; the same poses bit for bit on a CPU, ``tests/test_folded_jacobi.py``).
+its solves (:mod:`wmppi.folded_jacobi`; the same poses bit for bit on a CPU, ``tests/test_folded_jacobi.py``);
+with ``world_blocks`` all the iterations of a substep run in one launch, a block of threads a world
+(:mod:`wmppi.world_blocks`; the same poses bit for bit on a CPU, ``tests/test_world_blocks.py``).
 
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
 or a call outside that (particles, springs, tendons, restitution, gradients, ``body_parent_f``)
@@ -40,6 +42,7 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_joint_mimics,
 )
 from wmppi.folded_jacobi import FoldedIterations
+from wmppi.world_blocks import WorldBlockIterations
 from wmppi.kernels.xpbd import (
     accumulate_weighted_contact_impulse_and_clear,
     apply_body_deltas_and_clear,
@@ -93,6 +96,12 @@ class FusedXPBD(SolverXPBD):
             (:class:`wmppi.folded_jacobi.FoldedIterations`): one dependent node per iteration instead of two, the
             same poses to float rounding, more arithmetic (each read of a body repeats its application); the class
             default, read at every step.
+        world_blocks: in the Jacobi mode (with ``summed_jacobi``), run all the solver iterations of a substep in
+            one launch, a block of threads a world, its iterations' phases separated by the block's barrier
+            (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of two per
+            iteration, the same arithmetic (on a GPU to the order of atomic additions). Needs every body and
+            joint in a world, each world's contiguous (a ``ValueError`` says which is not); not with
+            ``folded_jacobi``. The class default, read at every step.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
@@ -102,6 +111,7 @@ class FusedXPBD(SolverXPBD):
     concurrent_mimics: bool = False
     summed_jacobi: bool = True
     folded_jacobi: bool = False
+    world_blocks: bool = False
     block_dim: int | None = None
 
     def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
@@ -124,6 +134,7 @@ class FusedXPBD(SolverXPBD):
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
         self._block, self._summed = None, 1  # block_dim and summed_jacobi as the step in progress reads them
         self._folder = None  # the folded iterations' buffers, once used
+        self._blocks = None  # the world-block iterations' buffers, once used
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
         deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
@@ -163,6 +174,23 @@ class FusedXPBD(SolverXPBD):
         if not self.summed_jacobi:
             raise ValueError("FusedXPBD.folded_jacobi needs FusedXPBD.summed_jacobi: only the summed application "
                              "folds into the next iteration")
+        return True
+
+    def _world_blocks(self) -> bool:
+        """Whether a Jacobi step runs a substep's iterations a block a world (``world_blocks``).
+
+        Raises:
+            ValueError: ``world_blocks`` is set with ``summed_jacobi`` off (the blocks run the summed
+                application) or with ``folded_jacobi`` on (two ways to run the same iterations: choose one).
+        """
+        if not self.world_blocks:
+            return False
+        if not self.summed_jacobi:
+            raise ValueError("FusedXPBD.world_blocks needs FusedXPBD.summed_jacobi: the blocks run the summed "
+                             "application")
+        if self.folded_jacobi:
+            raise ValueError("FusedXPBD.world_blocks and FusedXPBD.folded_jacobi are both set: they are two ways "
+                             "to run the same iterations; choose one")
         return True
 
     def _contact_impulses(self, contacts):
@@ -302,14 +330,19 @@ class FusedXPBD(SolverXPBD):
             wp.get_stream(d).wait_stream(join)
         body_q, body_qd = state_out.body_q, state_out.body_qd
         jacobi = self._joint_deltas is not None and contacts is not None
-        folded = jacobi and self._fold()
+        blocks = jacobi and self._world_blocks()
+        folded = jacobi and not blocks and self._fold()
         sides = [side for side in self._jacobi_streams if side is not None] if jacobi else []
         main = wp.get_stream(d) if sides else None
         if folded:
             if self._folder is None:
                 self._folder = FoldedIterations(self)
             self._folder.run(state_out, control, contacts, contact_impulse, dt)
-        for _ in range(0 if folded else self.iterations):
+        if blocks:
+            if self._blocks is None:
+                self._blocks = WorldBlockIterations(self)
+            self._blocks.run(state_out, control, contacts, contact_impulse, dt)
+        for _ in range(0 if folded or blocks else self.iterations):
             if jacobi:  # contacts, joints and mimics from the same poses, on three streams where there are streams
                 for side in sides:  # fork
                     side.wait_stream(main)
