@@ -137,7 +137,7 @@ def test_the_folded_kernel_has_no_adjoint_and_a_recorded_rollout_never_launches_
     assert sim.step_solvers[0]._folder is None
 
 
-@pytest.mark.parametrize("key", ["folded_jacobi", "extra_application"])
+@pytest.mark.parametrize("key", ["folded_jacobi", "extra_application", "world_blocks"])
 def test_the_benchmark_refuses_jacobi_switches_for_newtons_order(key):
     from bench_planner import check_switches
 

@@ -3,6 +3,7 @@
 import sys
 from pathlib import Path
 
+import newton
 import numpy as np
 import pytest
 import warp as wp
@@ -62,3 +63,114 @@ def test_the_world_blocks_give_the_summed_application_on_cuda(monkeypatch):
     replayed = _replayed(task, commands)
     assert replayed.solver._blocks is not None and replayed.solver._blocks.lanes == xpbd_world_blocks.LANES
     np.testing.assert_allclose(replayed.state.body_q.numpy(), separate, rtol=0, atol=2e-4)
+
+
+def _rows_per_world(sim):
+    """The contact rows of each world in the simulator's last collision."""
+    c = sim.contacts
+    rows = int(c.rigid_contact_count.numpy()[0])
+    shape_world = sim.model.shape_world.numpy()
+    worlds = np.maximum(shape_world[c.rigid_contact_shape0.numpy()[:rows]],
+                        shape_world[c.rigid_contact_shape1.numpy()[:rows]])
+    return np.bincount(worlds[worlds >= 0], minlength=sim.model.world_count)
+
+
+def test_a_world_with_more_rows_than_its_list_reads_every_row(monkeypatch):
+    # lists of 3 slots: pick's worlds with more contact rows than that solve every row of their world from the
+    # whole buffer, the others from their lists; the same poses and forces bit for bit either way
+    import wmppi.world_blocks as world_blocks
+
+    monkeypatch.setattr(world_blocks, "list_capacity", lambda rows, worlds: 3)
+    task = _jacobi("pick")
+    commands = np.concatenate([_random_commands(task, 5, seed=s) for s in (3, 4)])  # four worlds
+    (poses, forces), (block_poses, block_forces) = _both(monkeypatch, task, commands)
+    sim = Simulator(task, 4, device="cpu")
+    sim.reset()
+    sim.launch_steps(0)
+    per_world = _rows_per_world(sim)
+    assert per_world.max() > 3  # some world overflowed its list
+    np.testing.assert_array_equal(block_poses, poses)
+    np.testing.assert_array_equal(block_forces, forces)
+
+
+def test_a_substep_is_two_launches(monkeypatch):
+    task = _with(_jacobi("pick"), collide="substep")
+    counts = {}
+    for blocks in (False, True):
+        monkeypatch.setattr(FusedXPBD, "world_blocks", blocks)
+        sim = Simulator(task, 2, device="cpu")
+        sim.reset()
+        sim.launch_steps(0)
+        counts[blocks] = count_launches(lambda: sim.launch_steps(0))
+    iterations = task.simulation.solver_options["iterations"]
+    substeps = task.simulation.substeps
+    assert counts[True]["world_block_iterations"] == substeps
+    assert counts[True]["group_contacts_by_world"] == substeps
+    for separate in ("apply_contact_and_joint_deltas_and_clear", "solve_body_joints", "solve_joint_mimics",
+                     "solve_body_contact_positions", "accumulate_weighted_contact_impulse_and_clear"):
+        assert counts[False][separate] > 0
+        assert separate not in counts[True]
+    assert sum(counts[False].values()) - sum(counts[True].values()) >= (4 * iterations - 2) * substeps
+
+
+@pytest.mark.parametrize("iterations", [None, 2])
+def test_the_buffers_are_zero_between_steps(monkeypatch, iterations):
+    # the deltas, counts, per-iteration impulses and the worlds' row counts: the next substep adds to them unread
+    monkeypatch.setattr(FusedXPBD, "world_blocks", True)
+    task = _jacobi("pick", iterations)
+    sim = Simulator(task, 2, device="cpu")
+    sim.reset()
+    controls = wp.array(_random_commands(task, 3, seed=1).astype(np.float32), dtype=float)
+    for step in range(3):
+        sim.apply_controls(controls, step)
+        sim.launch_steps(step)
+    blocks = sim.solver._blocks
+    assert isinstance(blocks, WorldBlockIterations)
+    assert np.abs(sim.observables.contact_f.numpy()).max() > 0.1  # the last substep had contacts to clear
+    assert _rows_per_world(sim).min() > 0  # and each world had rows listed
+    d = blocks.deltas
+    for a in (d.contact_deltas, d.counts, d.joint_deltas, d.mimic_deltas, blocks._impulses, blocks.world_counts):
+        assert not a.numpy().any()
+
+
+@pytest.mark.parametrize("summed,folded,match", [
+    (False, False, "world_blocks needs FusedXPBD.summed_jacobi"),
+    (True, True, "world_blocks and FusedXPBD.folded_jacobi are both set"),
+])
+def test_the_switch_refuses_what_it_cannot_run(monkeypatch, summed, folded, match):
+    monkeypatch.setattr(FusedXPBD, "world_blocks", True)
+    monkeypatch.setattr(FusedXPBD, "summed_jacobi", summed)
+    monkeypatch.setattr(FusedXPBD, "folded_jacobi", folded)
+    sim = Simulator(_jacobi("push_box"), 1, device="cpu")
+    sim.reset()
+    with pytest.raises(ValueError, match=match):
+        sim.launch_steps(0)
+
+
+def test_a_global_body_has_no_world_block():
+    builder = newton.ModelBuilder()
+    builder.begin_world()
+    body = builder.add_body()
+    builder.add_shape_box(body, hx=0.1, hy=0.1, hz=0.1)
+    builder.end_world()
+    shared = builder.add_body()  # outside every world: all of them touch it
+    builder.add_shape_sphere(shared, radius=0.1)
+    model = builder.finalize(device="cpu")
+    assert world_layout_problem(model) == "1 body(s) are global (world -1)"
+    with pytest.raises(ValueError, match=r"FusedXPBD.world_blocks: 1 body\(s\) are global"):
+        WorldBlockIterations(FusedXPBD(model, jacobi=True))
+    sim = Simulator(_jacobi("pick"), 3, device="cpu")
+    assert world_layout_problem(sim.model) is None  # a replicated task's rollouts
+
+
+def test_the_world_block_kernel_has_no_adjoint_and_a_recorded_rollout_never_launches_it(monkeypatch):
+    monkeypatch.setattr(FusedXPBD, "world_blocks", True)
+    sim = Simulator(_jacobi("pick"), 1, device="cpu", requires_grad=True)
+    WorldBlockIterations(sim.solver)  # Newton's module options applied: the adjoint stays off
+    assert wp.get_module_options(module=xpbd_world_blocks)["enable_backward"] is False
+    sim.enable_recording(1)
+    sim.reset()
+    counts = count_launches(lambda: sim.launch_steps(0))
+    assert "world_block_iterations" not in counts
+    assert counts["solve_body_joints"] > 0  # it stepped, in Newton's kernels
+    assert sim.step_solvers[0]._blocks is None

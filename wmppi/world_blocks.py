@@ -44,6 +44,12 @@ def world_layout_problem(model) -> str | None:
     return None
 
 
+def list_capacity(rows: int, worlds: int) -> int:
+    """Slots of each world's contact list: the rows spread evenly over the worlds (the collision pipeline's
+    ``contacts_per_world`` where the task sets it)."""
+    return max(1, math.ceil(rows / worlds))
+
+
 class WorldBlockIterations:
     """The buffers and launches of the world-block iterations of one ``FusedXPBD`` (in its summed Jacobi mode).
 
@@ -74,7 +80,7 @@ class WorldBlockIterations:
     def _sized(self, contacts, forces: bool):
         """The contact lists and (``forces``) per-iteration impulses for ``contacts``' row count."""
         model, rows = self.solver.model, contacts.rigid_contact_max
-        capacity = max(1, math.ceil(rows / model.world_count))
+        capacity = list_capacity(rows, model.world_count)
         if self.world_rows is None or self.world_rows.shape[1] != capacity:
             self.world_rows = wp.zeros((model.world_count, capacity), dtype=int, device=model.device)
         if forces and (self._impulses is None or self._impulses.shape[0] != rows):  # kept zero by its reader
