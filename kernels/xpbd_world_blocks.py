@@ -113,6 +113,7 @@ def world_block_iterations(
     body_world_start: wp.array[wp.int32],
     joint_world_start: wp.array[wp.int32],
     mimics: int,
+    rows: int,
     capacity: int,
     world_counts: wp.array[int],
     world_rows: wp.array2d[int],
@@ -166,7 +167,7 @@ def world_block_iterations(
     contact_impulse: wp.array[wp.spatial_vector],
 ):
     """``iterations`` summed Jacobi iterations of world ``tid / lanes`` on ``bodies.q`` and ``bodies.qd`` (in
-    place; ``bodies.pending`` 0), ``dt`` the substep [s].
+    place; ``bodies.pending`` 0), ``dt`` the substep [s]; ``rows`` is the contact buffer's size.
 
     Each iteration: the block's threads share the world's joints, mimic followers (``mimics`` != 0) and contact
     rows (``world_contact_row``) and solve them into ``deltas``, ``impulses`` and the contact counts; then they
@@ -187,7 +188,7 @@ def world_block_iterations(
     listed = world_counts[w]
     nc = listed
     if listed > capacity:  # the list overflowed: every row, each checked for its world
-        nc = contact_count[0]
+        nc = wp.min(contact_count[0], rows)
     items = nj + nm + nc
     for _ in range(iterations):
         i = lane
