@@ -105,6 +105,6 @@ class WorldBlockIterations:
         bodies.deltas, bodies.pending = self.deltas, 0
         wp.launch(world_block_iterations, dim=model.world_count * self.lanes, device=model.device,  # blocks of LANES
                   inputs=[bodies, solver.iterations, self.lanes, model.body_world_start, model.joint_world_start,
-                          int(solver._has_joint_mimics), contacts.rigid_contact_max, capacity, self.world_counts, self.world_rows,
-                          model.shape_world, *solve_inputs(solver, control, contacts, dt)],
+                          int(solver._has_joint_mimics), contacts.rigid_contact_max, capacity, self.world_counts,
+                          self.world_rows, model.shape_world, *solve_inputs(solver, control, contacts, dt)],
                   outputs=[self.deltas, impulses, contact_impulse])
