@@ -30,11 +30,13 @@ from wmppi.kernels.xpbd_folded_solves import (
     solve_joint_mimics_folded,
 )
 
-# threads a world on a CUDA device (one warp): pick's 14 joints, 14 mimic rows and its few contacts, one each
+# threads a world on a CUDA device (one warp), which share its joints, mimic rows and contact rows: pick's 14 + 14
+# and a few contacts take one round, more than 32 items take two
 LANES = 32
 
-# No adjoint (as the folded module: FusedXPBD steps a differentiable state through Newton's kernels), and blocks
-# of LANES threads by default, so that a kernel cache built ahead of time (which uses the default) holds this build.
+# No adjoint (as the folded module: FusedXPBD steps a differentiable state through Newton's kernels). The module's
+# block_dim is the launches' (WorldBlockIterations passes LANES), so that a kernel cache built ahead of time for
+# the module's options holds the build they load.
 wp.set_module_options({"enable_backward": False, "block_dim": LANES})
 
 
@@ -113,7 +115,7 @@ def world_block_iterations(
     body_world_start: wp.array[wp.int32],
     joint_world_start: wp.array[wp.int32],
     mimics: int,
-    rows: int,
+    buffer_rows: int,
     capacity: int,
     world_counts: wp.array[int],
     world_rows: wp.array2d[int],
@@ -167,7 +169,7 @@ def world_block_iterations(
     contact_impulse: wp.array[wp.spatial_vector],
 ):
     """``iterations`` summed Jacobi iterations of world ``tid / lanes`` on ``bodies.q`` and ``bodies.qd`` (in
-    place; ``bodies.pending`` 0), ``dt`` the substep [s]; ``rows`` is the contact buffer's size.
+    place; ``bodies.pending`` 0), ``dt`` the substep [s]; ``buffer_rows`` is the contact buffer's size.
 
     Each iteration: the block's threads share the world's joints, mimic followers (``mimics`` != 0) and contact
     rows (``world_contact_row``) and solve them into ``deltas``, ``impulses`` and the contact counts; then they
@@ -188,7 +190,7 @@ def world_block_iterations(
     listed = world_counts[w]
     nc = listed
     if listed > capacity:  # the list overflowed: every row, each checked for its world
-        nc = wp.min(contact_count[0], rows)
+        nc = wp.min(contact_count[0], buffer_rows)
     items = nj + nm + nc
     for _ in range(iterations):
         i = lane

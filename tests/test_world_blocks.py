@@ -49,20 +49,35 @@ def test_the_world_blocks_give_the_summed_application_bit_for_bit(monkeypatch, n
     np.testing.assert_array_equal(block_forces, forces)
 
 
+def _recording_block_launches(monkeypatch):
+    """Each world_block_iterations launch's block_dim and its worlds' row counts, as launched."""
+    launch, seen = wp.launch, []
+    counts_at = [a.label for a in xpbd_world_blocks.world_block_iterations.adj.args].index("world_counts")
+
+    def recording(kernel, *args, **kwargs):
+        if kernel is xpbd_world_blocks.world_block_iterations:
+            seen.append((kwargs.get("block_dim"), kwargs["inputs"][counts_at].numpy().copy()))
+        return launch(kernel, *args, **kwargs)
+
+    monkeypatch.setattr(wp, "launch", recording)
+    return seen
+
+
 @CUDA
 def test_the_world_blocks_give_the_summed_application_on_cuda(monkeypatch):
-    # on a GPU a block of 32 threads a world, the atomic additions' order varying: to float rounding; captured
-    # and replayed too
+    # on a GPU a block of 32 threads a world (eleven worlds: eleven blocks), the atomic additions' order
+    # varying: to float rounding; captured and replayed too
     task = _jacobi("pick")
-    commands = _random_commands(task, 5, seed=3)
+    commands = np.concatenate([_random_commands(task, 5, seed=s) for s in range(3, 9)])[:11]
+    launches = _recording_block_launches(monkeypatch)
     (poses, forces), (block_poses, block_forces) = _both(monkeypatch, task, commands, device="cuda:0")
+    assert launches and {block_dim for block_dim, _ in launches} == {xpbd_world_blocks.LANES}
     np.testing.assert_allclose(block_poses, poses, rtol=0, atol=2e-4)
     np.testing.assert_allclose(block_forces, forces, rtol=1e-3, atol=1e-2)
     separate = _replayed(task, commands).state.body_q.numpy()
     monkeypatch.setattr(FusedXPBD, "world_blocks", True)
-    replayed = _replayed(task, commands)
-    assert replayed.solver._blocks is not None and replayed.solver._blocks.lanes == xpbd_world_blocks.LANES
-    np.testing.assert_allclose(replayed.state.body_q.numpy(), separate, rtol=0, atol=2e-4)
+    replayed = _replayed(task, commands).state.body_q.numpy()
+    np.testing.assert_allclose(replayed, separate, rtol=0, atol=2e-4)
 
 
 def _rows_per_world(sim):
@@ -76,19 +91,18 @@ def _rows_per_world(sim):
 
 
 def test_a_world_with_more_rows_than_its_list_reads_every_row(monkeypatch):
-    # lists of 3 slots: pick's worlds with more contact rows than that solve every row of their world from the
-    # whole buffer, the others from their lists; the same poses and forces bit for bit either way
+    # lists of 3 slots: pick's worlds, with more contact rows than that, solve every row of their world from the
+    # whole buffer; the same poses and forces bit for bit
     import wmppi.world_blocks as world_blocks
 
     monkeypatch.setattr(world_blocks, "list_capacity", lambda rows, worlds: 3)
     task = _jacobi("pick")
     commands = np.concatenate([_random_commands(task, 5, seed=s) for s in (3, 4)])  # four worlds
+    launches = _recording_block_launches(monkeypatch)
     (poses, forces), (block_poses, block_forces) = _both(monkeypatch, task, commands)
-    sim = Simulator(task, 4, device="cpu")
-    sim.reset()
-    sim.launch_steps(0)
-    per_world = _rows_per_world(sim)
-    assert per_world.max() > 3  # some world overflowed its list
+    counts = np.concatenate([c for _, c in launches])
+    assert (counts > 3).all()  # every world overflowed its list (pick's cube on the table: 4 rows)
+    assert {block_dim for block_dim, _ in launches} == {None}  # on a CPU, a thread a world
     np.testing.assert_array_equal(block_poses, poses)
     np.testing.assert_array_equal(block_forces, forces)
 
@@ -133,14 +147,17 @@ def test_the_buffers_are_zero_between_steps(monkeypatch, iterations):
         assert not a.numpy().any()
 
 
-@pytest.mark.parametrize("summed,folded,match", [
-    (False, False, "world_blocks needs FusedXPBD.summed_jacobi"),
-    (True, True, "world_blocks and FusedXPBD.folded_jacobi are both set"),
+@pytest.mark.parametrize("summed,folded,deterministic,match", [
+    (False, False, False, "world_blocks needs FusedXPBD.summed_jacobi"),
+    (True, True, False, "world_blocks and FusedXPBD.folded_jacobi are both set"),
+    (True, False, True, "world_blocks does not run in Warp's deterministic mode"),
 ])
-def test_the_switch_refuses_what_it_cannot_run(monkeypatch, summed, folded, match):
+def test_the_switch_refuses_what_it_cannot_run(monkeypatch, summed, folded, deterministic, match):
     monkeypatch.setattr(FusedXPBD, "world_blocks", True)
     monkeypatch.setattr(FusedXPBD, "summed_jacobi", summed)
     monkeypatch.setattr(FusedXPBD, "folded_jacobi", folded)
+    if deterministic:  # the solvers built now take it as their module option
+        monkeypatch.setattr(wp.config, "deterministic", wp.DeterministicMode.RUN_TO_RUN)
     sim = Simulator(_jacobi("push_box"), 1, device="cpu")
     sim.reset()
     with pytest.raises(ValueError, match=match):

@@ -98,10 +98,10 @@ class FusedXPBD(SolverXPBD):
             default, read at every step.
         world_blocks: in the Jacobi mode (with ``summed_jacobi``), run all the solver iterations of a substep in
             one launch, a block of threads a world, its iterations' phases separated by the block's barrier
-            (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of two per
-            iteration, the same arithmetic (on a GPU to the order of atomic additions). Needs every body and
-            joint in a world, each world's contiguous (a ``ValueError`` says which is not); not with
-            ``folded_jacobi``. The class default, read at every step.
+            (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of four or more
+            per iteration, the same arithmetic (on a GPU to the order of atomic additions). Needs every body and
+            joint in a world, each world's contiguous (a ``ValueError`` says what is not); not with
+            ``folded_jacobi``, nor in Warp's deterministic mode. The class default, read at every step.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
@@ -181,7 +181,8 @@ class FusedXPBD(SolverXPBD):
 
         Raises:
             ValueError: ``world_blocks`` is set with ``summed_jacobi`` off (the blocks run the summed
-                application) or with ``folded_jacobi`` on (two ways to run the same iterations: choose one).
+                application), with ``folded_jacobi`` on (two ways to run the same iterations: choose one) or in
+                Warp's deterministic mode (whose deferred atomic additions a block cannot read back).
         """
         if not self.world_blocks:
             return False
@@ -191,6 +192,9 @@ class FusedXPBD(SolverXPBD):
         if self.folded_jacobi:
             raise ValueError("FusedXPBD.world_blocks and FusedXPBD.folded_jacobi are both set: they are two ways "
                              "to run the same iterations; choose one")
+        if self._restitution_module_options.get("deterministic"):
+            raise ValueError("FusedXPBD.world_blocks does not run in Warp's deterministic mode: its blocks read the "
+                             "sums of their atomic additions in the same launch")
         return True
 
     def _contact_impulses(self, contacts):

@@ -30,9 +30,11 @@ __all__ = ["WorldBlockIterations", "world_layout_problem"]
 
 
 def world_layout_problem(model) -> str | None:
-    """Why ``model`` cannot run a block a world (a global body or joint, or a world's not contiguous), or None."""
+    """Why ``model`` cannot run a block a world, or None: a global body or joint, a world's bodies or joints not
+    contiguous, a joint between worlds, or a shape on a body of a world that is not in that world."""
     if model.world_count < 1:
         return "the model has no worlds"
+    body_world = model.body_world.numpy() if model.body_count else np.zeros(0, dtype=np.int32)
     for name, count in (("body", model.body_count), ("joint", model.joint_count)):
         if count == 0:
             continue
@@ -41,6 +43,18 @@ def world_layout_problem(model) -> str | None:
             return f"{int((worlds < 0).sum())} {name}(s) are global (world -1)"
         if (np.diff(worlds) < 0).any():
             return f"the {name}s of a world are not contiguous"
+    if model.joint_count:
+        joint_world = model.joint_world.numpy()
+        for end in ("parent", "child"):
+            bodies = getattr(model, f"joint_{end}").numpy()
+            moving = bodies >= 0
+            if (body_world[bodies[moving]] != joint_world[moving]).any():
+                return f"a joint's {end} body is in another world"
+    if model.shape_count:
+        shape_body = model.shape_body.numpy()
+        on_body = shape_body >= 0
+        if (model.shape_world.numpy()[on_body] != body_world[shape_body[on_body]]).any():
+            return "a shape is not in its body's world"
     return None
 
 
@@ -67,6 +81,7 @@ class WorldBlockIterations:
         solver._set_module_options(solver._restitution_module_options, module=xpbd_world_blocks)
         n, d = model.body_count, model.device
         self.lanes = LANES if d.is_cuda else 1
+        self.block_dim = LANES if d.is_cuda else None  # a block a world (Warp's CUDA default would be 256 threads)
         slot = FoldedSlot()  # kept zero between substeps by the launch that adds to it
         slot.contact_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d)
         slot.counts = wp.zeros(n, dtype=float, device=d) if solver.rigid_contact_con_weighting else None
@@ -103,7 +118,8 @@ class WorldBlockIterations:
         bodies.com, bodies.inertia = model.body_com, model.body_inertia
         bodies.inv_m, bodies.inv_I = solver.body_inv_mass_effective, solver.body_inv_inertia_effective
         bodies.deltas, bodies.pending = self.deltas, 0
-        wp.launch(world_block_iterations, dim=model.world_count * self.lanes, device=model.device,  # blocks of LANES
+        wp.launch(world_block_iterations, dim=model.world_count * self.lanes, block_dim=self.block_dim,
+                  device=model.device,
                   inputs=[bodies, solver.iterations, self.lanes, model.body_world_start, model.joint_world_start,
                           int(solver._has_joint_mimics), contacts.rigid_contact_max, capacity, self.world_counts,
                           self.world_rows, model.shape_world, *solve_inputs(solver, control, contacts, dt)],
