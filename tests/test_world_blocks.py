@@ -1,6 +1,7 @@
 """FusedXPBD.world_blocks: all the summed Jacobi iterations of a substep in one launch, a block of threads a world."""
 
 import sys
+from types import SimpleNamespace
 from pathlib import Path
 
 import newton
@@ -191,3 +192,34 @@ def test_the_world_block_kernel_has_no_adjoint_and_a_recorded_rollout_never_laun
     assert "world_block_iterations" not in counts
     assert counts["solve_body_joints"] > 0  # it stepped, in Newton's kernels
     assert sim.step_solvers[0]._blocks is None
+
+
+class _Array:
+    def __init__(self, values):
+        self.values = np.asarray(values, dtype=np.int32)
+
+    def numpy(self):
+        return self.values
+
+
+def _layout(**changes):
+    """Two worlds of two bodies, a joint and a shape each, a global ground shape; ``changes`` replaces arrays."""
+    fields = dict(body_world=[0, 0, 1, 1], joint_world=[0, 1], joint_parent=[-1, -1], joint_child=[1, 3],
+                  shape_world=[-1, 0, 1], shape_body=[-1, 0, 2])
+    fields.update(changes)
+    model = SimpleNamespace(world_count=2, **{k: _Array(v) for k, v in fields.items()})
+    model.body_count, model.joint_count, model.shape_count = (len(fields[k]) for k in ("body_world", "joint_world",
+                                                                                      "shape_world"))
+    return model
+
+
+@pytest.mark.parametrize("changes,problem", [
+    ({}, None),
+    ({"joint_world": [0, -1]}, "1 joint(s) are global (world -1)"),
+    ({"body_world": [0, 1, 0, 1]}, "the body worlds are not contiguous (world indices decrease)"),
+    ({"joint_parent": [2, -1]}, "a joint's parent body is in another world"),
+    ({"joint_child": [1, 0]}, "a joint's child body is in another world"),
+    ({"shape_world": [-1, -1, 1]}, "a shape is not in its body's world"),
+])
+def test_the_layout_check_names_what_a_block_a_world_cannot_run(changes, problem):
+    assert world_layout_problem(_layout(**changes)) == problem

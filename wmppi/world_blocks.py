@@ -42,7 +42,7 @@ def world_layout_problem(model) -> str | None:
         if (worlds < 0).any():
             return f"{int((worlds < 0).sum())} {name}(s) are global (world -1)"
         if (np.diff(worlds) < 0).any():
-            return f"the {name}s of a world are not contiguous"
+            return f"the {name} worlds are not contiguous (world indices decrease)"
     if model.joint_count:
         joint_world = model.joint_world.numpy()
         for end in ("parent", "child"):
