@@ -38,10 +38,14 @@ def _both(monkeypatch, task, commands, device="cpu"):
     return separate, blocks
 
 
-@pytest.mark.parametrize("name,iterations", [("pick", None), ("pick", 3), ("push_box", 2), ("push_sphere", None)])
-def test_the_world_blocks_give_the_summed_application_bit_for_bit(monkeypatch, name, iterations):
-    # pick's joints, mimics, contacts and observed contact forces, at its 12 iterations and at 3
+@pytest.mark.parametrize("name,iterations,weighted", [("pick", None, True), ("pick", 3, True), ("pick", None, False),
+                                                      ("push_box", 2, True), ("push_sphere", None, True)])
+def test_the_world_blocks_give_the_summed_application_bit_for_bit(monkeypatch, name, iterations, weighted):
+    # pick's joints, mimics, contacts and observed contact forces, at its 12 iterations and at 3, and with the
+    # contact deltas unweighted by their counts (no count buffer)
     task = _jacobi(name, iterations)
+    if not weighted:
+        task = _with(task, solver_options={**task.simulation.solver_options, "rigid_contact_con_weighting": False})
     commands = _random_commands(task, 5, seed=3)
     (poses, forces), (block_poses, block_forces) = _both(monkeypatch, task, commands)
     assert np.abs(poses[-1] - poses[0]).max() > 0.01  # the commands moved something
