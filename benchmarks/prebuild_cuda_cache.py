@@ -38,6 +38,7 @@ def main():
     import warp as wp
     import warp._src.context as warp_context
 
+    from wmppi.fused_xpbd import FusedXPBD
     from wmppi.planner import Planner
     from wmppi.task import load_task
     from wmppi.world import SimulatedWorld
@@ -53,8 +54,6 @@ def main():
         switches = [name for name, asked in (("folded_jacobi", args.folded), ("world_blocks", args.world_blocks))
                     if asked and task.simulation.jacobi_xpbd]
         for switch in switches:
-            from wmppi.fused_xpbd import FusedXPBD
-
             saved = getattr(FusedXPBD, switch)  # the class default, restored
             setattr(FusedXPBD, switch, True)
             try:

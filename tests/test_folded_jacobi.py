@@ -28,13 +28,14 @@ def _jacobi(name, iterations=None):
     return task if iterations is None else _with(task, rollout_iterations=iterations)
 
 
-def _both(monkeypatch, task, commands, device="cpu"):
-    """Poses and contact forces after each step, unfolded and folded."""
-    unfolded = _rollout(task, True, commands, worlds=commands.shape[0], device=device)
-    monkeypatch.setattr(FusedXPBD, "folded_jacobi", True)
-    folded = _rollout(task, True, commands, worlds=commands.shape[0], device=device)
-    monkeypatch.setattr(FusedXPBD, "folded_jacobi", False)
-    return unfolded, folded
+def _both(monkeypatch, task, commands, device="cpu", switch="folded_jacobi"):
+    """Poses and contact forces after each step, with the FusedXPBD ``switch`` off (the separate launches) and on."""
+    monkeypatch.setattr(FusedXPBD, switch, False)
+    off = _rollout(task, True, commands, worlds=commands.shape[0], device=device)
+    monkeypatch.setattr(FusedXPBD, switch, True)
+    on = _rollout(task, True, commands, worlds=commands.shape[0], device=device)
+    monkeypatch.setattr(FusedXPBD, switch, False)
+    return off, on
 
 
 @pytest.mark.parametrize("name,iterations", [("pick", None), ("pick", 5), ("pick", 3), ("push_box", 1),

@@ -1,8 +1,8 @@
 """FusedXPBD.world_blocks: all the summed Jacobi iterations of a substep in one launch, a block of threads a world."""
 
 import sys
-from types import SimpleNamespace
 from pathlib import Path
+from types import SimpleNamespace
 
 import newton
 import numpy as np
@@ -12,30 +12,21 @@ import warp as wp
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels import xpbd_world_blocks
 from wmppi.simulator import Simulator
-from wmppi.task import load_task
 from wmppi.world_blocks import WorldBlockIterations, world_layout_problem
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from profile_iteration import count_launches  # noqa: E402
-from test_fused_xpbd import _replayed, _rollout, _with  # noqa: E402
+from test_folded_jacobi import _both as _both_ways  # noqa: E402
+from test_folded_jacobi import _jacobi  # noqa: E402
+from test_fused_xpbd import _replayed, _with  # noqa: E402
 from test_jacobi_xpbd import _random_commands  # noqa: E402
 
 CUDA = pytest.mark.skipif(not wp.is_cuda_available(), reason="needs a CUDA device")
 
 
-def _jacobi(name, iterations=None):
-    task = _with(load_task(name), jacobi_xpbd=True)
-    return task if iterations is None else _with(task, rollout_iterations=iterations)
-
-
 def _both(monkeypatch, task, commands, device="cpu"):
     """Poses and contact forces after each step, in separate launches and a block a world."""
-    monkeypatch.setattr(FusedXPBD, "world_blocks", False)
-    separate = _rollout(task, True, commands, worlds=commands.shape[0], device=device)
-    monkeypatch.setattr(FusedXPBD, "world_blocks", True)
-    blocks = _rollout(task, True, commands, worlds=commands.shape[0], device=device)
-    monkeypatch.setattr(FusedXPBD, "world_blocks", False)
-    return separate, blocks
+    return _both_ways(monkeypatch, task, commands, device=device, switch="world_blocks")
 
 
 @pytest.mark.parametrize("name,iterations,weighted", [("pick", None, True), ("pick", 3, True), ("pick", None, False),

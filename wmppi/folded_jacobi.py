@@ -18,7 +18,30 @@ from wmppi.kernels import xpbd_folded
 from wmppi.kernels.xpbd import FoldedBodies, FoldedSlot
 from wmppi.kernels.xpbd_folded import folded_jacobi_iteration
 
-__all__ = ["FoldedIterations", "solve_inputs"]
+__all__ = ["FoldedIterations", "bodies_read", "solve_inputs", "zero_slot"]
+
+
+def zero_slot(solver) -> FoldedSlot:
+    """A slot of zero deltas (and contact counts, where ``solver`` weights its contacts) for ``solver``'s bodies."""
+    n, d = solver.model.body_count, solver.model.device
+    s = FoldedSlot()
+    s.contact_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d)
+    s.counts = wp.zeros(n, dtype=float, device=d) if solver.rigid_contact_con_weighting else None
+    s.joint_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d)
+    s.mimic_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d) if solver._has_joint_mimics else None
+    return s
+
+
+def bodies_read(solver, q, qd, deltas: FoldedSlot, pending: bool) -> FoldedBodies:
+    """What the vendored solves read of ``solver``'s bodies: poses ``q``, ``qd``, their masses and ``deltas``, to
+    be applied where they are read if ``pending``."""
+    model = solver.model
+    b = FoldedBodies()
+    b.q, b.qd = q, qd
+    b.com, b.inertia = model.body_com, model.body_inertia
+    b.inv_m, b.inv_I = solver.body_inv_mass_effective, solver.body_inv_inertia_effective
+    b.deltas, b.pending = deltas, int(pending)
+    return b
 
 
 def solve_inputs(solver, control, contacts, dt):
@@ -53,17 +76,7 @@ class FoldedIterations:
         solver._set_module_options(solver._restitution_module_options, module=xpbd_folded)
         model = solver.model
         n, d = model.body_count, model.device
-        mimics = solver._has_joint_mimics
-
-        def slot():
-            s = FoldedSlot()
-            s.contact_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d)
-            s.counts = wp.zeros(n, dtype=float, device=d) if solver.rigid_contact_con_weighting else None
-            s.joint_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d)
-            s.mimic_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d) if mimics else None
-            return s
-
-        self.slots = [slot() for _ in range(3)]
+        self.slots = [zero_slot(solver) for _ in range(3)]
         self.q = wp.zeros(n, dtype=wp.transform, device=d)  # the second pose buffer
         self.qd = wp.zeros(n, dtype=wp.spatial_vector, device=d)
         self._impulses = None  # two per-iteration impulse buffers, sized by the contacts, where forces are asked
@@ -82,14 +95,7 @@ class FoldedIterations:
 
     def _bodies(self, q, qd, pending):
         """What a launch's solves read: poses ``q``, ``qd`` and the deltas of slot ``pending`` (None: none)."""
-        solver, model = self.solver, self.solver.model
-        b = FoldedBodies()
-        b.q, b.qd = q, qd
-        b.com, b.inertia = model.body_com, model.body_inertia
-        b.inv_m, b.inv_I = solver.body_inv_mass_effective, solver.body_inv_inertia_effective
-        b.deltas = self.slots[0 if pending is None else pending]
-        b.pending = 0 if pending is None else 1
-        return b
+        return bodies_read(self.solver, q, qd, self.slots[0 if pending is None else pending], pending is not None)
 
     def run(self, state_out, control, contacts, contact_impulse, dt):
         """The solver iterations of one substep on ``state_out``'s bodies (integrated, not yet projected), ending

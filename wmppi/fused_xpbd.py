@@ -137,9 +137,10 @@ class FusedXPBD(SolverXPBD):
         self._blocks = None  # the world-block iterations' buffers, once used
         # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
         # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
-        deterministic = bool(solve_joint_mimics.module.options.get("deterministic"))
+        # (Newton's module options of this solver, which it sets on its XPBD and mimic kernels alike)
+        self._deterministic = bool(self._restitution_module_options.get("deterministic"))
         streams = self.fused and model.device.is_cuda and not model.requires_grad
-        mimic_branch = streams and not deterministic and self._has_joint_mimics
+        mimic_branch = streams and not self._deterministic and self._has_joint_mimics
         self._mimic_stream = wp.Stream(model.device) if mimic_branch else None
         # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a stream of its
         # own (every buffer has one writer: deterministic mode does not matter); concurrent_mimics plays no part
@@ -192,7 +193,7 @@ class FusedXPBD(SolverXPBD):
         if self.folded_jacobi:
             raise ValueError("FusedXPBD.world_blocks and FusedXPBD.folded_jacobi are both set: they are two ways "
                              "to run the same iterations; choose one")
-        if self._restitution_module_options.get("deterministic"):
+        if self._deterministic:
             raise ValueError("FusedXPBD.world_blocks does not run in Warp's deterministic mode: its blocks read the "
                              "sums of their atomic additions in the same launch")
         return True

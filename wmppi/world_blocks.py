@@ -21,9 +21,8 @@ import math
 import numpy as np
 import warp as wp
 
-from wmppi.folded_jacobi import solve_inputs
+from wmppi.folded_jacobi import bodies_read, solve_inputs, zero_slot
 from wmppi.kernels import xpbd_world_blocks
-from wmppi.kernels.xpbd import FoldedBodies, FoldedSlot
 from wmppi.kernels.xpbd_world_blocks import LANES, group_contacts_by_world, world_block_iterations
 
 __all__ = ["WorldBlockIterations", "world_layout_problem"]
@@ -79,15 +78,9 @@ class WorldBlockIterations:
                              "world, each world's contiguous")
         self.solver = solver
         solver._set_module_options(solver._restitution_module_options, module=xpbd_world_blocks)
-        n, d = model.body_count, model.device
+        d = model.device
         self.lanes = LANES if d.is_cuda else 1
-        self.block_dim = LANES if d.is_cuda else None  # a block a world (Warp's CUDA default would be 256 threads)
-        slot = FoldedSlot()  # kept zero between substeps by the launch that adds to it
-        slot.contact_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d)
-        slot.counts = wp.zeros(n, dtype=float, device=d) if solver.rigid_contact_con_weighting else None
-        slot.joint_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d)
-        slot.mimic_deltas = wp.zeros(n, dtype=wp.spatial_vector, device=d) if solver._has_joint_mimics else None
-        self.deltas = slot
+        self.deltas = zero_slot(solver)  # kept zero between substeps by the launch that adds to it
         self.world_counts = wp.zeros(model.world_count, dtype=int, device=d)  # cleared by the launch that reads it
         self.world_rows = None  # (worlds, capacity), sized by the contacts
         self._impulses = None  # per-iteration impulses, sized by the contacts, where forces are asked
@@ -113,13 +106,10 @@ class WorldBlockIterations:
                   inputs=[contacts.rigid_contact_count, contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
                           model.shape_world, capacity],
                   outputs=[self.world_counts, self.world_rows])
-        bodies = FoldedBodies()
-        bodies.q, bodies.qd = state_out.body_q, state_out.body_qd
-        bodies.com, bodies.inertia = model.body_com, model.body_inertia
-        bodies.inv_m, bodies.inv_I = solver.body_inv_mass_effective, solver.body_inv_inertia_effective
-        bodies.deltas, bodies.pending = self.deltas, 0
-        wp.launch(world_block_iterations, dim=model.world_count * self.lanes, block_dim=self.block_dim,
-                  device=model.device,
+        bodies = bodies_read(solver, state_out.body_q, state_out.body_qd, self.deltas, False)
+        # a block a world on CUDA (without block_dim Warp would launch 256 threads a block); a thread a world on a CPU
+        wp.launch(world_block_iterations, dim=model.world_count * self.lanes,
+                  block_dim=self.lanes if model.device.is_cuda else None, device=model.device,
                   inputs=[bodies, solver.iterations, self.lanes, model.body_world_start, model.joint_world_start,
                           int(solver._has_joint_mimics), contacts.rigid_contact_max, capacity, self.world_counts,
                           self.world_rows, model.shape_world, *solve_inputs(solver, control, contacts, dt)],
