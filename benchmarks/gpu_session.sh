@@ -11,8 +11,15 @@ OUT=${OUT:-/tmp/out}; mkdir -p "$OUT"
 # Warp's kernel cache can travel between visits (part savecache writes it, carried back as .gpu/cache; or
 # benchmarks/prebuild_cuda_cache.py builds it on the CPU machine)
 export WARP_CACHE_PATH=/tmp/warpcache; mkdir -p $WARP_CACHE_PATH
+# A call's tree holds only what that call carries: carry .gpu/cache with the call that runs this script (the
+# twelfth session carried it with the first staging call only, and every module compiled on the GPU)
 if [ -f .gpu/cache/warpcache.tgz ] && [ ! -f $WARP_CACHE_PATH/.restored ]; then
   tar xzf .gpu/cache/warpcache.tgz -C $WARP_CACHE_PATH && touch $WARP_CACHE_PATH/.restored
+fi
+if [ -f $WARP_CACHE_PATH/.restored ]; then
+  echo "kernel cache: $(ls $WARP_CACHE_PATH/*/ | grep -c '^wp_') modules restored from .gpu/cache/warpcache.tgz"
+else
+  echo "kernel cache: none carried (.gpu/cache/warpcache.tgz is not in this call's tree): every module compiles here"
 fi
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$OUT/gpu.txt"
 git log -1 --format='commit %H' 2>/dev/null | tee -a "$OUT/gpu.txt"

@@ -46,13 +46,17 @@ def test_the_world_blocks_give_the_summed_application_bit_for_bit(monkeypatch, n
 
 
 def _recording_block_launches(monkeypatch):
-    """Each world_block_iterations launch's block_dim and its worlds' row counts, as launched."""
+    """Each launch of the world-block module's kernels as launched: the kernel's name, its block_dim, and for
+    world_block_iterations its worlds' row counts (None while a graph is captured: nothing can be read back)."""
     launch, seen = wp.launch, []
     counts_at = [a.label for a in xpbd_world_blocks.world_block_iterations.adj.args].index("world_counts")
 
     def recording(kernel, *args, **kwargs):
-        if kernel is xpbd_world_blocks.world_block_iterations:
-            seen.append((kwargs.get("block_dim"), kwargs["inputs"][counts_at].numpy().copy()))
+        counts = None
+        if kernel is xpbd_world_blocks.world_block_iterations and not wp.get_device(kwargs["device"]).is_capturing:
+            counts = kwargs["inputs"][counts_at].numpy().copy()
+        if kernel in (xpbd_world_blocks.world_block_iterations, xpbd_world_blocks.group_contacts_by_world):
+            seen.append((kernel.key, kwargs.get("block_dim"), counts))
         return launch(kernel, *args, **kwargs)
 
     monkeypatch.setattr(wp, "launch", recording)
@@ -67,13 +71,16 @@ def test_the_world_blocks_give_the_summed_application_on_cuda(monkeypatch):
     commands = np.concatenate([_random_commands(task, 5, seed=s) for s in range(3, 9)])[:11]
     launches = _recording_block_launches(monkeypatch)
     (poses, forces), (block_poses, block_forces) = _both(monkeypatch, task, commands, device="cuda:0")
-    assert launches and {block_dim for block_dim, _ in launches} == {xpbd_world_blocks.LANES}
     np.testing.assert_allclose(block_poses, poses, rtol=0, atol=2e-4)
     np.testing.assert_allclose(block_forces, forces, rtol=1e-3, atol=1e-2)
     separate = _replayed(task, commands).state.body_q.numpy()
     monkeypatch.setattr(FusedXPBD, "world_blocks", True)
-    replayed = _replayed(task, commands).state.body_q.numpy()
+    eager = len(launches)
+    replayed = _replayed(task, commands).state.body_q.numpy()  # its first step is captured
     np.testing.assert_allclose(replayed, separate, rtol=0, atol=2e-4)
+    # both kernels in blocks of 32 threads (one build of their module), eagerly and captured
+    assert len(launches) > eager > 0 and {block_dim for _, block_dim, _ in launches} == {xpbd_world_blocks.LANES}
+    assert {name for name, _, _ in launches} == {"world_block_iterations", "group_contacts_by_world"}
 
 
 def _rows_per_world(sim):
@@ -96,9 +103,9 @@ def test_a_world_with_more_rows_than_its_list_reads_every_row(monkeypatch):
     commands = np.concatenate([_random_commands(task, 5, seed=s) for s in (3, 4)])  # four worlds
     launches = _recording_block_launches(monkeypatch)
     (poses, forces), (block_poses, block_forces) = _both(monkeypatch, task, commands)
-    counts = np.concatenate([c for _, c in launches])
+    counts = np.concatenate([c for name, _, c in launches if name == "world_block_iterations"])
     assert (counts > 3).all()  # every world overflowed its list (pick's cube on the table: 4 rows)
-    assert {block_dim for block_dim, _ in launches} == {None}  # on a CPU, a thread a world
+    assert {block_dim for _, block_dim, _ in launches} == {None}  # on a CPU, a thread a world
     np.testing.assert_array_equal(block_poses, poses)
     np.testing.assert_array_equal(block_forces, forces)
 
@@ -158,6 +165,22 @@ def test_the_switch_refuses_what_it_cannot_run(monkeypatch, summed, folded, dete
     sim.reset()
     with pytest.raises(ValueError, match=match):
         sim.launch_steps(0)
+
+
+def test_the_first_world_block_step_reads_nothing_back(monkeypatch):
+    # a step may be captured into a graph (where a read back fails): the layout is read when the solver is built
+    monkeypatch.setattr(FusedXPBD, "world_blocks", True)
+    sim = Simulator(_jacobi("pick"), 2, device="cpu")
+    sim.reset()
+    assert sim.solver._blocks is None  # not built yet: the next step builds it
+
+    def refused(self, *args, **kwargs):
+        raise AssertionError("read back from the device in a step")
+
+    monkeypatch.setattr(wp.array, "numpy", refused)
+    sim.launch_steps(0)
+    monkeypatch.undo()
+    assert isinstance(sim.solver._blocks, WorldBlockIterations)
 
 
 def test_a_global_body_has_no_world_block():

@@ -42,7 +42,7 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_joint_mimics,
 )
 from wmppi.folded_jacobi import FoldedIterations
-from wmppi.world_blocks import WorldBlockIterations
+from wmppi.world_blocks import WorldBlockIterations, world_layout_problem
 from wmppi.kernels.xpbd import (
     accumulate_weighted_contact_impulse_and_clear,
     apply_body_deltas_and_clear,
@@ -101,7 +101,9 @@ class FusedXPBD(SolverXPBD):
             (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of four or more
             per iteration, the same arithmetic (on a GPU to the order of atomic additions). Needs every body and
             joint in a world, each world's contiguous (a ``ValueError`` says what is not); not with
-            ``folded_jacobi``, nor in Warp's deterministic mode. The class default, read at every step.
+            ``folded_jacobi``, nor in Warp's deterministic mode. The class default, read at every step. Off:
+            pick at K = 1024, T = 6 ran at 92 iterations/s with it on an H100, 103/s without (its warp runs the
+            joint, mimic and contact solves one after another; ``benchmarks/RESULTS.md``).
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
@@ -153,6 +155,9 @@ class FusedXPBD(SolverXPBD):
             if streams:
                 self._jacobi_streams = (wp.Stream(model.device),
                                         wp.Stream(model.device) if self._has_joint_mimics else None)
+        # why the model cannot run a block a world (world_blocks), or None: read back from the device here, as a
+        # step may be captured into a graph, where no read back is allowed
+        self._world_layout = world_layout_problem(m) if self.fused and self.jacobi else None
 
     def _launch_block_dim(self):
         """The threads per block of the iteration's launches: ``block_dim`` on a CUDA device, Warp's default on
