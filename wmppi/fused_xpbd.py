@@ -95,7 +95,8 @@ class FusedXPBD(SolverXPBD):
             also applies the previous iteration's deltas where its solves read the bodies
             (:class:`wmppi.folded_jacobi.FoldedIterations`): one dependent node per iteration instead of two, the
             same poses to float rounding, more arithmetic (each read of a body repeats its application); the class
-            default, read at every step.
+            default, read at every step. Off: pick at K = 1024, T = 6 ran at 91 iterations/s with it on an H100,
+            102/s without (``benchmarks/RESULTS.md``).
         world_blocks: in the Jacobi mode (with ``summed_jacobi``), run all the solver iterations of a substep in
             one launch, a block of threads a world, its iterations' phases separated by the block's barrier
             (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of four or more
