@@ -16,11 +16,13 @@ export WARP_CACHE_PATH=/tmp/warpcache; mkdir -p $WARP_CACHE_PATH
 if [ -f .gpu/cache/warpcache.tgz ] && [ ! -f $WARP_CACHE_PATH/.restored ]; then
   tar xzf .gpu/cache/warpcache.tgz -C $WARP_CACHE_PATH && touch $WARP_CACHE_PATH/.restored
 fi
-if [ -f $WARP_CACHE_PATH/.restored ]; then
-  echo "kernel cache: $(ls $WARP_CACHE_PATH/*/ | grep -c '^wp_') modules restored from .gpu/cache/warpcache.tgz"
+if [ -f .gpu/cache/warpcache.tgz ]; then
+  echo "pack: .gpu/cache/warpcache.tgz carried with this call ($(tar tzf .gpu/cache/warpcache.tgz | grep -c '\.cubin$') cubins)"
 else
-  echo "kernel cache: none carried (.gpu/cache/warpcache.tgz is not in this call's tree): every module compiles here"
+  echo "pack: .gpu/cache/warpcache.tgz not in this call's tree"
 fi
+echo "kernel cache: $(ls $WARP_CACHE_PATH/*/ 2>/dev/null | grep -c '^wp_') modules in $WARP_CACHE_PATH" \
+  "($([ -f $WARP_CACHE_PATH/.restored ] && echo "a pack restored into it" || echo "no pack restored: modules compile here"))"
 nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv | tee "$OUT/gpu.txt"
 git log -1 --format='commit %H' 2>/dev/null | tee -a "$OUT/gpu.txt"
 parts=${*:-tests kernels pushbox}

@@ -1,5 +1,6 @@
 """benchmarks/kernel_resources.py: registers and stack frames read from cubins that NVRTC builds here."""
 
+import struct
 import sys
 import tarfile
 from pathlib import Path
@@ -8,7 +9,8 @@ import pytest
 import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
-from kernel_resources import kernel_resources, main, warps_per_sm  # noqa: E402
+from kernel_resources import (EIATTR_FRAME_SIZE, EIATTR_REGCOUNT, kernel_name, kernel_resources,  # noqa: E402
+                              main, nv_info_values, warps_per_sm)
 
 
 @wp.kernel
@@ -30,18 +32,22 @@ def _spilling(a: wp.array[float], n: int):
 
 @pytest.fixture(scope="module")
 def cubin(tmp_path_factory):
+    wp.init()
+    from warp._src.context import runtime
+
+    if 90 not in (getattr(runtime, "nvrtc_supported_archs", None) or ()):
+        pytest.skip("this Warp build has no NVRTC for sm_90")
     folder = tmp_path_factory.mktemp("cache")
-    try:
-        paths = wp.compile_aot_module(sys.modules[__name__], arch=90, module_dir=folder)
-    except Exception as error:  # a Warp build without NVRTC cannot compile for a GPU
-        pytest.skip(f"no sm_90 build here: {error}")
+    paths = wp.compile_aot_module(sys.modules[__name__], arch=90, module_dir=folder)
     return folder, Path(paths[0]).read_bytes()
 
 
 def test_the_registers_and_frames_are_read_from_the_cubin(cubin):
     _, data = cubin
-    found = {name.split("_cuda_kernel_forward")[0].rsplit("_", 1)[0]: r for name, r in kernel_resources(data).items()
-             if name.endswith("_cuda_kernel_forward")}
+    found = kernel_resources(data)
+    # the kernels and their adjoints, no internal routine (ptxas gives those a frame but no register count)
+    assert {symbol.rsplit("_cuda_kernel_", 1)[1] for symbol in found} == {"forward", "backward"}
+    found = {kernel_name(symbol): r for symbol, r in found.items() if symbol.endswith("_forward")}
     assert set(found) == {"_fill", "_spilling"}
     assert 0 < found["_fill"]["registers"] <= 32
     assert found["_fill"]["frame"] == 0
@@ -53,11 +59,32 @@ def test_the_table_reads_a_folder_and_a_pack(cubin, tmp_path, capsys):
     pack = tmp_path / "warpcache.tgz"
     with tarfile.open(pack, "w:gz") as archive:
         archive.add(folder, arcname="1.19.0")
-    main([str(folder), str(pack), "--match", "_spilling"])
-    rows = [line for line in capsys.readouterr().out.splitlines() if "_spilling" in line]
+    main(["--cache", str(folder), str(pack), "--match", "_spilling"])
+    rows = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| ")][1:]
     assert len(rows) == 2 and rows[0].split("|")[2:] == rows[1].split("|")[2:]
-    with pytest.raises(SystemExit, match="no such cache folder"):
-        main([str(tmp_path / "missing")])
+    assert rows[0].split("|")[2].strip() == "_spilling"
+    with pytest.raises(SystemExit, match="--cache .*missing: no such cache folder"):
+        main(["--cache", str(tmp_path / "missing")])
+
+
+def _record(fmt, attribute, field, value=b""):
+    return struct.pack("<BBH", fmt, attribute, field) + value
+
+
+def test_the_records_of_every_format_are_walked():
+    info = (_record(0x01, 0x30, 0) + _record(0x03, 0x1B, 0x55) + _record(0x02, 0x0A, 7)
+            + _record(0x04, EIATTR_REGCOUNT, 8, struct.pack("<II", 5, 40))
+            + _record(0x04, 0x37, 4, b"\0\0\0\0")  # a 4-byte value: no function's
+            + _record(0x04, EIATTR_FRAME_SIZE, 8, struct.pack("<II", 5, 96)))
+    assert list(nv_info_values(info)) == [(EIATTR_REGCOUNT, 5, 40), (EIATTR_FRAME_SIZE, 5, 96)]
+
+
+@pytest.mark.parametrize("info,match", [(_record(0x07, 0x2F, 0), "format 0x7"),
+                                        (_record(0x04, 0x2F, 8, b"\0\0\0\0"), "runs past"),
+                                        (b"\x04\x2f", "cut off")])
+def test_a_malformed_record_is_refused(info, match):
+    with pytest.raises(ValueError, match=match):
+        list(nv_info_values(info))
 
 
 def test_a_file_that_is_not_a_cubin_is_refused():
@@ -65,6 +92,7 @@ def test_a_file_that_is_not_a_cubin_is_refused():
         kernel_resources(b"PK\x03\x04 a zip file")
 
 
-@pytest.mark.parametrize("registers,warps", [(32, 64), (40, 51), (72, 28), (119, 17), (255, 8)])
-def test_the_warps_per_multiprocessor_follow_the_register_file(registers, warps):
+@pytest.mark.parametrize("registers,warps", [(32, 64), (40, 48), (72, 28), (85, 20), (119, 16), (128, 16),
+                                             (255, 8)])
+def test_the_warps_per_multiprocessor_follow_the_register_partitions(registers, warps):
     assert warps_per_sm(registers) == warps

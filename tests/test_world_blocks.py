@@ -195,6 +195,8 @@ def test_a_global_body_has_no_world_block():
     assert world_layout_problem(model) == "1 body(s) are global (world -1)"
     with pytest.raises(ValueError, match=r"FusedXPBD.world_blocks: 1 body\(s\) are global"):
         WorldBlockIterations(FusedXPBD(model, jacobi=True))
+    with pytest.raises(ValueError, match="does not step in its fused Jacobi mode"):
+        WorldBlockIterations(FusedXPBD(model))  # Newton's order: its layout was never read
     sim = Simulator(_jacobi("pick"), 3, device="cpu")
     assert world_layout_problem(sim.model) is None  # a replicated task's rollouts
 

@@ -156,9 +156,10 @@ class FusedXPBD(SolverXPBD):
             if streams:
                 self._jacobi_streams = (wp.Stream(model.device),
                                         wp.Stream(model.device) if self._has_joint_mimics else None)
-        # why the model cannot run a block a world (world_blocks), or None: read back from the device here, as a
-        # step may be captured into a graph, where no read back is allowed
-        self._world_layout = world_layout_problem(m) if self.fused and self.jacobi else None
+        # why this solver cannot run a block a world (world_blocks), or None: read back from the device here, as
+        # a step may be captured into a graph, where no read back is allowed
+        self._world_layout = (world_layout_problem(m) if self.fused and self.jacobi
+                              else "the solver does not step in its fused Jacobi mode")
 
     def _launch_block_dim(self):
         """The threads per block of the iteration's launches: ``block_dim`` on a CUDA device, Warp's default on
