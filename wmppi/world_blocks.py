@@ -80,9 +80,6 @@ class WorldBlockIterations:
         solver._set_module_options(solver._restitution_module_options, module=xpbd_world_blocks)
         d = model.device
         self.lanes = LANES if d.is_cuda else 1
-        # both launches in blocks of ``lanes`` threads on CUDA (Warp builds a module once per block size: without
-        # block_dim the grouping launch would build this module for 256 threads as well); Warp's default on a CPU
-        self.block_dim = self.lanes if d.is_cuda else None
         self.deltas = zero_slot(solver)  # kept zero between substeps by the launch that adds to it
         self.world_counts = wp.zeros(model.world_count, dtype=int, device=d)  # cleared by the launch that reads it
         self.world_rows = None  # (worlds, capacity), sized by the contacts
@@ -105,14 +102,16 @@ class WorldBlockIterations:
         solver, model = self.solver, self.solver.model
         impulses = self._sized(contacts, contact_impulse is not None)
         capacity = self.world_rows.shape[1]
-        wp.launch(group_contacts_by_world, dim=contacts.rigid_contact_max, block_dim=self.block_dim,
+        # both launches in blocks of ``lanes`` threads on CUDA: Warp builds a module once per block size, and
+        # without block_dim it launches 256 threads a block; a thread a world on a CPU (Warp's default there)
+        block = self.lanes if model.device.is_cuda else None
+        wp.launch(group_contacts_by_world, dim=contacts.rigid_contact_max, block_dim=block,
                   device=model.device,
                   inputs=[contacts.rigid_contact_count, contacts.rigid_contact_shape0, contacts.rigid_contact_shape1,
                           model.shape_world, capacity],
                   outputs=[self.world_counts, self.world_rows])
         bodies = bodies_read(solver, state_out.body_q, state_out.body_qd, self.deltas, False)
-        # a block a world on CUDA (without block_dim Warp would launch 256 threads a block); a thread a world on a CPU
-        wp.launch(world_block_iterations, dim=model.world_count * self.lanes, block_dim=self.block_dim,
+        wp.launch(world_block_iterations, dim=model.world_count * self.lanes, block_dim=block,
                   device=model.device,
                   inputs=[bodies, solver.iterations, self.lanes, model.body_world_start, model.joint_world_start,
                           int(solver._has_joint_mimics), contacts.rigid_contact_max, capacity, self.world_counts,
