@@ -40,9 +40,16 @@ from wmppi.world import SimulatedWorld
 FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
-def _variant(task, iterations, fingers, jacobi=False):
-    """The task with its XPBD iterations, its finger controls and its solver order replaced; the closing command."""
+def _variant(task, iterations, fingers, jacobi=False, substeps=0, options=""):
+    """The task with its XPBD iterations, substeps and ``options`` (``NAME=VALUE,...`` of ``solver_options``), its
+    finger controls and its solver order replaced; the closing command."""
     sim = dataclasses.replace(task.simulation, jacobi_xpbd=jacobi)
+    if options:
+        extra = dict(item.split("=", 1) for item in options.split(","))
+        sim = dataclasses.replace(sim, solver_options={**sim.solver_options,
+                                                       **{k: float(v) for k, v in extra.items()}})
+    if substeps:  # the one count of the check's world (a task's rollout_substeps would override it)
+        sim = dataclasses.replace(sim, substeps=substeps, rollout_substeps=None)
     if iterations:  # the one count of the check's world (a task's rollout_iterations would override it)
         sim = dataclasses.replace(sim, solver_options={**sim.solver_options, "iterations": iterations},
                                   rollout_iterations=None)
@@ -177,6 +184,9 @@ def main():
     p.add_argument("--task", default="pick")
     p.add_argument("--fingers", nargs="+", default=["task"], help="task, velocity or effort:NEWTONS")
     p.add_argument("--iterations", type=int, nargs="+", default=[0], help="XPBD iterations (0: the task's)")
+    p.add_argument("--substeps", type=int, nargs="+", default=[0], help="solver steps a control period (0: the task's)")
+    p.add_argument("--options", nargs="+", default=[""],
+                   help="solver_options sets, each NAME=VALUE,... (e.g. joint_angular_relaxation=0.8)")
     p.add_argument("--trials", type=int, default=8, help="grip: randomized trials (seeds 1..N)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="scripted: world seeds")
     p.add_argument("--speed", type=float, default=0.15, help="scripted: hand speed limit [m/s]")
@@ -186,12 +196,14 @@ def main():
     args = p.parse_args()
     wp.config.quiet = True
     base = load_task(args.task)
-    print("| check | fingers | XPBD iterations | order | result |\n|---|---|---|---|---|")
-    for fingers, iterations, order in itertools.product(args.fingers, args.iterations, args.order):
-        task, close = _variant(base, iterations, fingers, order != "serial")
-        sim = task.simulation  # the model's physics (jacobi orders) steps rollout_iterations where a task sets it
+    print("| check | fingers | substeps | XPBD iterations | options | order | result |\n|---|---|---|---|---|---|---|")
+    for fingers, substeps, iterations, options, order in itertools.product(
+            args.fingers, args.substeps, args.iterations, args.options, args.order):
+        task, close = _variant(base, iterations, fingers, order != "serial", substeps, options)
+        sim = task.simulation  # the model's physics (jacobi orders) steps rollout_* where a task sets them
         its = (sim.rollout_iterations if sim.jacobi_xpbd and sim.rollout_iterations
                else sim.solver_options.get("iterations"))
+        subs = sim.rollout_substeps if sim.jacobi_xpbd and sim.rollout_substeps else sim.substeps
         FusedXPBD.summed_jacobi = order != "jacobi-in-turn"
         if args.check == "grip":
             ok = [grip_trial(task, close, seed) for seed in range(1, args.trials + 1)]
@@ -200,7 +212,7 @@ def main():
             runs = [scripted(task, close, seed, args.speed) for seed in args.seeds]
             result = ", ".join(f"seed {s}: " + (f"goal at {t:.2f} s" if t else f"not reached (ended in {ph})")
                                for s, (t, ph) in zip(args.seeds, runs))
-        print(f"| {args.check} | {fingers} | {its} | {order} | {result} |", flush=True)
+        print(f"| {args.check} | {fingers} | {subs} | {its} | {options or '-'} | {order} | {result} |", flush=True)
 
 
 if __name__ == "__main__":

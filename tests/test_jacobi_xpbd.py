@@ -211,6 +211,31 @@ def test_rollout_iterations_set_the_model_not_the_world():
     assert planner.sim.solver.iterations == 2 and type(planner.refiner.sim.solver).__name__ != "FusedXPBD"
 
 
+def test_rollout_substeps_set_the_model_not_the_world():
+    pick = _with(load_task("pick"), rollout_substeps=2)
+    assert pick.simulation.substeps == 4
+    assert Planner(pick, samples=8, capture=False).sim.substeps == 2  # the rollouts
+    assert SimulatedWorld(pick, device="cpu", capture=False).sim.substeps == 4  # the plant
+    assert SimulatedWorld(pick, device="cpu", capture=False, model_physics=True).sim.substeps == 2
+    assert Planner(load_task("pick"), samples=8, capture=False).sim.substeps == 4  # unset: substeps
+    planner = Planner(_with(load_task("push_box"), rollout_substeps=1), samples=8, capture=False,
+                      refine={"steps": 1})
+    assert planner.sim.substeps == 1 and planner.refiner.sim.substeps == 4  # the tape keeps its own substeps
+
+
+def test_a_rollout_of_fewer_substeps_steps_with_the_longer_substep():
+    # two substeps of dt / 2 where the world takes four of dt / 4: the same control period, the model's own steps
+    pick = _with(load_task("pick"), rollout_substeps=2)
+    rollouts, coarse = SimulatedWorld(pick, device="cpu", capture=False, model_physics=True), \
+        SimulatedWorld(_with(load_task("pick"), substeps=2, jacobi_xpbd=True), device="cpu", capture=False,
+                       model_physics=True)
+    plant = SimulatedWorld(pick, device="cpu", capture=False)
+    for world in (rollouts, coarse, plant):
+        world.advance()
+    np.testing.assert_array_equal(rollouts.observe().joint_q, coarse.observe().joint_q)
+    assert np.abs(rollouts.observe().joint_q - plant.observe().joint_q).max() > 0.0
+
+
 def test_bad_jacobi_settings_name_the_field():
     task = load_task("push_box")
     with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd.*solver 'semi_implicit'"):

@@ -118,7 +118,8 @@ class TapeRefiner:
                                          substeps=config.substeps or task.simulation.substeps,
                                          armature=task.simulation.armature if config.armature is None
                                          else config.armature, jacobi_xpbd=False,
-                                         rollout_iterations=None)  # a tape records Newton's steps, its own solver
+                                         rollout_iterations=None,  # a tape records Newton's steps, its own solver
+                                         rollout_substeps=None)
         self.task = dataclasses.replace(task, simulation=sim_config)
         self.sim = Simulator(self.task, plans, pose=pose, device=device, requires_grad=True)
         self.sim.enable_recording(horizon)

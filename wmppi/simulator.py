@@ -84,7 +84,7 @@ class Simulator:
         self.device = wp.get_device(device)
         sim = task.simulation
         self.dt = sim.dt
-        self.substeps = sim.substeps
+        self.substeps = sim.substeps if sim.rollout_substeps is None else sim.rollout_substeps
         self.solver_name = sim.solver
         self.maximal_coordinates = sim.solver in _MAXIMAL
         with wp.ScopedDevice(self.device):

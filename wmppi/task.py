@@ -59,6 +59,10 @@ class SimulationConfig:
             ``solver_options``' ``iterations``, or Newton's default). Each iteration is a fixed cost of every
             substep, so fewer make an iteration of the planner cheaper; the simulated world keeps
             ``solver_options`` (unless built with ``model_physics``).
+        rollout_substeps: the planner's model only: the solver steps of a rollout's control period (None:
+            ``substeps``). Each substep pays its collision, integration and solver iterations, so fewer make an
+            iteration of the planner cheaper; the simulated world keeps ``substeps`` (unless built with
+            ``model_physics``).
         armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
             prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
             explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
@@ -80,6 +84,7 @@ class SimulationConfig:
     fused_xpbd: bool = True
     jacobi_xpbd: bool = False
     rollout_iterations: int | None = None
+    rollout_substeps: int | None = None
     armature: float = 0.0
 
     def validate(self, source, path):
@@ -103,6 +108,9 @@ class SimulationConfig:
                   f"must be an integer >= 1, got {self.rollout_iterations!r}")
             check(self.solver == "xpbd", source, f"{path}.rollout_iterations",
                   f"needs solver 'xpbd', got {self.solver!r}")
+        if self.rollout_substeps is not None:
+            check(type(self.rollout_substeps) is int and self.rollout_substeps >= 1, source,
+                  f"{path}.rollout_substeps", f"must be an integer >= 1, got {self.rollout_substeps!r}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
