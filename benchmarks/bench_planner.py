@@ -19,7 +19,8 @@ next iteration's launch; ``block_dim=64``: threads per block of FusedXPBD's iter
 the Jacobi mode's application twice per solver iteration (the second applies the zero deltas the first left,
 which moves nothing beyond float rounding and the snapping of velocities below 1e-4), so the difference from
 ``default`` is what one application node adds to the critical path, and so what folding the application into
-the next iteration's solves could save at most.
+the next iteration's solves could save at most. ``no_mimics=true`` (wrong physics, timing only) leaves the mimic
+solve out, which bounds what any change to the mimic launch could save.
 """
 
 from __future__ import annotations
@@ -92,7 +93,21 @@ def extra_application():
         FusedXPBD._apply_jacobi_and_clear = once
 
 
-WHAT_IFS = {"extra_application": extra_application}
+@contextlib.contextmanager
+def no_mimics():
+    """The what-if ``no_mimics=true`` (timing only, wrong physics): the mimic solve is not launched, which bounds
+    what any change to its launch could save."""
+    from wmppi.fused_xpbd import FusedXPBD
+
+    solve = FusedXPBD._solve_mimics
+    FusedXPBD._solve_mimics = lambda self, body_q, deltas, dt, stream: None
+    try:
+        yield
+    finally:
+        FusedXPBD._solve_mimics = solve
+
+
+WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics}
 
 
 def check_switches(fields, variant, task=None):

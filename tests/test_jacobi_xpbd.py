@@ -188,6 +188,20 @@ def test_the_extra_application_what_if_adds_a_node_and_moves_nothing():
             pass
 
 
+def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
+    task = load_task("pick")
+    counts = {}
+    for skip in (False, True, False):
+        with switches({"no_mimics": skip}):
+            sim = Simulator(task, 2, device="cpu")
+            sim.reset()
+            counts.setdefault(skip, []).append(count_launches(lambda: sim.launch_steps(0)))
+    iterations = task.simulation.solver_options["iterations"] * task.simulation.substeps
+    assert [c["solve_joint_mimics"] for c in counts[False]] == [iterations, iterations]
+    assert counts[True][0]["solve_joint_mimics"] == 0
+    assert counts[True][0]["solve_body_joints"] == iterations
+
+
 def test_the_world_keeps_newtons_order():
     task = _with(load_task("push_box"), jacobi_xpbd=True)
     assert Simulator(task, 1, device="cpu").solver.jacobi  # the rollouts
