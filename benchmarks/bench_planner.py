@@ -13,8 +13,8 @@ Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation``
 the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
 ``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
 contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
-next iteration's launch; ``block_dim=64``: threads per block of FusedXPBD's iteration launches,
-``null`` for Warp's), values in YAML, on top of each task's file;
+next iteration's launch; ``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``block_dim=64``:
+threads per block of FusedXPBD's iteration launches, ``null`` for Warp's), values in YAML, on top of each task's file;
 ``default`` is the task as it is. One what-if times a cost, not a setting: ``extra_application=true`` launches
 the Jacobi mode's application twice per solver iteration (the second applies the zero deltas the first left,
 which moves nothing beyond float rounding and the snapping of velocities below 1e-4), so the difference from
@@ -71,6 +71,7 @@ SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "folded_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "world_blocks": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "listed_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "block_dim": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 

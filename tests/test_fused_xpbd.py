@@ -126,6 +126,44 @@ def test_pick_states_are_newtons():
         assert 0.0 < opening_left < 0.045 and abs(opening_left - opening_right) < 1e-3, (opening_left, opening_right)
 
 
+@pytest.mark.parametrize("jacobi", [False, True])
+def test_the_listed_mimic_launch_is_newtons_arithmetic(monkeypatch, jacobi):
+    # one thread a follower joint instead of one a joint: the same follower solves, so the same bits on the CPU
+    task = _with(load_task("pick"), jacobi_xpbd=jacobi)
+    commands = _pick_commands(task)
+    poses = {}
+    for listed in (False, True):
+        monkeypatch.setattr(FusedXPBD, "listed_mimics", listed)
+        poses[listed], _ = _rollout(task, True, commands)
+    assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01
+    np.testing.assert_array_equal(poses[True], poses[False])
+    sim = Simulator(task, 3, device="cpu")
+    dims = {}
+    original = wp.launch
+
+    def recording(kernel, dim, *args, **kwargs):
+        dims.setdefault(kernel.key, set()).add(dim if isinstance(dim, int) else tuple(dim))
+        return original(kernel, dim, *args, **kwargs)
+
+    monkeypatch.setattr(wp, "launch", recording)
+    sim.reset()
+    sim.launch_steps(0)
+    followers = int((sim.model.joint_mimic_joint.numpy() >= 0).sum())
+    assert followers == 3  # pick: panda_finger_joint2 mimics panda_finger_joint1, in each of the 3 worlds
+    assert dims["solve_listed_joint_mimics"] == {followers} and "solve_joint_mimics" not in dims
+    monkeypatch.setattr(FusedXPBD, "listed_mimics", False)
+    dims.clear()
+    sim.launch_steps(0)
+    assert dims["solve_joint_mimics"] == {sim.model.joint_count} and "solve_listed_joint_mimics" not in dims
+
+
+def test_a_differentiable_model_keeps_newtons_mimic_kernel():
+    # the listed kernel has no adjoint: a model built for gradients steps Newton's own
+    task = _with(load_task("pick"), jacobi_xpbd=False)
+    assert Simulator(task, 1, device="cpu").solver._mimic_joints is not None
+    assert Simulator(task, 1, device="cpu", requires_grad=True).solver._mimic_joints is None
+
+
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")
 @pytest.mark.parametrize("case", ["pick:concurrent_mimics", "pick:concurrent_collision", "pick:both",
                                   "push_box:concurrent_collision", "push_box_step:concurrent_collision"])

@@ -31,6 +31,7 @@ takes Newton's own step.
 from __future__ import annotations
 
 import newton
+import numpy as np
 import warp as wp
 from newton.solvers import SolverXPBD
 
@@ -48,6 +49,7 @@ from wmppi.kernels.xpbd import (
     apply_body_deltas_and_clear,
     apply_contact_and_joint_deltas_and_clear,
 )
+from wmppi.kernels.xpbd_listed_mimics import solve_listed_joint_mimics
 
 __all__ = ["FusedXPBD", "check_block_dim"]
 
@@ -105,6 +107,10 @@ class FusedXPBD(SolverXPBD):
             ``folded_jacobi``, nor in Warp's deterministic mode. The class default, read at every step. Off:
             pick at K = 1024, T = 6 ran at 92 iterations/s with it on an H100, 103/s without (its warp runs the
             joint, mimic and contact solves one after another; ``benchmarks/RESULTS.md``).
+        listed_mimics: launch the mimic solve one thread a follower joint
+            (:mod:`wmppi.kernels.xpbd_listed_mimics`, Newton's arithmetic), where Newton's kernel runs a thread for
+            every joint and all but the followers return; the class default, read at every step. Not for a
+            differentiable model or in Warp's deterministic mode, which step Newton's own kernel.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
@@ -115,6 +121,7 @@ class FusedXPBD(SolverXPBD):
     summed_jacobi: bool = True
     folded_jacobi: bool = False
     world_blocks: bool = False
+    listed_mimics: bool = True
     block_dim: int | None = None
 
     def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
@@ -145,6 +152,11 @@ class FusedXPBD(SolverXPBD):
         streams = self.fused and model.device.is_cuda and not model.requires_grad
         mimic_branch = streams and not self._deterministic and self._has_joint_mimics
         self._mimic_stream = wp.Stream(model.device) if mimic_branch else None
+        # the follower joints, for the listed mimic solve (read back here: a step may be captured)
+        self._mimic_joints = None
+        if self.fused and self._has_joint_mimics and not model.requires_grad and not self._deterministic:
+            followers = np.flatnonzero(m.joint_mimic_joint.numpy() >= 0).astype(np.int32)
+            self._mimic_joints = wp.array(followers, dtype=int, device=model.device)
         # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a stream of its
         # own (every buffer has one writer: deterministic mode does not matter); concurrent_mimics plays no part
         self._joint_deltas = self._mimic_deltas = None
@@ -279,10 +291,14 @@ class FusedXPBD(SolverXPBD):
                   outputs=[deltas, None], device=model.device)
 
     def _solve_mimics(self, body_q, deltas, dt, stream):
-        """Newton's mimic solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
+        """Newton's mimic solve, adding to ``deltas``, on ``stream`` (None: the current one): a thread a follower
+        joint with ``listed_mimics`` (where the model allows it), else Newton's kernel, a thread a joint."""
         model = self.model
-        wp.launch(solve_joint_mimics, dim=model.joint_count, stream=stream, block_dim=self._block,
-                  inputs=[body_q, model.body_com, self.body_inv_mass_effective,
+        listed = self.listed_mimics and self._mimic_joints is not None
+        kernel, dim, leading = ((solve_listed_joint_mimics, self._mimic_joints.shape[0], [self._mimic_joints])
+                                if listed else (solve_joint_mimics, model.joint_count, []))
+        wp.launch(kernel, dim=dim, stream=stream, block_dim=self._block,
+                  inputs=[*leading, body_q, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                           model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
                           model.joint_qd_start, model.joint_dof_dim, model.joint_axis,
