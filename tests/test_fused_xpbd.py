@@ -21,6 +21,13 @@ def _with(task, **fields):
     return dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, **fields))
 
 
+def _rollout_counts(task):
+    """(XPBD iterations, substeps) of the task's rollouts: its rollout_* fields where set."""
+    sim = task.simulation
+    iterations = sim.rollout_iterations or sim.solver_options["iterations"]
+    return iterations, sim.rollout_substeps or sim.substeps
+
+
 def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
     """Body poses and contact forces after each control step under ``commands`` (worlds, steps, nu);
     ``streams=False`` runs a Jacobi solver's three solves on one stream.
@@ -99,9 +106,9 @@ def _pick_commands(task, steps=8):
 
 
 def test_pick_states_are_newtons():
-    # the 12-DOF arm with gravity compensation, 12 iterations, joint limits and the fingers' mimic coupling, in
-    # Newton's order (pick's rollouts run the Jacobi mode: tests/test_jacobi_xpbd.py)
-    task = _with(load_task("pick"), jacobi_xpbd=False)
+    # the 12-DOF arm with gravity compensation, 4 substeps of 12 iterations (the world's), joint limits and the
+    # fingers' mimic coupling, in Newton's order (pick's rollouts run the Jacobi mode: tests/test_jacobi_xpbd.py)
+    task = _with(load_task("pick"), jacobi_xpbd=False, rollout_iterations=None, rollout_substeps=None)
     commands = _pick_commands(task)
     plain, _ = _rollout(task, False, commands)
     fused, _ = _rollout(task, True, commands)
@@ -187,7 +194,7 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     launch, collide = wp.launch, newton.CollisionPipeline.collide
 
     def spy_launch(kernel, *args, **kwargs):
-        if getattr(kernel, "key", "") == "solve_joint_mimics":
+        if getattr(kernel, "key", "") in ("solve_joint_mimics", "solve_listed_joint_mimics"):
             mimic_streams.append(kwargs.get("stream"))
         return launch(kernel, *args, **kwargs)
 

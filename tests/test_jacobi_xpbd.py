@@ -1,5 +1,6 @@
 """FusedXPBD's Jacobi mode (``simulation.jacobi_xpbd``): contacts and joints solved from the same poses."""
 
+import math
 import sys
 from pathlib import Path
 
@@ -20,7 +21,7 @@ from wmppi.world import SimulatedWorld
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from bench_planner import switches  # noqa: E402
 from profile_iteration import count_launches  # noqa: E402
-from test_fused_xpbd import _push_commands, _replayed, _rollout, _with  # noqa: E402  (the same scenes and rollout)
+from test_fused_xpbd import _push_commands, _replayed, _rollout, _rollout_counts, _with  # noqa: E402  (the same scenes and rollout)
 
 
 def _poses(task, commands, device="cpu", streams=True):
@@ -155,11 +156,12 @@ def test_an_iteration_applies_its_deltas_once(name):
         sim.reset()
         sim.launch_steps(0)
         counts[jacobi] = count_launches(lambda: sim.launch_steps(0))
-    iterations = task.simulation.solver_options["iterations"] * task.simulation.substeps
+    iterations = math.prod(_rollout_counts(task))
     assert counts[True]["apply_contact_and_joint_deltas_and_clear"] == iterations
     assert "apply_body_deltas_and_clear" not in counts[True]
     assert counts[False]["apply_body_deltas_and_clear"] == 2 * iterations
-    solves = ("solve_body_contact_positions", "solve_body_joints") + (("solve_joint_mimics",) if name == "pick" else ())
+    solves = ("solve_body_contact_positions", "solve_body_joints") + (
+        ("solve_listed_joint_mimics",) if name == "pick" else ())
     for solve in solves:
         assert counts[True][solve] == counts[False][solve] == iterations
     assert counts[True]["copy"] <= counts[False]["copy"]
@@ -172,7 +174,7 @@ def test_the_extra_application_what_if_adds_a_node_and_moves_nothing():
     # what-if restores one application
     task = load_task("pick")
     commands = _random_commands(task, 8, seed=2)
-    iterations = task.simulation.solver_options["iterations"] * task.simulation.substeps
+    iterations = math.prod(_rollout_counts(task))
     poses, counts = {}, {}
     for extra in (False, True, False):
         with switches({"extra_application": extra}):
@@ -196,9 +198,9 @@ def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
             sim = Simulator(task, 2, device="cpu")
             sim.reset()
             counts.setdefault(skip, []).append(count_launches(lambda: sim.launch_steps(0)))
-    iterations = task.simulation.solver_options["iterations"] * task.simulation.substeps
-    assert [c["solve_joint_mimics"] for c in counts[False]] == [iterations, iterations]
-    assert counts[True][0]["solve_joint_mimics"] == 0
+    iterations = math.prod(_rollout_counts(task))
+    assert [c["solve_listed_joint_mimics"] for c in counts[False]] == [iterations, iterations]
+    assert counts[True][0]["solve_listed_joint_mimics"] == 0
     assert counts[True][0]["solve_body_joints"] == iterations
 
 
@@ -218,7 +220,8 @@ def test_rollout_iterations_set_the_model_not_the_world():
     assert Planner(pick, samples=8, capture=False).sim.solver.iterations == 5  # the rollouts
     assert SimulatedWorld(pick, device="cpu", capture=False).sim.solver.iterations == 12  # the plant
     assert SimulatedWorld(pick, device="cpu", capture=False, model_physics=True).sim.solver.iterations == 5
-    assert Planner(load_task("pick"), samples=8, capture=False).sim.solver.iterations == 12  # unset: solver_options
+    unset = _with(load_task("pick"), rollout_iterations=None)
+    assert Planner(unset, samples=8, capture=False).sim.solver.iterations == 12  # unset: solver_options
     # a gradient refiner tapes its own solver from the same config: the model's XPBD iterations stay out of it
     push = _with(load_task("push_box"), rollout_iterations=2)
     planner = Planner(push, samples=8, capture=False, refine={"steps": 1})
@@ -231,7 +234,8 @@ def test_rollout_substeps_set_the_model_not_the_world():
     assert Planner(pick, samples=8, capture=False).sim.substeps == 2  # the rollouts
     assert SimulatedWorld(pick, device="cpu", capture=False).sim.substeps == 4  # the plant
     assert SimulatedWorld(pick, device="cpu", capture=False, model_physics=True).sim.substeps == 2
-    assert Planner(load_task("pick"), samples=8, capture=False).sim.substeps == 4  # unset: substeps
+    unset = _with(load_task("pick"), rollout_substeps=None)
+    assert Planner(unset, samples=8, capture=False).sim.substeps == 4  # unset: substeps
     planner = Planner(_with(load_task("push_box"), rollout_substeps=1), samples=8, capture=False,
                       refine={"steps": 1})
     assert planner.sim.substeps == 1 and planner.refiner.sim.substeps == 4  # the tape keeps its own substeps
@@ -241,7 +245,7 @@ def test_a_rollout_of_fewer_substeps_steps_with_the_longer_substep():
     # two substeps of dt / 2 where the world takes four of dt / 4: the same control period, the model's own steps
     pick = _with(load_task("pick"), rollout_substeps=2)
     rollouts, coarse = SimulatedWorld(pick, device="cpu", capture=False, model_physics=True), \
-        SimulatedWorld(_with(load_task("pick"), substeps=2, jacobi_xpbd=True), device="cpu", capture=False,
+        SimulatedWorld(_with(pick, substeps=2, rollout_substeps=None), device="cpu", capture=False,
                        model_physics=True)
     plant = SimulatedWorld(pick, device="cpu", capture=False)
     for world in (rollouts, coarse, plant):
@@ -295,11 +299,11 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     task = _with(load_task("pick"), jacobi_xpbd=True)
     commands = _random_commands(task, 8, seed=0)
     serial = _poses(task, commands, device="cuda:0", streams=False)
-    streams, branched = _launch_arguments(monkeypatch, ("solve_body_joints", "solve_joint_mimics"), "stream",
-                                          lambda: _poses(task, commands, device="cuda:0"))
+    streams, branched = _launch_arguments(monkeypatch, ("solve_body_joints", "solve_listed_joint_mimics"),
+                                          "stream", lambda: _poses(task, commands, device="cuda:0"))
     default = wp.get_stream("cuda:0")
     joint_streams = {id(s) for key, s in streams if key == "solve_body_joints"}
-    mimic_streams = {id(s) for key, s in streams if key == "solve_joint_mimics"}
+    mimic_streams = {id(s) for key, s in streams if key == "solve_listed_joint_mimics"}
     assert streams and all(s is not None and s != default for _, s in streams)
     assert len(joint_streams) == len(mimic_streams) == 1 and joint_streams != mimic_streams
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
