@@ -40,14 +40,25 @@ from wmppi.world import SimulatedWorld
 FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 
 
+def parse_options(text: str) -> dict:
+    """``NAME=VALUE,...`` -> {NAME: VALUE}, the values read as YAML (``0.8``, ``true``)."""
+    import yaml
+
+    options = {}
+    for item in filter(None, text.split(",")):
+        key, sep, value = item.partition("=")
+        if not sep or not key.strip():
+            raise SystemExit(f"pick_physics: --options {text!r}: {item!r} is not NAME=VALUE")
+        options[key.strip()] = yaml.safe_load(value)
+    return options
+
+
 def _variant(task, iterations, fingers, jacobi=False, substeps=0, options=""):
     """The task with its XPBD iterations, substeps and ``options`` (``NAME=VALUE,...`` of ``solver_options``), its
     finger controls and its solver order replaced; the closing command."""
     sim = dataclasses.replace(task.simulation, jacobi_xpbd=jacobi)
     if options:
-        extra = dict(item.split("=", 1) for item in options.split(","))
-        sim = dataclasses.replace(sim, solver_options={**sim.solver_options,
-                                                       **{k: float(v) for k, v in extra.items()}})
+        sim = dataclasses.replace(sim, solver_options={**sim.solver_options, **parse_options(options)})
     if substeps:  # the one count of the check's world (a task's rollout_substeps would override it)
         sim = dataclasses.replace(sim, substeps=substeps, rollout_substeps=None)
     if iterations:  # the one count of the check's world (a task's rollout_iterations would override it)
@@ -194,6 +205,8 @@ def main():
                    help="XPBD's solver order: Newton's (serial) or the rollouts' jacobi_xpbd with its summed "
                         "application (jacobi) or with the deltas applied in turn (jacobi-in-turn), stepped in the world")
     args = p.parse_args()
+    for options in args.options:  # every set checked before the first trial runs
+        parse_options(options)
     wp.config.quiet = True
     base = load_task(args.task)
     print("| check | fingers | substeps | XPBD iterations | options | order | result |\n|---|---|---|---|---|---|---|")
