@@ -9,7 +9,9 @@ replayed from its own captured graph, and the whole iteration (sampling, rollout
 shift) replayed from the planner's graph, each timed over back-to-back replays with one synchronisation;
 their ratio; iterations per second; and the device memory the planner holds (Warp's memory pool on a GPU).
 Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation`` fields (``collide``,
-``substeps``, ``contacts_per_world``, ``solver_options.KEY``), ``mppi.KEY`` options (``mppi.horizon=6``) and
+``substeps``, ``contacts_per_world``, ``solver_options.KEY``; where a task sets ``rollout_substeps`` or
+``rollout_iterations`` those set the rollouts, and ``substeps`` and ``solver_options.iterations`` only the world,
+which this script does not time), ``mppi.KEY`` options (``mppi.horizon=6``) and
 the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
 ``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
 contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
@@ -129,6 +131,9 @@ def check_switches(fields, variant, task=None):
                 and not task.simulation.jacobi_xpbd:
             raise SystemExit(f"{where}: {key} needs a task with "
                              f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")
+        elif key == "no_mimics" and value and (fields.get("folded_jacobi") or fields.get("world_blocks")):
+            raise SystemExit(f"{where}: no_mimics leaves out the separate mimic launch, which folded_jacobi and "
+                             f"world_blocks do not make (their kernels solve the mimics)")
 
 
 @contextlib.contextmanager

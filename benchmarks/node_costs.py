@@ -92,6 +92,9 @@ def main(argv=None):
     p.add_argument("--chain", type=int, default=100, help="nodes in each timed graph")
     p.add_argument("--replays", type=int, default=20)
     args = p.parse_args(argv)
+    for name in ("samples", "chain", "replays"):
+        if getattr(args, name) < 1:
+            raise SystemExit(f"node_costs: --{name} must be >= 1, got {getattr(args, name)}")
     wp.config.quiet = True
     from wmppi.planner import Planner
     from wmppi.task import load_task
@@ -113,6 +116,9 @@ def main(argv=None):
                              args.chain, args.replays)
             print(f"| (empty kernel) | {largest} | - | {floor:.2f} |")
             keys = [k for k in counts if not args.match or any(m in k for m in args.match)]
+            if not keys:
+                raise SystemExit(f"node_costs: --match {' '.join(args.match)}: no kernel of the iteration matches "
+                                 f"(its kernels: {', '.join(sorted(counts))})")
             for key in sorted(keys, key=lambda k: -counts[k]):
                 cmd, n = first[key]
                 us = chain_us(device, cmd.launch, args.chain, args.replays)

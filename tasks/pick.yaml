@@ -45,7 +45,7 @@ notes: >
   12 in 9.57 +- 5.24 s; summed 11 of 12 in 5.69 +- 3.25 s); jacobi_xpbd: false gives Newton's order.
   Since the fourteenth session the rollouts take 2 substeps of 20 iterations (rollout_substeps,
   rollout_iterations; the world keeps 4 of 12): 240 solver iterations and 12 collisions a 6-step horizon
-  instead of 288 and 24. The scripted grip in the rollouts' order (pick_physics.py grip --order jacobi, seeds
+  instead of 288 and 24. The grip check in the rollouts' order (pick_physics.py grip --order jacobi, seeds
   1 to 32) carried 32 of 32, where 4 of 12 carried 30 (2 of 16: 24; 2 of 18: 28; 16 trials each: 4 of 8: 7,
   4 of 10: 14, 3 of 12: 7, 1 of 40: 2); closed loop on the CPU at K = 500, seeds 0 to 9: 10 of 10 in 2.80 +-
   0.33 s; an iteration at K = 128, T = 6 took 273 ms on the CPU against 402 to 427 ms (RESULTS.md).

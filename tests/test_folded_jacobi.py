@@ -42,7 +42,7 @@ def _both(monkeypatch, task, commands, device="cpu", switch="folded_jacobi"):
                                              ("push_sphere", None)])
 def test_the_folded_iterations_give_the_summed_application_bit_for_bit(monkeypatch, name, iterations):
     # the same arithmetic in other launches: pick's joints, mimics, contacts and observed contact forces at its
-    # 12 iterations, and the pose buffers' two parities and the slots' three phases at 1, 3 and 5
+    # rollouts' iterations, and the pose buffers' two parities and the slots' three phases at 1, 3 and 5
     task = _jacobi(name, iterations)
     commands = _random_commands(task, 5, seed=3)
     (poses, forces), (folded_poses, folded_forces) = _both(monkeypatch, task, commands)
@@ -87,6 +87,7 @@ def test_an_iteration_is_one_launch(monkeypatch):
                      "solve_body_contact_positions"):
         assert counts[False][unfolded] == iterations * substeps
         assert unfolded not in counts[True]
+    assert "solve_joint_mimics" not in counts[True] and "solve_joint_mimics" not in counts[False]
     # the contact impulses are observed in the last substep: accumulated in the same launches once folded
     assert counts[False]["accumulate_weighted_contact_impulse_and_clear"] == iterations
     assert "accumulate_weighted_contact_impulse_and_clear" not in counts[True]

@@ -164,11 +164,19 @@ def test_the_listed_mimic_launch_is_newtons_arithmetic(monkeypatch, jacobi):
     assert dims["solve_joint_mimics"] == {sim.model.joint_count} and "solve_listed_joint_mimics" not in dims
 
 
-def test_a_differentiable_model_keeps_newtons_mimic_kernel():
-    # the listed kernel has no adjoint: a model built for gradients steps Newton's own
+@pytest.mark.parametrize("case", ["plain", "requires_grad", "deterministic"])
+def test_a_differentiable_or_deterministic_model_keeps_newtons_mimic_kernel(monkeypatch, case):
+    # the listed kernel has no adjoint and none of the deterministic mode's module options: such models step
+    # Newton's own
+    if case == "deterministic":  # the solvers built now take it as their module option
+        monkeypatch.setattr(wp.config, "deterministic", wp.DeterministicMode.RUN_TO_RUN)
     task = _with(load_task("pick"), jacobi_xpbd=False)
-    assert Simulator(task, 1, device="cpu").solver._mimic_joints is not None
-    assert Simulator(task, 1, device="cpu", requires_grad=True).solver._mimic_joints is None
+    sim = Simulator(task, 1, device="cpu", requires_grad=case == "requires_grad")
+    sim.reset()
+    counts = count_launches(lambda: sim.launch_steps(0))
+    listed = case == "plain"
+    assert (counts["solve_listed_joint_mimics"] > 0) == listed
+    assert (counts["solve_joint_mimics"] > 0) != listed
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")

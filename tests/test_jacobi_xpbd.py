@@ -21,7 +21,8 @@ from wmppi.world import SimulatedWorld
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from bench_planner import switches  # noqa: E402
 from profile_iteration import count_launches  # noqa: E402
-from test_fused_xpbd import _push_commands, _replayed, _rollout, _rollout_counts, _with  # noqa: E402  (the same scenes and rollout)
+from test_fused_xpbd import (  # noqa: E402  (the same scenes and rollout)
+    _push_commands, _replayed, _rollout, _rollout_counts, _with)
 
 
 def _poses(task, commands, device="cpu", streams=True):
@@ -247,11 +248,14 @@ def test_a_rollout_of_fewer_substeps_steps_with_the_longer_substep():
     rollouts, coarse = SimulatedWorld(pick, device="cpu", capture=False, model_physics=True), \
         SimulatedWorld(_with(pick, substeps=2, rollout_substeps=None), device="cpu", capture=False,
                        model_physics=True)
-    plant = SimulatedWorld(pick, device="cpu", capture=False)
-    for world in (rollouts, coarse, plant):
+    fine = SimulatedWorld(_with(pick, rollout_substeps=None), device="cpu", capture=False, model_physics=True)
+    plant, plant_unset = (SimulatedWorld(t, device="cpu", capture=False)
+                          for t in (pick, _with(pick, rollout_substeps=None)))
+    for world in (rollouts, coarse, fine, plant, plant_unset):
         world.advance()
     np.testing.assert_array_equal(rollouts.observe().joint_q, coarse.observe().joint_q)
-    assert np.abs(rollouts.observe().joint_q - plant.observe().joint_q).max() > 0.0
+    assert np.abs(rollouts.observe().joint_q - fine.observe().joint_q).max() > 0.0  # 2 substeps are not 4
+    np.testing.assert_array_equal(plant.observe().joint_q, plant_unset.observe().joint_q)  # the plant ignores it
 
 
 def test_bad_jacobi_settings_name_the_field():

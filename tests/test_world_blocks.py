@@ -32,7 +32,7 @@ def _both(monkeypatch, task, commands, device="cpu"):
 @pytest.mark.parametrize("name,iterations,weighted", [("pick", None, True), ("pick", 3, True), ("pick", None, False),
                                                       ("push_box", 2, True), ("push_sphere", None, True)])
 def test_the_world_blocks_give_the_summed_application_bit_for_bit(monkeypatch, name, iterations, weighted):
-    # pick's joints, mimics, contacts and observed contact forces, at its 12 iterations and at 3, and with the
+    # pick's joints, mimics, contacts and observed contact forces, at its rollouts' iterations and at 3, and with the
     # contact deltas unweighted by their counts (no count buffer)
     task = _jacobi(name, iterations)
     if not weighted:
@@ -126,6 +126,7 @@ def test_a_substep_is_two_launches(monkeypatch):
                      "solve_body_contact_positions", "accumulate_weighted_contact_impulse_and_clear"):
         assert counts[False][separate] > 0
         assert separate not in counts[True]
+    assert "solve_joint_mimics" not in counts[True]
     assert sum(counts[False].values()) - sum(counts[True].values()) >= (4 * iterations - 2) * substeps
 
 

@@ -109,8 +109,9 @@ class FusedXPBD(SolverXPBD):
             joint, mimic and contact solves one after another; ``benchmarks/RESULTS.md``).
         listed_mimics: launch the mimic solve one thread a follower joint
             (:mod:`wmppi.kernels.xpbd_listed_mimics`, Newton's arithmetic), where Newton's kernel runs a thread for
-            every joint and all but the followers return; the class default, read at every step. Not for a
-            differentiable model or in Warp's deterministic mode, which step Newton's own kernel.
+            every joint and all but the followers return; the class default, read at every step. The followers
+            are listed from ``model.joint_mimic_joint`` when the solver is built. Not for a differentiable model
+            or in Warp's deterministic mode, which step Newton's own kernel.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's

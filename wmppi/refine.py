@@ -41,7 +41,8 @@ class RefineConfig:
         solver_options: its constructor's keyword arguments.
         plans: ``mean`` (U* alone) or ``best`` (U* and the ``best_count - 1`` lowest-cost samples in parallel worlds).
         best_count: number of plans differentiated with ``plans: best``.
-        substeps: solver steps per control step of the refinement rollout (default: the task's).
+        substeps: solver steps per control step of the refinement rollout (default: the task's ``substeps``,
+            not its ``rollout_substeps``).
         armature: joint armature of the refinement model's driven joints [kg m^2] (default: the task's
             ``simulation.armature``). Featherstone integrates a drive's damping kd explicitly, stable only while
             kd * dt / substeps < 2 I: a light distal link driven stiffly needs more substeps or armature.

@@ -66,7 +66,8 @@ class SimulationConfig:
         armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
             prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
             explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
-            kd * dt / substeps < 2 I; armature raises I where a light distal link is driven stiffly. XPBD's drives
+            kd * dt / substeps < 2 I (with the substeps of the simulator that steps: ``rollout_substeps`` in
+            the rollouts where set); armature raises I where a light distal link is driven stiffly. XPBD's drives
             are implicit and need none.
     """
 
