@@ -203,6 +203,10 @@ def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
     assert [c["solve_listed_joint_mimics"] for c in counts[False]] == [iterations, iterations]
     assert counts[True][0]["solve_listed_joint_mimics"] == 0
     assert counts[True][0]["solve_body_joints"] == iterations
+    for merged in ("folded_jacobi", "world_blocks"):  # their kernels solve the mimics: nothing to leave out
+        with pytest.raises(SystemExit, match="no_mimics leaves out the separate mimic launch"):
+            with switches({"no_mimics": True, merged: True}):
+                pass
 
 
 def test_the_world_keeps_newtons_order():
