@@ -192,6 +192,7 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     if name == "push_box":
         task = _with(task, collide="substep")
     commands = _pick_commands(task) if name == "pick" else _push_commands(task)
+    monkeypatch.setattr(Simulator, "concurrent_collision", False)  # the serial reference (the default is on)
     serial, serial_f = _rollout(task, True, commands, device="cuda:0")
     if switch in ("concurrent_mimics", "both"):
         monkeypatch.setattr(FusedXPBD, "concurrent_mimics", True)

@@ -302,8 +302,7 @@ def test_a_free_body_on_the_ground_steps_as_in_newtons_order():
 def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     # pick, the mimics and the contacts included: the solves on their streams, eagerly and replayed from a
     # captured graph, against the same solver on one stream; with the collision on its branch too
-    if collision == "concurrent":
-        monkeypatch.setattr(Simulator, "concurrent_collision", True)
+    monkeypatch.setattr(Simulator, "concurrent_collision", collision == "concurrent")
     task = _with(load_task("pick"), jacobi_xpbd=True)
     commands = _random_commands(task, 8, seed=0)
     serial = _poses(task, commands, device="cuda:0", streams=False)

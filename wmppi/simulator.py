@@ -68,10 +68,12 @@ class Simulator:
             writes), so that a captured graph runs them as parallel branches; the fused XPBD step waits for the
             contacts before its first contact solve, other solvers before their step (then only the gravity
             compensation runs beside the collision). With ``collide: step`` only the first substep collides. The
-            class default, read at every step; the states are the same up to the order of atomic additions.
+            class default (on), read at every step; the states are the same up to the order of atomic additions
+            (tests/test_fused_xpbd.py, passed on an H200). On an H100 it made pick's iteration at K = 1024,
+            T = 6 1.9% faster (7.061 against 7.196 ms, benchmarks/RESULTS.md); a CPU has no streams.
     """
 
-    concurrent_collision: bool = False
+    concurrent_collision: bool = True
 
     def __init__(self, task: TaskConfig, world_count: int, *, pose: str | None = None, device=None,
                  requires_grad: bool = False):
