@@ -48,7 +48,10 @@ notes: >
   instead of 288 and 24. The grip check in the rollouts' order (pick_physics.py grip --order jacobi, seeds
   1 to 32) carried 32 of 32, where 4 of 12 carried 30 (2 of 16: 24; 2 of 18: 28; 16 trials each: 4 of 8: 7,
   4 of 10: 14, 3 of 12: 7, 1 of 40: 2); closed loop on the CPU at K = 500, seeds 0 to 9: 10 of 10 in 2.80 +-
-  0.33 s; an iteration at K = 128, T = 6 took 273 ms on the CPU against 402 to 427 ms (RESULTS.md).
+  0.33 s (seeds 10 to 13: 4 of 4); at K = 1024, T = 6 on an H100 142 iterations/s against 104 (with
+  Simulator.concurrent_collision, now on), on the CPU at K = 128 273 ms an iteration against 402 to 427 ms.
+  2 of 18 ran at 155/s on the H100 but its grip check carried 28 of 32 and its picks were slower (seeds 0 to 3:
+  4.26 s on average against 2.75 s), so the rollouts keep 20 (RESULTS.md).
 simulation:
   solver: xpbd
   dt: 0.04
