@@ -28,6 +28,7 @@ import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_planner import parse_variant, switches, with_simulation  # noqa: E402
+from profile_iteration import count_launches  # noqa: E402
 
 
 @wp.kernel
@@ -40,12 +41,11 @@ def empty_node(x: wp.array(dtype=float)):
 
 def record_launches(work) -> tuple[dict, collections.Counter]:
     """The first launch of each kernel key that ``work()`` issues, as (command, threads), and how many launches
-    of each."""
-    first, counts = {}, collections.Counter()
+    of each (``profile_iteration.count_launches``'s counts, copies and memsets included)."""
+    first = {}
     original = wp.launch
 
     def recording(kernel, dim, *args, **kwargs):
-        counts[kernel.key] += 1
         if kernel.key not in first and not kwargs.get("record_cmd"):
             threads = 1
             for d in (dim,) if isinstance(dim, int) else dim:
@@ -55,7 +55,7 @@ def record_launches(work) -> tuple[dict, collections.Counter]:
 
     wp.launch = recording
     try:
-        work()
+        counts = count_launches(work)  # wraps the recording launch: one pass does both
     finally:
         wp.launch = original
     return first, counts
@@ -115,7 +115,7 @@ def main(argv=None):
             floor = chain_us(device, lambda: wp.launch(empty_node, dim=largest, inputs=[scratch], device=device),
                              args.chain, args.replays)
             print(f"| (empty kernel) | {largest} | - | {floor:.2f} |")
-            keys = [k for k in counts if not args.match or any(m in k for m in args.match)]
+            keys = [k for k in first if not args.match or any(m in k for m in args.match)]
             if not keys:
                 raise SystemExit(f"node_costs: --match {' '.join(args.match)}: no kernel of the iteration matches "
                                  f"(its kernels: {', '.join(sorted(counts))})")

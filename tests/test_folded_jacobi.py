@@ -17,7 +17,7 @@ from wmppi.task import load_task
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tools"))
 from profile_iteration import count_launches  # noqa: E402
-from test_fused_xpbd import _replayed, _rollout, _rollout_counts, _with  # noqa: E402
+from test_fused_xpbd import _replayed, _rollout, _with  # noqa: E402
 from test_jacobi_xpbd import _random_commands  # noqa: E402
 
 CUDA = pytest.mark.skipif(not wp.is_cuda_available(), reason="needs a CUDA device")
@@ -81,7 +81,7 @@ def test_an_iteration_is_one_launch(monkeypatch):
         sim.reset()
         sim.launch_steps(0)
         counts[folded] = count_launches(lambda: sim.launch_steps(0))
-    iterations, substeps = _rollout_counts(task)
+    iterations, substeps = sim.solver.iterations, sim.substeps  # the rollouts' own counts
     assert counts[True]["folded_jacobi_iteration"] == (iterations + 1) * substeps
     for unfolded in ("apply_contact_and_joint_deltas_and_clear", "solve_body_joints", "solve_listed_joint_mimics",
                      "solve_body_contact_positions"):

@@ -21,13 +21,6 @@ def _with(task, **fields):
     return dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, **fields))
 
 
-def _rollout_counts(task):
-    """(XPBD iterations, substeps) of the task's rollouts: its rollout_* fields where set."""
-    sim = task.simulation
-    iterations = sim.rollout_iterations or sim.solver_options["iterations"]
-    return iterations, sim.rollout_substeps or sim.substeps
-
-
 def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
     """Body poses and contact forces after each control step under ``commands`` (worlds, steps, nu);
     ``streams=False`` runs a Jacobi solver's three solves on one stream.

@@ -1,6 +1,5 @@
 """FusedXPBD's Jacobi mode (``simulation.jacobi_xpbd``): contacts and joints solved from the same poses."""
 
-import math
 import sys
 from pathlib import Path
 
@@ -21,8 +20,7 @@ from wmppi.world import SimulatedWorld
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from bench_planner import switches  # noqa: E402
 from profile_iteration import count_launches  # noqa: E402
-from test_fused_xpbd import (  # noqa: E402  (the same scenes and rollout)
-    _push_commands, _replayed, _rollout, _rollout_counts, _with)
+from test_fused_xpbd import _push_commands, _replayed, _rollout, _with  # noqa: E402  (the same scenes and rollout)
 
 
 def _poses(task, commands, device="cpu", streams=True):
@@ -157,7 +155,7 @@ def test_an_iteration_applies_its_deltas_once(name):
         sim.reset()
         sim.launch_steps(0)
         counts[jacobi] = count_launches(lambda: sim.launch_steps(0))
-    iterations = math.prod(_rollout_counts(task))
+    iterations = sim.solver.iterations * sim.substeps  # the rollouts' own counts
     assert counts[True]["apply_contact_and_joint_deltas_and_clear"] == iterations
     assert "apply_body_deltas_and_clear" not in counts[True]
     assert counts[False]["apply_body_deltas_and_clear"] == 2 * iterations
@@ -175,7 +173,6 @@ def test_the_extra_application_what_if_adds_a_node_and_moves_nothing():
     # what-if restores one application
     task = load_task("pick")
     commands = _random_commands(task, 8, seed=2)
-    iterations = math.prod(_rollout_counts(task))
     poses, counts = {}, {}
     for extra in (False, True, False):
         with switches({"extra_application": extra}):
@@ -183,6 +180,7 @@ def test_the_extra_application_what_if_adds_a_node_and_moves_nothing():
             sim.reset()
             counts[extra] = count_launches(lambda: sim.launch_steps(0))["apply_contact_and_joint_deltas_and_clear"]
             poses[extra] = _poses(task, commands)
+    iterations = sim.solver.iterations * sim.substeps  # the rollouts' own counts
     assert counts == {False: iterations, True: 2 * iterations}
     assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01  # the commands moved the robot
     np.testing.assert_allclose(poses[True], poses[False], atol=1e-3)
@@ -199,7 +197,7 @@ def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
             sim = Simulator(task, 2, device="cpu")
             sim.reset()
             counts.setdefault(skip, []).append(count_launches(lambda: sim.launch_steps(0)))
-    iterations = math.prod(_rollout_counts(task))
+    iterations = sim.solver.iterations * sim.substeps  # the rollouts' own counts
     assert [c["solve_listed_joint_mimics"] for c in counts[False]] == [iterations, iterations]
     assert counts[True][0]["solve_listed_joint_mimics"] == 0
     assert counts[True][0]["solve_body_joints"] == iterations

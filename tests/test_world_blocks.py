@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
 from profile_iteration import count_launches  # noqa: E402
 from test_folded_jacobi import _both as _both_ways  # noqa: E402
 from test_folded_jacobi import _jacobi  # noqa: E402
-from test_fused_xpbd import _replayed, _rollout_counts, _with  # noqa: E402
+from test_fused_xpbd import _replayed, _with  # noqa: E402
 from test_jacobi_xpbd import _random_commands  # noqa: E402
 
 CUDA = pytest.mark.skipif(not wp.is_cuda_available(), reason="needs a CUDA device")
@@ -119,7 +119,7 @@ def test_a_substep_is_two_launches(monkeypatch):
         sim.reset()
         sim.launch_steps(0)
         counts[blocks] = count_launches(lambda: sim.launch_steps(0))
-    iterations, substeps = _rollout_counts(task)
+    iterations, substeps = sim.solver.iterations, sim.substeps  # the rollouts' own counts
     assert counts[True]["world_block_iterations"] == substeps
     assert counts[True]["group_contacts_by_world"] == substeps
     for separate in ("apply_contact_and_joint_deltas_and_clear", "solve_body_joints", "solve_listed_joint_mimics",
