@@ -15,7 +15,8 @@ which this script does not time), ``mppi.KEY`` options (``mppi.horizon=6``) and
 the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
 ``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
 contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
-next iteration's launch; ``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``block_dim=64``:
+next iteration's launch; ``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``lean_solves=false``:
+the joint and listed mimic solves as Newton compiles them, not their lean builds; ``block_dim=64``:
 threads per block of FusedXPBD's iteration launches, ``null`` for Warp's), values in YAML, on top of each task's file;
 ``default`` is the task as it is. One what-if times a cost, not a setting: ``extra_application=true`` launches
 the Jacobi mode's application twice per solver iteration (the second applies the zero deltas the first left,
@@ -74,6 +75,7 @@ SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "folded_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "world_blocks": ("wmppi.fused_xpbd", "FusedXPBD"),
             "listed_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "lean_solves": ("wmppi.fused_xpbd", "FusedXPBD"),
             "block_dim": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 

@@ -83,7 +83,7 @@ def test_an_iteration_is_one_launch(monkeypatch):
         counts[folded] = count_launches(lambda: sim.launch_steps(0))
     iterations, substeps = sim.solver.iterations, sim.substeps  # the rollouts' own counts
     assert counts[True]["folded_jacobi_iteration"] == (iterations + 1) * substeps
-    for unfolded in ("apply_contact_and_joint_deltas_and_clear", "solve_body_joints", "solve_listed_joint_mimics",
+    for unfolded in ("apply_contact_and_joint_deltas_and_clear", "solve_lean_body_joints", "solve_lean_listed_mimics",
                      "solve_body_contact_positions"):
         assert counts[False][unfolded] == iterations * substeps
         assert unfolded not in counts[True]

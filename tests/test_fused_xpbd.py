@@ -131,6 +131,7 @@ def test_the_listed_mimic_launch_is_newtons_arithmetic(monkeypatch, jacobi):
     # one thread a follower joint instead of one a joint: the same follower solves, so the same bits on the CPU
     task = _with(load_task("pick"), jacobi_xpbd=jacobi)
     commands = _pick_commands(task)
+    monkeypatch.setattr(FusedXPBD, "lean_solves", False)  # the listed kernel itself (its lean build: below)
     poses = {}
     for listed in (False, True):
         monkeypatch.setattr(FusedXPBD, "listed_mimics", listed)
@@ -157,19 +158,100 @@ def test_the_listed_mimic_launch_is_newtons_arithmetic(monkeypatch, jacobi):
     assert dims["solve_joint_mimics"] == {sim.model.joint_count} and "solve_listed_joint_mimics" not in dims
 
 
+@pytest.mark.parametrize("jacobi", [False, True])
+def test_the_lean_solves_are_newtons_arithmetic(monkeypatch, jacobi):
+    # pick has no DISTANCE joint, no D6 joint and prismatic fingers: the lean builds of the joint and the listed
+    # mimic solves run, and give Newton's kernels' bits on the CPU
+    task = _with(load_task("pick"), jacobi_xpbd=jacobi)
+    commands = _pick_commands(task)
+    poses = {}
+    for lean in (False, True):
+        monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
+        poses[lean], _ = _rollout(task, True, commands)
+    assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01
+    np.testing.assert_array_equal(poses[True], poses[False])
+    sim = Simulator(task, 2, device="cpu")
+    sim.reset()
+    for lean in (True, False):
+        monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
+        counts = count_launches(lambda: sim.launch_steps(0))
+        assert (counts["solve_lean_body_joints"] > 0) == lean and (counts["solve_body_joints"] > 0) != lean
+        assert (counts["solve_lean_listed_mimics"] > 0) == lean and (counts["solve_listed_joint_mimics"] > 0) != lean
+
+
+def _joint_model(case):
+    """Two worlds of a model with a joint the lean solves leave out, beside a revolute pendulum they do not: a
+    two-axis D6 pendulum turned about its locked axis (``d6``), a rope of a DISTANCE joint (``distance``) or a follower of two linear
+    coordinates mimicking another (``d6_mimic``), each started off its rest."""
+    world = newton.ModelBuilder()
+    cfg = newton.ModelBuilder.JointDofConfig
+    inertia = wp.mat33(np.eye(3) * 0.01)
+
+    def body(x, yaw=0.0):
+        return world.add_link(xform=wp.transform(wp.vec3(*x), wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), yaw)),
+                              mass=1.0, inertia=inertia)
+
+    a = body((0.3, 0.0, 1.0))
+    world.add_joint_revolute(-1, a, axis=(0.0, 1.0, 0.0), parent_xform=wp.transform(wp.vec3(0.0, 0.0, 1.0),
+                                                                                      wp.quat_identity()),
+                             child_xform=wp.transform(wp.vec3(-0.3, 0.0, 0.0), wp.quat_identity()))
+    b = body((0.0, 0.4, 1.3), yaw=0.3 if case == "d6" else 0.0)  # turned about the D6's locked axis
+    anchor = wp.transform(wp.vec3(0.0, 0.4, 1.0), wp.quat_identity())
+    if case == "d6":
+        world.add_joint_d6(-1, b, angular_axes=[cfg(axis=(1.0, 0.0, 0.0)), cfg(axis=(0.0, 1.0, 0.0))],
+                           parent_xform=anchor, child_xform=wp.transform(wp.vec3(0.05, 0.0, -0.3), wp.quat_identity()))
+    elif case == "distance":
+        world.add_joint_distance(-1, b, parent_xform=anchor, min_distance=0.0, max_distance=0.2)
+    else:
+        lin = [cfg(axis=(1.0, 0.0, 0.0)), cfg(axis=(0.0, 1.0, 0.0))]
+        leader = world.add_joint_d6(-1, b, linear_axes=lin, parent_xform=anchor)
+        c = body((0.1, -0.4, 1.0))
+        follower = world.add_joint_d6(-1, c, linear_axes=lin,
+                                      parent_xform=wp.transform(wp.vec3(0.0, -0.4, 1.0), wp.quat_identity()))
+        world.set_joint_mimic(follower, leader, coeffs=(0.0, -1.0))
+    scene = newton.ModelBuilder()
+    scene.replicate(world, 2)
+    return scene.finalize(device="cpu")
+
+
+@pytest.mark.parametrize("case", ["d6", "distance", "d6_mimic"])
+def test_joints_the_lean_solves_leave_out_step_newtons_kernels(monkeypatch, case):
+    # the lean builds have no code for these joints: a model that has them launches Newton's kernel of that
+    # solve, and its states are those without the lean solves
+    model = _joint_model(case)
+    states = {}
+    for lean in (False, True):
+        monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
+        solver = FusedXPBD(model, iterations=4)
+        a, b, control = model.state(), model.state(), model.control()
+        counts = count_launches(lambda: [solver.step(a, b, control, None, 1.0 / 240.0) for _ in range(1)])
+        for _ in range(40):
+            solver.step(a, b, control, None, 1.0 / 240.0)
+            a, b = b, a
+        states[lean] = a.body_q.numpy()
+        if case == "d6_mimic":  # two linear axes are no loss to the joint solve, only to the mimic solve
+            assert counts["solve_listed_joint_mimics"] > 0 and counts["solve_lean_listed_mimics"] == 0
+            assert (counts["solve_lean_body_joints"] > 0) == lean
+        else:
+            assert counts["solve_body_joints"] > 0 and counts["solve_lean_body_joints"] == 0
+    assert np.abs(states[False] - model.body_q.numpy()).max() > 0.01  # the bodies moved
+    np.testing.assert_array_equal(states[True], states[False])
+
+
 @pytest.mark.parametrize("case", ["plain", "requires_grad", "deterministic"])
-def test_a_differentiable_or_deterministic_model_keeps_newtons_mimic_kernel(monkeypatch, case):
-    # the listed kernel has no adjoint and none of the deterministic mode's module options: such models step
-    # Newton's own
+def test_a_differentiable_or_deterministic_model_keeps_newtons_joint_and_mimic_kernels(monkeypatch, case):
+    # the listed and the lean kernels have no adjoint and none of the deterministic mode's module options: such
+    # models step Newton's own
     if case == "deterministic":  # the solvers built now take it as their module option
         monkeypatch.setattr(wp.config, "deterministic", wp.DeterministicMode.RUN_TO_RUN)
     task = _with(load_task("pick"), jacobi_xpbd=False)
     sim = Simulator(task, 1, device="cpu", requires_grad=case == "requires_grad")
     sim.reset()
     counts = count_launches(lambda: sim.launch_steps(0))
-    listed = case == "plain"
-    assert (counts["solve_listed_joint_mimics"] > 0) == listed
-    assert (counts["solve_joint_mimics"] > 0) != listed
+    ours = case == "plain"
+    assert (counts["solve_lean_listed_mimics"] > 0) == ours and (counts["solve_lean_body_joints"] > 0) == ours
+    assert (counts["solve_joint_mimics"] > 0) != ours and (counts["solve_body_joints"] > 0) != ours
+    assert counts["solve_listed_joint_mimics"] == 0
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")
@@ -196,7 +278,7 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     launch, collide = wp.launch, newton.CollisionPipeline.collide
 
     def spy_launch(kernel, *args, **kwargs):
-        if getattr(kernel, "key", "") in ("solve_joint_mimics", "solve_listed_joint_mimics"):
+        if getattr(kernel, "key", "") in ("solve_joint_mimics", "solve_listed_joint_mimics", "solve_lean_listed_mimics"):
             mimic_streams.append(kwargs.get("stream"))
         return launch(kernel, *args, **kwargs)
 

@@ -159,8 +159,8 @@ def test_an_iteration_applies_its_deltas_once(name):
     assert counts[True]["apply_contact_and_joint_deltas_and_clear"] == iterations
     assert "apply_body_deltas_and_clear" not in counts[True]
     assert counts[False]["apply_body_deltas_and_clear"] == 2 * iterations
-    solves = ("solve_body_contact_positions", "solve_body_joints") + (
-        ("solve_listed_joint_mimics",) if name == "pick" else ())
+    solves = ("solve_body_contact_positions", "solve_lean_body_joints") + (  # the lean builds (tests/test_fused_xpbd.py)
+        ("solve_lean_listed_mimics",) if name == "pick" else ())
     for solve in solves:
         assert counts[True][solve] == counts[False][solve] == iterations
     assert counts[True]["copy"] <= counts[False]["copy"]
@@ -198,9 +198,9 @@ def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
             sim.reset()
             counts.setdefault(skip, []).append(count_launches(lambda: sim.launch_steps(0)))
     iterations = sim.solver.iterations * sim.substeps  # the rollouts' own counts
-    assert [c["solve_listed_joint_mimics"] for c in counts[False]] == [iterations, iterations]
-    assert counts[True][0]["solve_listed_joint_mimics"] == 0
-    assert counts[True][0]["solve_body_joints"] == iterations
+    assert [c["solve_lean_listed_mimics"] for c in counts[False]] == [iterations, iterations]
+    assert counts[True][0]["solve_lean_listed_mimics"] == 0
+    assert counts[True][0]["solve_lean_body_joints"] == iterations
     for merged in ("folded_jacobi", "world_blocks"):  # their kernels solve the mimics: nothing to leave out
         with pytest.raises(SystemExit, match="no_mimics leaves out the separate mimic launch"):
             with switches({"no_mimics": True, merged: True}):
@@ -304,11 +304,11 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     task = _with(load_task("pick"), jacobi_xpbd=True)
     commands = _random_commands(task, 8, seed=0)
     serial = _poses(task, commands, device="cuda:0", streams=False)
-    streams, branched = _launch_arguments(monkeypatch, ("solve_body_joints", "solve_listed_joint_mimics"),
+    streams, branched = _launch_arguments(monkeypatch, ("solve_lean_body_joints", "solve_lean_listed_mimics"),
                                           "stream", lambda: _poses(task, commands, device="cuda:0"))
     default = wp.get_stream("cuda:0")
-    joint_streams = {id(s) for key, s in streams if key == "solve_body_joints"}
-    mimic_streams = {id(s) for key, s in streams if key == "solve_listed_joint_mimics"}
+    joint_streams = {id(s) for key, s in streams if key == "solve_lean_body_joints"}
+    mimic_streams = {id(s) for key, s in streams if key == "solve_lean_listed_mimics"}
     assert streams and all(s is not None and s != default for _, s in streams)
     assert len(joint_streams) == len(mimic_streams) == 1 and joint_streams != mimic_streams
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
@@ -326,7 +326,7 @@ def test_the_block_size_leaves_the_states_on_cuda(monkeypatch):
     commands = _random_commands(task, 8, seed=1)
     default = _poses(task, commands, device="cuda:0")
     monkeypatch.setattr(FusedXPBD, "block_dim", 64)
-    blocks, small = _launch_arguments(monkeypatch, ("solve_body_joints", "apply_contact_and_joint_deltas_and_clear"),
+    blocks, small = _launch_arguments(monkeypatch, ("solve_lean_body_joints", "apply_contact_and_joint_deltas_and_clear"),
                                       "block_dim", lambda: _poses(task, commands, device="cuda:0"))
     assert blocks and {block for _, block in blocks} == {64}
     assert np.abs(default[-1] - default[0]).max() > 0.01

@@ -122,7 +122,7 @@ def test_a_substep_is_two_launches(monkeypatch):
     iterations, substeps = sim.solver.iterations, sim.substeps  # the rollouts' own counts
     assert counts[True]["world_block_iterations"] == substeps
     assert counts[True]["group_contacts_by_world"] == substeps
-    for separate in ("apply_contact_and_joint_deltas_and_clear", "solve_body_joints", "solve_listed_joint_mimics",
+    for separate in ("apply_contact_and_joint_deltas_and_clear", "solve_lean_body_joints", "solve_lean_listed_mimics",
                      "solve_body_contact_positions", "accumulate_weighted_contact_impulse_and_clear"):
         assert counts[False][separate] > 0
         assert separate not in counts[True]

@@ -49,6 +49,7 @@ from wmppi.kernels.xpbd import (
     apply_body_deltas_and_clear,
     apply_contact_and_joint_deltas_and_clear,
 )
+from wmppi.kernels.xpbd_lean import solve_lean_body_joints, solve_lean_listed_mimics
 from wmppi.kernels.xpbd_listed_mimics import solve_listed_joint_mimics
 
 __all__ = ["FusedXPBD", "check_block_dim"]
@@ -112,6 +113,14 @@ class FusedXPBD(SolverXPBD):
             every joint and all but the followers return; the class default, read at every step. The followers
             are listed from ``model.joint_mimic_joint`` when the solver is built. Not for a differentiable model
             or in Warp's deterministic mode, which step Newton's own kernel.
+        lean_solves: launch the joint and the listed mimic solves of :mod:`wmppi.kernels.xpbd_lean`, Newton's
+            kernels compiled without the paths of joint types the model lacks, where it lacks them: no DISTANCE
+            joint and no D6 joint of two or three angular axes (the joint solve); followers and references all
+            PRISMATIC or REVOLUTE (the mimic solve, with ``listed_mimics``). The same arithmetic as Newton's, in
+            less machine code: on sm_90 the joint solve's 108 KB without local-memory spills in 65 KB, the listed
+            mimic solve's 490 KB and 255 registers in 38 KB and 80. The class default, read at every step; what
+            the model allows is read when the solver is built. Not for a differentiable model or in Warp's
+            deterministic mode, which step Newton's own kernels.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
@@ -123,6 +132,7 @@ class FusedXPBD(SolverXPBD):
     folded_jacobi: bool = False
     world_blocks: bool = False
     listed_mimics: bool = True
+    lean_solves: bool = True
     block_dim: int | None = None
 
     def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
@@ -158,6 +168,16 @@ class FusedXPBD(SolverXPBD):
         if self.fused and self._has_joint_mimics and not model.requires_grad and not self._deterministic:
             followers = np.flatnonzero(m.joint_mimic_joint.numpy() >= 0).astype(np.int32)
             self._mimic_joints = wp.array(followers, dtype=int, device=model.device)
+        # whether the model's joints allow the lean joint and mimic solves (read back here, as the followers)
+        self._lean_joints = self._lean_mimics = False
+        if self.fused and m.joint_count and not model.requires_grad and not self._deterministic:
+            types, dims = m.joint_type.numpy(), m.joint_dof_dim.numpy()
+            self._lean_joints = not ((types == int(newton.JointType.DISTANCE)).any()
+                                     or ((types == int(newton.JointType.D6)) & (dims[:, 1] >= 2)).any())
+            if self._mimic_joints is not None:
+                pairs = np.concatenate([followers, m.joint_mimic_joint.numpy()[followers]])
+                one = (int(newton.JointType.PRISMATIC), int(newton.JointType.REVOLUTE))
+                self._lean_mimics = bool(np.isin(types[pairs], one).all())
         # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a stream of its
         # own (every buffer has one writer: deterministic mode does not matter); concurrent_mimics plays no part
         self._joint_deltas = self._mimic_deltas = None
@@ -278,9 +298,11 @@ class FusedXPBD(SolverXPBD):
                       outputs=[impulse], device=d)
 
     def _solve_joints(self, body_q, body_qd, control, deltas, dt, stream):
-        """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one)."""
+        """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one): its lean build with
+        ``lean_solves`` where the model allows it."""
         model = self.model
-        wp.launch(solve_body_joints, dim=model.joint_count, stream=stream, block_dim=self._block,
+        kernel = solve_lean_body_joints if self.lean_solves and self._lean_joints else solve_body_joints
+        wp.launch(kernel, dim=model.joint_count, stream=stream, block_dim=self._block,
                   inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
                           model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
@@ -293,10 +315,13 @@ class FusedXPBD(SolverXPBD):
 
     def _solve_mimics(self, body_q, deltas, dt, stream):
         """Newton's mimic solve, adding to ``deltas``, on ``stream`` (None: the current one): a thread a follower
-        joint with ``listed_mimics`` (where the model allows it), else Newton's kernel, a thread a joint."""
+        joint with ``listed_mimics`` (where the model allows it; its lean build with ``lean_solves`` where the model
+        allows that too), else Newton's kernel, a thread a joint."""
         model = self.model
         listed = self.listed_mimics and self._mimic_joints is not None
-        kernel, dim, leading = ((solve_listed_joint_mimics, self._mimic_joints.shape[0], [self._mimic_joints])
+        lean = listed and self.lean_solves and self._lean_mimics
+        kernel, dim, leading = ((solve_lean_listed_mimics if lean else solve_listed_joint_mimics,
+                                 self._mimic_joints.shape[0], [self._mimic_joints])
                                 if listed else (solve_joint_mimics, model.joint_count, []))
         wp.launch(kernel, dim=dim, stream=stream, block_dim=self._block,
                   inputs=[*leading, body_q, model.body_com, self.body_inv_mass_effective,
