@@ -23,7 +23,8 @@ the Jacobi mode's application twice per solver iteration (the second applies the
 which moves nothing beyond float rounding and the snapping of velocities below 1e-4), so the difference from
 ``default`` is what one application node adds to the critical path, and so what folding the application into
 the next iteration's solves could save at most. ``no_mimics=true`` (wrong physics, timing only) leaves the mimic
-solve out, which bounds what any change to the mimic launch could save.
+solve out, which bounds what any change to the mimic launch could save. ``fast_math=true`` compiles the lean
+joint and mimic solves with fast math (their arithmetic to float rounding).
 """
 
 from __future__ import annotations
@@ -112,7 +113,24 @@ def no_mimics():
         FusedXPBD._solve_mimics = solve
 
 
-WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics}
+@contextlib.contextmanager
+def fast_math():
+    """The what-if ``fast_math=true`` (timing; the arithmetic is Newton's to float rounding): the lean solves
+    (``wmppi.kernels.xpbd_lean``) compiled with fast math (approximate division, square root and
+    transcendentals), which shortens their machine code further (sm_90: the joint solve's 65 KB to 51 KB)."""
+    import warp as wp
+
+    from wmppi.kernels import xpbd_lean
+
+    saved = wp.get_module_options(module=xpbd_lean).get("fast_math", False)
+    wp.set_module_options({"fast_math": True}, module=xpbd_lean)
+    try:
+        yield
+    finally:
+        wp.set_module_options({"fast_math": saved}, module=xpbd_lean)
+
+
+WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics, "fast_math": fast_math}
 
 
 def check_switches(fields, variant, task=None):

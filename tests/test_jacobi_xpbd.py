@@ -207,6 +207,20 @@ def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
                 pass
 
 
+def test_the_fast_math_what_if_sets_the_lean_modules_option_only_while_entered():
+    from wmppi.kernels import xpbd_lean
+
+    seen = []
+    for fast in (False, True, False):
+        with switches({"fast_math": fast}):
+            seen.append(wp.get_module_options(module=xpbd_lean)["fast_math"])
+    assert seen == [False, True, False]
+    assert wp.get_module_options(module=xpbd_lean)["fast_math"] is False
+    with pytest.raises(SystemExit, match="fast_math='yes': write true or false"):
+        with switches({"fast_math": "yes"}):
+            pass
+
+
 def test_the_world_keeps_newtons_order():
     task = _with(load_task("push_box"), jacobi_xpbd=True)
     assert Simulator(task, 1, device="cpu").solver.jacobi  # the rollouts
