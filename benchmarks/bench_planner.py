@@ -24,7 +24,8 @@ which moves nothing beyond float rounding and the snapping of velocities below 1
 ``default`` is what one application node adds to the critical path, and so what folding the application into
 the next iteration's solves could save at most. ``no_mimics=true`` (wrong physics, timing only) leaves the mimic
 solve out, which bounds what any change to the mimic launch could save. ``fast_math=true`` compiles the lean
-joint and mimic solves with fast math (their arithmetic to float rounding).
+joint and mimic solves with fast math (their arithmetic to float rounding); ``serial_mimics=true`` runs the
+Jacobi mode's mimic solve after the joint solve on its branch.
 """
 
 from __future__ import annotations
@@ -130,7 +131,29 @@ def fast_math():
         wp.set_module_options({"fast_math": saved}, module=xpbd_lean)
 
 
-WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics, "fast_math": fast_math}
+@contextlib.contextmanager
+def serial_mimics():
+    """The what-if ``serial_mimics=true``: in the Jacobi mode the mimic solve follows the joint solve on its stream
+    (two graph branches an iteration instead of three; the same deltas, as each solve writes its own)."""
+    from wmppi.fused_xpbd import FusedXPBD
+
+    init = FusedXPBD.__init__
+
+    def joined(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        joints, mimics = self._jacobi_streams
+        if joints is not None and mimics is not None:
+            self._jacobi_streams = (joints, joints)
+
+    FusedXPBD.__init__ = joined
+    try:
+        yield
+    finally:
+        FusedXPBD.__init__ = init
+
+
+WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics, "fast_math": fast_math,
+            "serial_mimics": serial_mimics}
 
 
 def check_switches(fields, variant, task=None):

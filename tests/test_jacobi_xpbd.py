@@ -331,6 +331,20 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     np.testing.assert_allclose(sim.state.body_q.numpy(), serial[-1], rtol=0, atol=1e-4)
 
 
+@pytest.mark.skipif(not wp.is_cuda_available(), reason="the solves' streams are CUDA streams")
+def test_the_serial_mimics_what_if_runs_the_mimic_solve_on_the_joint_branch_on_cuda(monkeypatch):
+    task = _with(load_task("pick"), jacobi_xpbd=True)
+    commands = _random_commands(task, 8, seed=0)
+    serial = _poses(task, commands, device="cuda:0", streams=False)
+    with switches({"serial_mimics": True}):
+        streams, joined = _launch_arguments(monkeypatch, ("solve_lean_body_joints", "solve_lean_listed_mimics"),
+                                            "stream", lambda: _poses(task, commands, device="cuda:0"))
+    assert {key for key, _ in streams} == {"solve_lean_body_joints", "solve_lean_listed_mimics"}
+    assert len({id(s) for _, s in streams}) == 1 and streams[0][1] != wp.get_stream("cuda:0")
+    np.testing.assert_allclose(joined, serial, rtol=0, atol=1e-4)
+    assert FusedXPBD.__init__.__name__ == "__init__"  # the what-if left
+
+
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="threads per block matter on a CUDA device")
 def test_the_block_size_leaves_the_states_on_cuda(monkeypatch):
     # pick in the Jacobi mode with the summed application, its iteration's launches in blocks of 64 threads,

@@ -23,6 +23,10 @@ its solves (:mod:`wmppi.folded_jacobi`; the same poses bit for bit on a CPU, ``t
 with ``world_blocks`` all the iterations of a substep run in one launch, a block of threads a world
 (:mod:`wmppi.world_blocks`; the same poses bit for bit on a CPU, ``tests/test_world_blocks.py``).
 
+The joint and mimic solves are Newton's kernels, launched as Newton launches them, or (``listed_mimics``,
+``lean_solves``) copies of them written by ``tools/vendor_newton_xpbd.py`` that run a thread a mimic follower and
+leave out at compile time the code of joint types the model lacks: the same arithmetic in less machine code.
+
 It covers what wmppi's scenes use: rigid bodies, joints, rigid contacts and the contact-force observable. A model
 or a call outside that (particles, springs, tendons, restitution, gradients, ``body_parent_f``)
 takes Newton's own step.
