@@ -118,7 +118,7 @@ def no_mimics():
 def fast_math():
     """The what-if ``fast_math=true`` (timing; the arithmetic is Newton's to float rounding): the lean solves
     (``wmppi.kernels.xpbd_lean``) compiled with fast math (approximate division, square root and
-    transcendentals), which shortens their machine code further (sm_90: the joint solve's 65 KB to 51 KB)."""
+    transcendentals), which shortens their machine code further (sm_90: the joint solve's 63 KiB to 50 KiB)."""
     import warp as wp
 
     from wmppi.kernels import xpbd_lean

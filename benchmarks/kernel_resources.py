@@ -1,11 +1,13 @@
-"""Registers and stack frame of each CUDA kernel in a Warp kernel cache, read from its cubins on any machine.
+"""Registers, stack frame and machine code of each CUDA kernel in a Warp kernel cache, read from its cubins on
+any machine.
 
     python benchmarks/kernel_resources.py [--cache CACHE ...] [--match world_block solve_body ...]
 
 ``CACHE`` is a Warp kernel cache folder or a packed one (``.gpu/cache/warpcache.tgz``, the default). For each
 ``.sm<arch>.cubin`` it reads the attributes ptxas wrote into the ELF ``.nv.info`` section (``EIATTR_REGCOUNT``
 and ``EIATTR_FRAME_SIZE``, per kernel) and prints a Markdown table: registers per thread, the stack frame in
-bytes (local memory, which a thread reads and writes through the L1 cache) and how many warps of such threads
+bytes (local memory, which a thread reads and writes through the L1 cache), the size of its machine code (its
+``.text.<kernel>`` section, in KiB) and how many warps of such threads
 one streaming multiprocessor's registers hold (sm_80, sm_90: 65536 registers in 4 partitions, allocated 256 a
 warp, at most 64 warps; a multiprocessor also holds at most 32 blocks, so at most 32 warps of one-warp blocks).
 No GPU is needed: the cubins are those ``prebuild_cuda_cache.py`` or a GPU visit's ``savecache`` wrote.
@@ -74,8 +76,9 @@ def nv_info_values(info: bytes) -> Iterator[tuple[int, int, int]]:
 
 
 def kernel_resources(cubin: bytes) -> dict[str, dict[str, int]]:
-    """Kernel name -> ``{"registers": ..., "frame": ...}`` (per thread; the frame in bytes) of one cubin: the
-    functions ptxas gave a register count, so not the internal routines they call.
+    """Kernel name -> ``{"registers": ..., "frame": ..., "code": ...}`` (per thread; the frame and the machine
+    code, its ``.text.<kernel>`` section, in bytes) of one cubin: the functions ptxas gave a register count, so
+    not the internal routines they call.
 
     Raises:
         ValueError: ``cubin`` is not an ELF64 file, has no symbol table or has a malformed ``.nv.info``.
@@ -87,15 +90,17 @@ def kernel_resources(cubin: bytes) -> dict[str, dict[str, int]]:
     strings = sections[symtab[4]][2]
     symbols = [_string(cubin, strings + struct.unpack_from("<I", cubin, symtab[2] + 24 * i)[0])
                for i in range(symtab[3] // 24)]
-    registers, frames = {}, {}
+    registers, frames, code = {}, {}, {}
     for name, _, offset, size, _ in sections:
+        if name.startswith(".text."):
+            code[name[len(".text."):]] = size
         if name == ".nv.info":
             for attribute, symbol, value in nv_info_values(cubin[offset:offset + size]):
                 if attribute == EIATTR_REGCOUNT:
                     registers[symbols[symbol]] = value
                 elif attribute == EIATTR_FRAME_SIZE:
                     frames[symbols[symbol]] = value
-    return {k: {"registers": r, "frame": frames.get(k, 0)} for k, r in registers.items()}
+    return {k: {"registers": r, "frame": frames.get(k, 0), "code": code.get(k, 0)} for k, r in registers.items()}
 
 
 def warps_per_sm(registers: int) -> int:
@@ -127,14 +132,15 @@ def table(caches: Iterable[str | Path], *, match: Iterable[str] = ()) -> str:
     """The Markdown table of every forward kernel of ``caches`` whose name contains one of ``match`` (all where
     empty)."""
     match = tuple(match)
-    lines = ["| module | kernel | registers | stack frame [B] | warps/SM (registers) |", "|---|---|---|---|---|"]
+    lines = ["| module | kernel | registers | stack frame [B] | machine code [KB] | warps/SM (registers) |",
+             "|---|---|---|---|---|---|"]
     for cache in caches:
         for module, data in cubins(Path(cache)):
             for symbol, r in sorted(kernel_resources(data).items()):
                 if not symbol.endswith("_cuda_kernel_forward") or (match and not any(m in symbol for m in match)):
                     continue
                 lines.append(f"| {module.removeprefix('wp_')} | {kernel_name(symbol)} | {r['registers']} | "
-                             f"{r['frame']} | {warps_per_sm(r['registers'])} |")
+                             f"{r['frame']} | {r['code'] / 1024:.1f} | {warps_per_sm(r['registers'])} |")
     return "\n".join(lines)
 
 

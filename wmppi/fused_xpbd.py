@@ -121,10 +121,10 @@ class FusedXPBD(SolverXPBD):
             kernels compiled without the paths of joint types the model lacks, where it lacks them: no DISTANCE
             joint and no D6 joint of two or three angular axes (the joint solve); followers and references all
             PRISMATIC or REVOLUTE (the mimic solve, with ``listed_mimics``). The same arithmetic as Newton's, in
-            less machine code: on sm_90 the joint solve's 108 KB without local-memory spills in 65 KB, the listed
-            mimic solve's 490 KB and 255 registers in 38 KB and 80. The class default, read at every step; what
-            the model allows is read when the solver is built. Not for a differentiable model or in Warp's
-            deterministic mode, which step Newton's own kernels.
+            less machine code: on sm_90 the joint solve's 106 KiB in 63 KiB without its local-memory spills, the
+            listed mimic solve's 479 KiB and 255 registers in 37 KiB and 80 (``benchmarks/kernel_resources.py``).
+            The class default, read at every step; what the model allows is read when the solver is built. Not
+            for a differentiable model or in Warp's deterministic mode, which step Newton's own kernels.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
             default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
