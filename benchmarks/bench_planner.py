@@ -54,20 +54,26 @@ def replay_ms(device, graph, replays):
     return 1e3 * best
 
 
-def parse_variant(text):
-    """``NAME:FIELD=VALUE,...`` -> (name, {field: value}); ``default`` -> ("default", {})."""
+def parse_fields(body, where, noun="FIELD"):
+    """``FIELD=VALUE,...`` -> {field: value}, the values read as YAML (``0.8``, ``true``); a bad item exits,
+    naming ``where``."""
     import yaml
 
-    name, colon, body = text.partition(":")
-    if not colon and name != "default":
-        raise SystemExit(f"bench_planner: --variants {text!r}: write NAME:FIELD=VALUE,... (or default)")
     fields = {}
     for item in filter(None, body.split(",")):
         key, sep, value = item.partition("=")
-        if not sep:
-            raise SystemExit(f"bench_planner: --variants {text!r}: {item!r} is not FIELD=VALUE")
+        if not sep or not key.strip():
+            raise SystemExit(f"{where}: {item!r} is not {noun}=VALUE")
         fields[key.strip()] = yaml.safe_load(value)
-    return name, fields
+    return fields
+
+
+def parse_variant(text):
+    """``NAME:FIELD=VALUE,...`` -> (name, {field: value}); ``default`` -> ("default", {})."""
+    name, colon, body = text.partition(":")
+    if not colon and name != "default":
+        raise SystemExit(f"bench_planner: --variants {text!r}: write NAME:FIELD=VALUE,... (or default)")
+    return name, parse_fields(body, f"bench_planner: --variants {text!r}")
 
 
 # switches of the library's classes a variant may set (``concurrent_mimics=true``), held while its planner is

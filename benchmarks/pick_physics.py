@@ -26,6 +26,8 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import itertools
+import sys
+from pathlib import Path
 
 import numpy as np
 import warp as wp
@@ -37,20 +39,10 @@ from wmppi.robot import RobotDescription
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_planner import parse_fields  # noqa: E402
+
 FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
-
-
-def parse_options(text: str) -> dict:
-    """``NAME=VALUE,...`` -> {NAME: VALUE}, the values read as YAML (``0.8``, ``true``)."""
-    import yaml
-
-    options = {}
-    for item in filter(None, text.split(",")):
-        key, sep, value = item.partition("=")
-        if not sep or not key.strip():
-            raise SystemExit(f"pick_physics: --options {text!r}: {item!r} is not NAME=VALUE")
-        options[key.strip()] = yaml.safe_load(value)
-    return options
 
 
 def _variant(task, iterations, fingers, jacobi=False, substeps=0, options=""):
@@ -58,7 +50,8 @@ def _variant(task, iterations, fingers, jacobi=False, substeps=0, options=""):
     finger controls and its solver order replaced; the closing command."""
     sim = dataclasses.replace(task.simulation, jacobi_xpbd=jacobi)
     if options:
-        sim = dataclasses.replace(sim, solver_options={**sim.solver_options, **parse_options(options)})
+        extra = parse_fields(options, f"pick_physics: --options {options!r}", "NAME")
+        sim = dataclasses.replace(sim, solver_options={**sim.solver_options, **extra})
     if substeps:  # the one count of the check's world (a task's rollout_substeps would override it)
         sim = dataclasses.replace(sim, substeps=substeps, rollout_substeps=None)
     if iterations:  # the one count of the check's world (a task's rollout_iterations would override it)
@@ -206,7 +199,7 @@ def main():
                         "application (jacobi) or with the deltas applied in turn (jacobi-in-turn), stepped in the world")
     args = p.parse_args()
     for options in args.options:  # every set checked before the first trial runs
-        parse_options(options)
+        parse_fields(options, f"pick_physics: --options {options!r}", "NAME")
     wp.config.quiet = True
     base = load_task(args.task)
     print("| check | fingers | substeps | XPBD iterations | options | order | result |\n|---|---|---|---|---|---|---|")

@@ -98,6 +98,15 @@ def _pick_commands(task, steps=8):
     return commands
 
 
+def _poses_by_switch(monkeypatch, switch, task, commands):
+    """{value: the fused rollout's poses} with ``FusedXPBD.<switch>`` False, then True."""
+    poses = {}
+    for value in (False, True):
+        monkeypatch.setattr(FusedXPBD, switch, value)
+        poses[value], _ = _rollout(task, True, commands)
+    return poses
+
+
 def test_pick_states_are_newtons():
     # the 12-DOF arm with gravity compensation, 4 substeps of 12 iterations (the world's), joint limits and the
     # fingers' mimic coupling, in Newton's order (pick's rollouts run the Jacobi mode: tests/test_jacobi_xpbd.py)
@@ -132,10 +141,7 @@ def test_the_listed_mimic_launch_is_newtons_arithmetic(monkeypatch, jacobi):
     task = _with(load_task("pick"), jacobi_xpbd=jacobi)
     commands = _pick_commands(task)
     monkeypatch.setattr(FusedXPBD, "lean_solves", False)  # the listed kernel itself (its lean build: below)
-    poses = {}
-    for listed in (False, True):
-        monkeypatch.setattr(FusedXPBD, "listed_mimics", listed)
-        poses[listed], _ = _rollout(task, True, commands)
+    poses = _poses_by_switch(monkeypatch, "listed_mimics", task, commands)
     assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01
     np.testing.assert_array_equal(poses[True], poses[False])
     sim = Simulator(task, 3, device="cpu")
@@ -164,10 +170,7 @@ def test_the_lean_solves_are_newtons_arithmetic(monkeypatch, jacobi):
     # mimic solves run, and give Newton's kernels' bits on the CPU
     task = _with(load_task("pick"), jacobi_xpbd=jacobi)
     commands = _pick_commands(task)
-    poses = {}
-    for lean in (False, True):
-        monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
-        poses[lean], _ = _rollout(task, True, commands)
+    poses = _poses_by_switch(monkeypatch, "lean_solves", task, commands)
     assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01
     np.testing.assert_array_equal(poses[True], poses[False])
     sim = Simulator(task, 2, device="cpu")
@@ -176,20 +179,21 @@ def test_the_lean_solves_are_newtons_arithmetic(monkeypatch, jacobi):
         monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
         counts = count_launches(lambda: sim.launch_steps(0))
         assert (counts["solve_lean_body_joints"] > 0) == lean and (counts["solve_body_joints"] > 0) != lean
-        assert (counts["solve_lean_listed_mimics"] > 0) == lean and (counts["solve_listed_joint_mimics"] > 0) != lean
+        assert (counts["solve_lean_listed_mimics"] > 0) == lean
+        assert (counts["solve_listed_joint_mimics"] > 0) != lean
 
 
 def _joint_model(case):
     """Two worlds of a model with a joint the lean solves leave out, beside a revolute pendulum they do not: a
-    two-axis D6 pendulum turned about its locked axis (``d6``), a rope of a DISTANCE joint (``distance``) or a follower of two linear
-    coordinates mimicking another (``d6_mimic``), each started off its rest."""
+    two-axis D6 pendulum turned about its locked axis (``d6``), a rope of a DISTANCE joint (``distance``) or a
+    follower of two linear coordinates mimicking another (``d6_mimic``), each started off its rest."""
     world = newton.ModelBuilder()
     cfg = newton.ModelBuilder.JointDofConfig
     inertia = wp.mat33(np.eye(3) * 0.01)
 
     def body(x, yaw=0.0):
-        return world.add_link(xform=wp.transform(wp.vec3(*x), wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), yaw)),
-                              mass=1.0, inertia=inertia)
+        turn = wp.quat_from_axis_angle(wp.vec3(0.0, 0.0, 1.0), yaw)
+        return world.add_link(xform=wp.transform(wp.vec3(*x), turn), mass=1.0, inertia=inertia)
 
     a = body((0.3, 0.0, 1.0))
     world.add_joint_revolute(-1, a, axis=(0.0, 1.0, 0.0), parent_xform=wp.transform(wp.vec3(0.0, 0.0, 1.0),
@@ -199,7 +203,8 @@ def _joint_model(case):
     anchor = wp.transform(wp.vec3(0.0, 0.4, 1.0), wp.quat_identity())
     if case == "d6":
         world.add_joint_d6(-1, b, angular_axes=[cfg(axis=(1.0, 0.0, 0.0)), cfg(axis=(0.0, 1.0, 0.0))],
-                           parent_xform=anchor, child_xform=wp.transform(wp.vec3(0.05, 0.0, -0.3), wp.quat_identity()))
+                           parent_xform=anchor,
+                           child_xform=wp.transform(wp.vec3(0.05, 0.0, -0.3), wp.quat_identity()))
     elif case == "distance":
         world.add_joint_distance(-1, b, parent_xform=anchor, min_distance=0.0, max_distance=0.2)
     else:
@@ -224,7 +229,7 @@ def test_joints_the_lean_solves_leave_out_step_newtons_kernels(monkeypatch, case
         monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
         solver = FusedXPBD(model, iterations=4)
         a, b, control = model.state(), model.state(), model.control()
-        counts = count_launches(lambda: [solver.step(a, b, control, None, 1.0 / 240.0) for _ in range(1)])
+        counts = count_launches(lambda: solver.step(a, b, control, None, 1.0 / 240.0))
         for _ in range(40):
             solver.step(a, b, control, None, 1.0 / 240.0)
             a, b = b, a
@@ -278,7 +283,8 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     launch, collide = wp.launch, newton.CollisionPipeline.collide
 
     def spy_launch(kernel, *args, **kwargs):
-        if getattr(kernel, "key", "") in ("solve_joint_mimics", "solve_listed_joint_mimics", "solve_lean_listed_mimics"):
+        if getattr(kernel, "key", "") in ("solve_joint_mimics", "solve_listed_joint_mimics",
+                                          "solve_lean_listed_mimics"):
             mimic_streams.append(kwargs.get("stream"))
         return launch(kernel, *args, **kwargs)
 

@@ -159,7 +159,8 @@ def test_an_iteration_applies_its_deltas_once(name):
     assert counts[True]["apply_contact_and_joint_deltas_and_clear"] == iterations
     assert "apply_body_deltas_and_clear" not in counts[True]
     assert counts[False]["apply_body_deltas_and_clear"] == 2 * iterations
-    solves = ("solve_body_contact_positions", "solve_lean_body_joints") + (  # the lean builds (tests/test_fused_xpbd.py)
+    # the joint and mimic solves in their lean builds (tests/test_fused_xpbd.py)
+    solves = ("solve_body_contact_positions", "solve_lean_body_joints") + (
         ("solve_lean_listed_mimics",) if name == "pick" else ())
     for solve in solves:
         assert counts[True][solve] == counts[False][solve] == iterations
@@ -354,7 +355,8 @@ def test_the_block_size_leaves_the_states_on_cuda(monkeypatch):
     commands = _random_commands(task, 8, seed=1)
     default = _poses(task, commands, device="cuda:0")
     monkeypatch.setattr(FusedXPBD, "block_dim", 64)
-    blocks, small = _launch_arguments(monkeypatch, ("solve_lean_body_joints", "apply_contact_and_joint_deltas_and_clear"),
+    blocks, small = _launch_arguments(monkeypatch,
+                                      ("solve_lean_body_joints", "apply_contact_and_joint_deltas_and_clear"),
                                       "block_dim", lambda: _poses(task, commands, device="cuda:0"))
     assert blocks and {block for _, block in blocks} == {64}
     assert np.abs(default[-1] - default[0]).max() > 0.01

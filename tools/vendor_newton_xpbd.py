@@ -115,10 +115,9 @@ LEAN_COORDINATE = ("newton._src.sim.joint_mimic", "eval_joint_mimic_coordinate",
     ("def eval_joint_mimic_coordinate(\n", "def eval_single_mimic_coordinate(\n", 1),
     ("    elif type == JointType.D6:\n", "    elif wp.static(False):  # D6: not in a lean model\n", 1),
 ])
+# the listed mimic solve's edits (its name replaced), then one coordinate a follower
 LEAN_MIMICS = ("newton._src.solvers.xpbd.kernels", "solve_joint_mimics", "solve_lean_listed_mimics", [
-    ('@wp.kernel(module="unique")\ndef solve_joint_mimics(\n',
-     "@wp.kernel\ndef solve_lean_listed_mimics(\n    mimic_joints: wp.array[int],\n", 1),
-    ("    follower = wp.tid()\n", "    follower = mimic_joints[wp.tid()]\n", 1),
+    *((old, new.replace(LISTED_MIMICS[2], "solve_lean_listed_mimics"), times) for old, new, times in LISTED_MIMICS[3]),
     ("    for component in range(6):\n        if component >= coordinate_count:\n            continue\n",
      "    for component in range(1):  # a lean model's followers have one coordinate (coordinate_count 1)\n", 1),
     ("eval_joint_mimic_coordinate(\n", "eval_single_mimic_coordinate(\n", 2),

@@ -167,21 +167,20 @@ class FusedXPBD(SolverXPBD):
         streams = self.fused and model.device.is_cuda and not model.requires_grad
         mimic_branch = streams and not self._deterministic and self._has_joint_mimics
         self._mimic_stream = wp.Stream(model.device) if mimic_branch else None
-        # the follower joints, for the listed mimic solve (read back here: a step may be captured)
+        # the follower joints, for the listed mimic solve, and whether the model's joints allow the lean joint and
+        # mimic solves (read back here: a step may be captured)
         self._mimic_joints = None
-        if self.fused and self._has_joint_mimics and not model.requires_grad and not self._deterministic:
-            followers = np.flatnonzero(m.joint_mimic_joint.numpy() >= 0).astype(np.int32)
-            self._mimic_joints = wp.array(followers, dtype=int, device=model.device)
-        # whether the model's joints allow the lean joint and mimic solves (read back here, as the followers)
         self._lean_joints = self._lean_mimics = False
         if self.fused and m.joint_count and not model.requires_grad and not self._deterministic:
             types, dims = m.joint_type.numpy(), m.joint_dof_dim.numpy()
             self._lean_joints = not ((types == int(newton.JointType.DISTANCE)).any()
                                      or ((types == int(newton.JointType.D6)) & (dims[:, 1] >= 2)).any())
-            if self._mimic_joints is not None:
-                pairs = np.concatenate([followers, m.joint_mimic_joint.numpy()[followers]])
+            if self._has_joint_mimics:
+                references = m.joint_mimic_joint.numpy()
+                followers = np.flatnonzero(references >= 0).astype(np.int32)
+                self._mimic_joints = wp.array(followers, dtype=int, device=model.device)
                 one = (int(newton.JointType.PRISMATIC), int(newton.JointType.REVOLUTE))
-                self._lean_mimics = bool(np.isin(types[pairs], one).all())
+                self._lean_mimics = bool(np.isin(types[np.concatenate([followers, references[followers]])], one).all())
         # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a stream of its
         # own (every buffer has one writer: deterministic mode does not matter); concurrent_mimics plays no part
         self._joint_deltas = self._mimic_deltas = None
