@@ -81,6 +81,7 @@ def parse_variant(text):
 SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "folded_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
+            "branched_fold": ("wmppi.fused_xpbd", "FusedXPBD"),
             "world_blocks": ("wmppi.fused_xpbd", "FusedXPBD"),
             "listed_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "lean_solves": ("wmppi.fused_xpbd", "FusedXPBD"),
@@ -176,13 +177,14 @@ def check_switches(fields, variant, task=None):
                 raise SystemExit(str(e)) from None
         elif (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
             raise SystemExit(f"{where}: {key}={value!r}: write true or false")
-        elif key in ("extra_application", "folded_jacobi", "world_blocks") and value and task is not None \
+        elif key in ("extra_application", "folded_jacobi", "branched_fold", "world_blocks") and value and task is not None \
                 and not task.simulation.jacobi_xpbd:
             raise SystemExit(f"{where}: {key} needs a task with "
                              f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")
-        elif key == "no_mimics" and value and (fields.get("folded_jacobi") or fields.get("world_blocks")):
-            raise SystemExit(f"{where}: no_mimics leaves out the separate mimic launch, which folded_jacobi and "
-                             f"world_blocks do not make (their kernels solve the mimics)")
+        elif key == "no_mimics" and value and (fields.get("folded_jacobi") or fields.get("branched_fold")
+                                               or fields.get("world_blocks")):
+            raise SystemExit(f"{where}: no_mimics leaves out the separate mimic launch, which folded_jacobi, "
+                             f"branched_fold and world_blocks do not make (their kernels solve the mimics)")
 
 
 @contextlib.contextmanager

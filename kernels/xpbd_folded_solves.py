@@ -1126,3 +1126,843 @@ def solve_body_contact_folded(
 
     if contact_impulse:
         wp.atomic_add(contact_impulse, tid, wp.spatial_vector(lin_delta_a, ang_delta_a))
+
+
+@wp.func
+def eval_single_mimic_coordinate_folded(
+    joint: int,
+    component: int,
+    parent_pose: wp.transform,
+    child_pose: wp.transform,
+    body_com: wp.array[wp.vec3],
+    joint_type: wp.array[int],
+    joint_parent: wp.array[int],
+    joint_child: wp.array[int],
+    joint_X_p: wp.array[wp.transform],
+    joint_X_c: wp.array[wp.transform],
+    joint_qd_start: wp.array[int],
+    joint_dof_dim: wp.array2d[int],
+    joint_axis: wp.array[wp.vec3],
+):
+    """Return one joint coordinate and its parent/child maximal-coordinate gradients."""
+    type = joint_type[joint]
+    parent = joint_parent[joint]
+    child = joint_child[joint]
+
+    X_wp = joint_X_p[joint]
+    pose_p = X_wp
+    if parent >= 0:
+        pose_p = parent_pose
+        X_wp = pose_p * X_wp
+    pose_c = child_pose
+    X_wc = pose_c * joint_X_c[joint]
+
+    q_p = wp.transform_get_rotation(X_wp)
+    q_c = wp.transform_get_rotation(X_wc)
+    rel_q = wp.quat_inverse(q_p) * q_c
+    x_err = wp.transform_get_translation(X_wc) - wp.transform_get_translation(X_wp)
+    x_err_p = wp.quat_rotate_inv(q_p, x_err)
+
+    qd_start = joint_qd_start[joint]
+    lin_axis_count = joint_dof_dim[joint, 0]
+    ang_axis_count = joint_dof_dim[joint, 1]
+
+    coordinate = float(0.0)
+    linear_axis = wp.vec3(0.0)
+    angular_covector = wp.vec3(0.0)
+
+    if type == JointType.PRISMATIC:
+        axis = joint_axis[qd_start]
+        coordinate = wp.dot(x_err_p, axis)
+        linear_axis = wp.quat_rotate(q_p, axis)
+    elif type == JointType.REVOLUTE:
+        axis = joint_axis[qd_start]
+        coordinate = wp.quat_twist_angle_signed(axis, rel_q)
+        angular_covector = wp.quat_rotate(q_p, axis)
+    elif wp.static(False):  # D6: not in a lean model
+        if component < lin_axis_count:
+            axis = joint_axis[qd_start + component]
+            coordinate = wp.dot(x_err_p, axis)
+            linear_axis = wp.quat_rotate(q_p, axis)
+        else:
+            angular_component = component - lin_axis_count
+            angular_start = qd_start + lin_axis_count
+            if ang_axis_count == 1:
+                axis = joint_axis[angular_start]
+                coordinate = wp.quat_twist_angle_signed(axis, rel_q)
+                angular_covector = wp.quat_rotate(q_p, axis)
+            else:
+                coordinates, covectors = eval_angular_coordinates(joint_axis, angular_start, ang_axis_count, q_p, q_c)
+                coordinate = coordinates[angular_component]
+                angular_covector = covectors[angular_component]
+
+    r_p = wp.vec3(0.0)
+    if parent >= 0:
+        r_p = wp.transform_get_translation(X_wp) - wp.transform_point(pose_p, body_com[parent])
+    r_c = wp.transform_get_translation(X_wc) - wp.transform_point(pose_c, body_com[child])
+
+    gradient_parent = wp.spatial_vector(-linear_axis, -wp.cross(r_p, linear_axis) - angular_covector)
+    gradient_child = wp.spatial_vector(linear_axis, wp.cross(r_c, linear_axis) + angular_covector)
+    return coordinate, gradient_parent, gradient_child
+
+
+@wp.func
+def solve_lean_listed_mimics_folded(
+    bodies: FoldedBodies,
+    mimic_joints: wp.array[int],
+    body_com: wp.array[wp.vec3],
+    body_inv_m: wp.array[float],
+    body_inv_I: wp.array[wp.mat33],
+    joint_type: wp.array[int],
+    joint_enabled: wp.array[bool],
+    joint_parent: wp.array[int],
+    joint_child: wp.array[int],
+    joint_X_p: wp.array[wp.transform],
+    joint_X_c: wp.array[wp.transform],
+    joint_qd_start: wp.array[int],
+    joint_dof_dim: wp.array2d[int],
+    joint_axis: wp.array[wp.vec3],
+    joint_mimic_joint: wp.array[int],
+    joint_mimic_coeffs: wp.array[wp.vec2],
+    angular_relaxation: float,
+    linear_relaxation: float,
+    dt: float,
+    deltas: wp.array[wp.spatial_vector],
+    joint_impulse: wp.array[wp.spatial_vector],
+    tid: int,
+):
+    """Solve joint-owned mimic relationships as coupled maximal-coordinate constraints."""
+    follower = mimic_joints[tid]
+    reference = joint_mimic_joint[follower]
+    if reference < 0 or not joint_enabled[follower] or not joint_enabled[reference]:
+        return
+
+    follower_type = joint_type[follower]
+    reference_type = joint_type[reference]
+    follower_supported = (
+        follower_type == JointType.PRISMATIC or follower_type == JointType.REVOLUTE or follower_type == JointType.D6
+    )
+    reference_supported = (
+        reference_type == JointType.PRISMATIC or reference_type == JointType.REVOLUTE or reference_type == JointType.D6
+    )
+    if not follower_supported or not reference_supported:
+        return
+
+    follower_parent = joint_parent[follower]
+    follower_child = joint_child[follower]
+    reference_parent = joint_parent[reference]
+    reference_child = joint_child[reference]
+    coordinate_count = joint_dof_dim[follower, 0] + joint_dof_dim[follower, 1]
+    follower_linear_count = joint_dof_dim[follower, 0]
+    coeffs = joint_mimic_coeffs[follower]
+    offset = coeffs[0]
+    multiplier = coeffs[1]
+
+    # the four bodies' poses, folded once (a coordinate and an effective mass read them 6 times each)
+    pose_0 = wp.transform_identity()
+    pose_1 = wp.transform_identity()
+    pose_2 = wp.transform_identity()
+    pose_3 = wp.transform_identity()
+    unused = wp.spatial_vector()
+    if follower_parent >= 0:
+        pose_0, unused = folded_body(bodies, follower_parent, dt)
+    pose_1, unused = folded_body(bodies, follower_child, dt)
+    if reference_parent >= 0:
+        pose_2, unused = folded_body(bodies, reference_parent, dt)
+    pose_3, unused = folded_body(bodies, reference_child, dt)
+
+    for component in range(1):  # a lean model's followers have one coordinate (coordinate_count 1)
+
+        follower_q, follower_parent_gradient, follower_child_gradient = eval_single_mimic_coordinate_folded(
+            follower,
+            component,
+            pose_0,
+            pose_1,
+            body_com,
+            joint_type,
+            joint_parent,
+            joint_child,
+            joint_X_p,
+            joint_X_c,
+            joint_qd_start,
+            joint_dof_dim,
+            joint_axis,
+        )
+        reference_q, reference_parent_gradient, reference_child_gradient = eval_single_mimic_coordinate_folded(
+            reference,
+            component,
+            pose_2,
+            pose_3,
+            body_com,
+            joint_type,
+            joint_parent,
+            joint_child,
+            joint_X_p,
+            joint_X_c,
+            joint_qd_start,
+            joint_dof_dim,
+            joint_axis,
+        )
+
+        error = follower_q - offset - multiplier * reference_q
+        if component >= follower_linear_count:
+            error = wp.atan2(wp.sin(error), wp.cos(error))
+
+        gradient_0 = follower_parent_gradient
+        gradient_1 = follower_child_gradient
+        gradient_2 = reference_parent_gradient * -multiplier
+        gradient_3 = reference_child_gradient * -multiplier
+        impulse_reference_child = gradient_3
+
+        body_0 = follower_parent
+        body_1 = follower_child
+        body_2 = reference_parent
+        body_3 = reference_child
+
+        # A serial pair shares the reference child with the follower parent.
+        # Merge equal body indices before computing effective mass so the cross
+        # terms of the combined maximal-coordinate gradient are retained.
+        if body_1 >= 0 and body_1 == body_0:
+            gradient_0 += gradient_1
+            body_1 = -1
+        if body_2 >= 0:
+            if body_2 == body_0:
+                gradient_0 += gradient_2
+                body_2 = -1
+            elif body_2 == body_1:
+                gradient_1 += gradient_2
+                body_2 = -1
+        if body_3 >= 0:
+            if body_3 == body_0:
+                gradient_0 += gradient_3
+                body_3 = -1
+            elif body_3 == body_1:
+                gradient_1 += gradient_3
+                body_3 = -1
+            elif body_3 == body_2:
+                gradient_2 += gradient_3
+                body_3 = -1
+
+        effective_mass = joint_mimic_effective_mass_folded(body_0, gradient_0, pose_0, body_inv_m, body_inv_I)
+        effective_mass += joint_mimic_effective_mass_folded(body_1, gradient_1, pose_1, body_inv_m, body_inv_I)
+        effective_mass += joint_mimic_effective_mass_folded(body_2, gradient_2, pose_2, body_inv_m, body_inv_I)
+        effective_mass += joint_mimic_effective_mass_folded(body_3, gradient_3, pose_3, body_inv_m, body_inv_I)
+        if effective_mass == 0.0:
+            continue
+
+        relaxation = linear_relaxation
+        if component >= follower_linear_count:
+            relaxation = angular_relaxation
+        delta_lambda = -error / (dt * effective_mass) * relaxation
+
+        if body_0 >= 0:
+            wp.atomic_add(deltas, body_0, gradient_0 * delta_lambda)
+        if body_1 >= 0:
+            wp.atomic_add(deltas, body_1, gradient_1 * delta_lambda)
+        if body_2 >= 0:
+            wp.atomic_add(deltas, body_2, gradient_2 * delta_lambda)
+        if body_3 >= 0:
+            wp.atomic_add(deltas, body_3, gradient_3 * delta_lambda)
+
+        if joint_impulse:
+            wp.atomic_add(joint_impulse, follower, follower_child_gradient * delta_lambda)
+            wp.atomic_add(joint_impulse, reference, impulse_reference_child * delta_lambda)
+
+
+@wp.func
+def solve_lean_body_joints_folded(
+    bodies: FoldedBodies,
+    body_com: wp.array[wp.vec3],
+    body_inv_m: wp.array[float],
+    body_inv_I: wp.array[wp.mat33],
+    joint_type: wp.array[int],
+    joint_enabled: wp.array[bool],
+    joint_parent: wp.array[int],
+    joint_child: wp.array[int],
+    joint_X_p: wp.array[wp.transform],
+    joint_X_c: wp.array[wp.transform],
+    joint_limit_lower: wp.array[float],
+    joint_limit_upper: wp.array[float],
+    joint_qd_start: wp.array[int],
+    joint_target_q_start: wp.array[int],
+    joint_dof_dim: wp.array2d[int],
+    joint_axis: wp.array[wp.vec3],
+    joint_target_q: wp.array[float],
+    joint_target_qd: wp.array[float],
+    joint_target_ke: wp.array[float],
+    joint_target_kd: wp.array[float],
+    joint_linear_compliance: float,
+    joint_angular_compliance: float,
+    angular_relaxation: float,
+    linear_relaxation: float,
+    dt: float,
+    deltas: wp.array[wp.spatial_vector],
+    joint_impulse: wp.array[wp.spatial_vector],
+    tid: int,
+):
+    type = joint_type[tid]
+
+    if not joint_enabled[tid]:
+        return
+    if type == JointType.FREE or type == JointType.ROD:
+        return
+    # if type == JointType.FIXED:
+    #     return
+    # if type == JointType.REVOLUTE:
+    #     return
+    # if type == JointType.PRISMATIC:
+    #     return
+    # if type == JointType.BALL:
+    #     return
+
+    # rigid body indices of the child and parent
+    id_c = joint_child[tid]
+    id_p = joint_parent[tid]
+
+    X_pj = joint_X_p[tid]
+    X_cj = joint_X_c[tid]
+
+    X_wp = X_pj
+    m_inv_p = 0.0
+    I_inv_p = wp.mat33(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    pose_p = X_pj
+    com_p = wp.vec3(0.0)
+    vel_p = wp.vec3(0.0)
+    omega_p = wp.vec3(0.0)
+    # parent transform and moment arm
+    if id_p >= 0:
+        pose_p, qd_p = folded_body(bodies, id_p, dt)
+        X_wp = pose_p * X_wp
+        com_p = body_com[id_p]
+        m_inv_p = body_inv_m[id_p]
+        I_inv_p = body_inv_I[id_p]
+        vel_p = wp.spatial_top(qd_p)
+        omega_p = wp.spatial_bottom(qd_p)
+
+    # child transform and moment arm
+    pose_c, qd_c = folded_body(bodies, id_c, dt)
+    X_wc = pose_c * X_cj
+    com_c = body_com[id_c]
+    m_inv_c = body_inv_m[id_c]
+    I_inv_c = body_inv_I[id_c]
+    vel_c = wp.spatial_top(qd_c)
+    omega_c = wp.spatial_bottom(qd_c)
+
+    if m_inv_p == 0.0 and m_inv_c == 0.0:
+        # connection between two immovable bodies
+        return
+
+    # accumulate constraint deltas
+    lin_delta_p = wp.vec3(0.0)
+    ang_delta_p = wp.vec3(0.0)
+    lin_delta_c = wp.vec3(0.0)
+    ang_delta_c = wp.vec3(0.0)
+
+    rel_pose = wp.transform_inverse(X_wp) * X_wc
+    rel_p = wp.transform_get_translation(rel_pose)
+
+    # joint connection points
+    x_p = wp.transform_get_translation(X_wp)
+    x_c = wp.transform_get_translation(X_wc)
+
+    linear_compliance = joint_linear_compliance
+    angular_compliance = joint_angular_compliance
+
+    axis_start = joint_qd_start[tid]
+    target_axis_start = joint_target_q_start[tid]
+    lin_axis_count = joint_dof_dim[tid, 0]
+    ang_axis_count = joint_dof_dim[tid, 1]
+
+    world_com_p = wp.transform_point(pose_p, com_p)
+    world_com_c = wp.transform_point(pose_c, com_c)
+
+    # handle positional constraints
+    if wp.static(False):  # DISTANCE: not in a lean model
+        r_p = x_p - world_com_p
+        r_c = x_c - world_com_c
+        lower = joint_limit_lower[axis_start]
+        upper = joint_limit_upper[axis_start]
+        if lower < 0.0 and upper < 0.0:
+            # no limits
+            return
+        anchor_delta = x_c - x_p
+        d = wp.length(anchor_delta)
+        err = 0.0
+        if lower >= 0.0 and d < lower:
+            err = d - lower
+        elif upper >= 0.0 and d > upper:
+            err = d - upper
+
+        if wp.abs(err) > 1e-9:
+            # compute gradients
+            if d > 1e-9:
+                linear_c = anchor_delta / d
+            else:
+                com_delta = world_com_c - world_com_p
+                if wp.length_sq(com_delta) > 1e-18:
+                    linear_c = wp.normalize(com_delta)
+                else:
+                    # The parent joint frame supplies a stable direction when the geometry cannot.
+                    linear_c = wp.transform_vector(X_wp, wp.vec3(1.0, 0.0, 0.0))
+            linear_p = -linear_c
+            angular_p = -wp.cross(r_p, linear_c)
+            angular_c = wp.cross(r_c, linear_c)
+            # constraint time derivative
+            derr = (
+                wp.dot(linear_p, vel_p)
+                + wp.dot(linear_c, vel_c)
+                + wp.dot(angular_p, omega_p)
+                + wp.dot(angular_c, omega_c)
+            )
+            lambda_in = 0.0
+            compliance = linear_compliance
+            ke = joint_target_ke[axis_start]
+            if ke > 0.0:
+                compliance = 1.0 / ke
+            damping = joint_target_kd[axis_start]
+            d_lambda = compute_positional_correction(
+                err,
+                derr,
+                pose_p,
+                pose_c,
+                m_inv_p,
+                m_inv_c,
+                I_inv_p,
+                I_inv_c,
+                linear_p,
+                linear_c,
+                angular_p,
+                angular_c,
+                lambda_in,
+                compliance,
+                damping,
+                dt,
+            )
+
+            lin_delta_p += linear_p * (d_lambda * linear_relaxation)
+            ang_delta_p += angular_p * (d_lambda * angular_relaxation)
+            lin_delta_c += linear_c * (d_lambda * linear_relaxation)
+            ang_delta_c += angular_c * (d_lambda * angular_relaxation)
+
+    else:
+        # compute joint target, stiffness, damping
+        axis_limits = wp.spatial_vector(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+        axis_target_pos_ke = wp.spatial_vector()
+        axis_target_vel_kd = wp.spatial_vector()
+        # avoid a for loop here since local variables would need to be modified which is not yet differentiable
+        if lin_axis_count > 0:
+            axis = joint_axis[axis_start]
+            lo_temp = axis * joint_limit_lower[axis_start]
+            up_temp = axis * joint_limit_upper[axis_start]
+            axis_limits = wp.spatial_vector(vec_min(lo_temp, up_temp), vec_max(lo_temp, up_temp))
+            ke = joint_target_ke[axis_start]
+            kd = joint_target_kd[axis_start]
+            target_pos = joint_target_q[target_axis_start]
+            target_vel = joint_target_qd[axis_start]
+            if ke > 0.0:  # has position control
+                axis_target_pos_ke = update_joint_axis_weighted_target(axis, target_pos, ke, axis_target_pos_ke)
+            if kd > 0.0:  # has velocity control
+                axis_target_vel_kd = update_joint_axis_weighted_target(axis, target_vel, kd, axis_target_vel_kd)
+        if lin_axis_count > 1:
+            axis_idx = axis_start + 1
+            target_axis_idx = target_axis_start + 1
+            axis = joint_axis[axis_idx]
+            lower = joint_limit_lower[axis_idx]
+            upper = joint_limit_upper[axis_idx]
+            axis_limits = update_joint_axis_limits(axis, lower, upper, axis_limits)
+            ke = joint_target_ke[axis_idx]
+            kd = joint_target_kd[axis_idx]
+            target_pos = joint_target_q[target_axis_idx]
+            target_vel = joint_target_qd[axis_idx]
+            if ke > 0.0:  # has position control
+                axis_target_pos_ke = update_joint_axis_weighted_target(axis, target_pos, ke, axis_target_pos_ke)
+            if kd > 0.0:  # has velocity control
+                axis_target_vel_kd = update_joint_axis_weighted_target(axis, target_vel, kd, axis_target_vel_kd)
+        if lin_axis_count > 2:
+            axis_idx = axis_start + 2
+            target_axis_idx = target_axis_start + 2
+            axis = joint_axis[axis_idx]
+            lower = joint_limit_lower[axis_idx]
+            upper = joint_limit_upper[axis_idx]
+            axis_limits = update_joint_axis_limits(axis, lower, upper, axis_limits)
+            ke = joint_target_ke[axis_idx]
+            kd = joint_target_kd[axis_idx]
+            target_pos = joint_target_q[target_axis_idx]
+            target_vel = joint_target_qd[axis_idx]
+            if ke > 0.0:  # has position control
+                axis_target_pos_ke = update_joint_axis_weighted_target(axis, target_pos, ke, axis_target_pos_ke)
+            if kd > 0.0:  # has velocity control
+                axis_target_vel_kd = update_joint_axis_weighted_target(axis, target_vel, kd, axis_target_vel_kd)
+
+        axis_target_pos = wp.spatial_top(axis_target_pos_ke)
+        axis_stiffness = wp.spatial_bottom(axis_target_pos_ke)
+        axis_target_vel = wp.spatial_top(axis_target_vel_kd)
+        axis_damping = wp.spatial_bottom(axis_target_vel_kd)
+        for i in range(3):
+            if axis_stiffness[i] > 0.0:
+                axis_target_pos[i] /= axis_stiffness[i]
+        for i in range(3):
+            if axis_damping[i] > 0.0:
+                axis_target_vel[i] /= axis_damping[i]
+        axis_limits_lower = wp.spatial_top(axis_limits)
+        axis_limits_upper = wp.spatial_bottom(axis_limits)
+
+        # A relative offset can contain both valid joint motion and error. For example,
+        # a prismatic joint may be 0.5 m along its free axis and 1 m off it.
+        # Start from the current offset so unconstrained coordinates keep their extension.
+        projected_rel_p = rel_p
+        for dim in range(3):
+            lower = axis_limits_lower[dim]
+            upper = axis_limits_upper[dim]
+            # Limit violations project to the nearest admissible boundary.
+            if rel_p[dim] < lower:
+                projected_rel_p[dim] = lower
+            elif rel_p[dim] > upper:
+                projected_rel_p[dim] = upper
+            # A position-driven coordinate projects to its target. Locked coordinates
+            # have zero-width limits above and therefore already project to zero.
+            elif axis_stiffness[dim] > 0.0:
+                projected_rel_p[dim] = wp.clamp(axis_target_pos[dim], lower, upper)
+
+        frame_p = wp.quat_to_matrix(wp.transform_get_rotation(X_wp))
+        # Use the admissible point for the parent lever arm: the parent anchor would
+        # discard valid extension, while the child anchor would include separation error.
+        r_p = wp.transform_point(X_wp, projected_rel_p) - world_com_p
+        r_c = x_c - world_com_c
+
+        # for loop will be unrolled, so we can modify local variables
+        for dim in range(3):
+            e = rel_p[dim]
+
+            # compute gradients
+            linear_c = wp.vec3(frame_p[0, dim], frame_p[1, dim], frame_p[2, dim])
+            linear_p = -linear_c
+            angular_p = -wp.cross(r_p, linear_c)
+            angular_c = wp.cross(r_c, linear_c)
+            # constraint time derivative
+            derr = (
+                wp.dot(linear_p, vel_p)
+                + wp.dot(linear_c, vel_c)
+                + wp.dot(angular_p, omega_p)
+                + wp.dot(angular_c, omega_c)
+            )
+
+            err = 0.0
+            compliance = linear_compliance
+            damping = 0.0
+
+            target_vel = axis_target_vel[dim]
+            derr_rel = derr - target_vel
+
+            # consider joint limits irrespective of axis mode
+            lower = axis_limits_lower[dim]
+            upper = axis_limits_upper[dim]
+            if e < lower:
+                err = e - lower
+            elif e > upper:
+                err = e - upper
+            else:
+                target_pos = axis_target_pos[dim]
+                target_pos = wp.clamp(target_pos, lower, upper)
+
+                if axis_stiffness[dim] > 0.0:
+                    err = e - target_pos
+                    compliance = 1.0 / axis_stiffness[dim]
+                    damping = axis_damping[dim]
+                elif axis_damping[dim] > 0.0:
+                    compliance = 1.0 / axis_damping[dim]
+                    damping = axis_damping[dim]
+
+            if wp.abs(err) > 1e-9 or wp.abs(derr_rel) > 1e-9:
+                lambda_in = 0.0
+                d_lambda = compute_positional_correction(
+                    err,
+                    derr_rel,
+                    pose_p,
+                    pose_c,
+                    m_inv_p,
+                    m_inv_c,
+                    I_inv_p,
+                    I_inv_c,
+                    linear_p,
+                    linear_c,
+                    angular_p,
+                    angular_c,
+                    lambda_in,
+                    compliance,
+                    damping,
+                    dt,
+                )
+
+                lin_delta_p += linear_p * (d_lambda * linear_relaxation)
+                ang_delta_p += angular_p * (d_lambda * angular_relaxation)
+                lin_delta_c += linear_c * (d_lambda * linear_relaxation)
+                ang_delta_c += angular_c * (d_lambda * angular_relaxation)
+
+    if wp.static(False):  # D6 of two or three angular axes: not in a lean model
+        # constrain the intrinsic-Euler coordinates used by eval_fk, one per angular DOF
+        ang_start = axis_start + lin_axis_count
+        ang_target_start = target_axis_start + lin_axis_count
+        angles, covectors = eval_angular_coordinates(
+            joint_axis, ang_start, ang_axis_count, wp.transform_get_rotation(X_wp), wp.transform_get_rotation(X_wc)
+        )
+        omega_rel = omega_c - omega_p
+
+        for dim in range(3):
+            e = angles[dim]
+            angular_c = covectors[dim]
+            angular_p = -angular_c
+            derr = wp.dot(angular_c, omega_rel)
+
+            # the third coordinate of a 2-axis joint is locked
+            lower = 0.0
+            upper = 0.0
+            ke = 0.0
+            kd = 0.0
+            target_pos = 0.0
+            target_vel = 0.0
+            if dim < ang_axis_count:
+                lower = joint_limit_lower[ang_start + dim]
+                upper = joint_limit_upper[ang_start + dim]
+                ke = joint_target_ke[ang_start + dim]
+                kd = joint_target_kd[ang_start + dim]
+                target_pos = joint_target_q[ang_target_start + dim]
+                target_vel = joint_target_qd[ang_start + dim]
+
+            err = 0.0
+            compliance = angular_compliance
+            damping = 0.0
+            if e < lower:
+                err = e - lower
+            elif e > upper:
+                err = e - upper
+            elif ke > 0.0:
+                err = e - wp.clamp(target_pos, lower, upper)
+                compliance = 1.0 / ke
+                damping = kd
+            elif kd > 0.0:
+                compliance = 1.0 / kd
+                damping = kd
+
+            d_lambda = (
+                compute_angular_correction(
+                    err,
+                    derr - target_vel,
+                    pose_p,
+                    pose_c,
+                    I_inv_p,
+                    I_inv_c,
+                    angular_p,
+                    angular_c,
+                    0.0,
+                    compliance,
+                    damping,
+                    dt,
+                )
+                * angular_relaxation
+            )
+
+            ang_delta_p += angular_p * d_lambda
+            ang_delta_c += angular_c * d_lambda
+
+    elif type == JointType.FIXED or type == JointType.PRISMATIC or type == JointType.REVOLUTE or type == JointType.D6:
+        # handle angular constraints
+
+        # local joint rotations
+        q_p = wp.transform_get_rotation(X_wp)
+        q_c = wp.transform_get_rotation(X_wc)
+
+        # make quats lie in same hemisphere
+        if wp.dot(q_p, q_c) < 0.0:
+            q_c *= -1.0
+
+        rel_q = wp.quat_inverse(q_p) * q_c
+
+        qtwist = wp.normalize(wp.quat(rel_q[0], 0.0, 0.0, rel_q[3]))
+        qswing = rel_q * wp.quat_inverse(qtwist)
+
+        # decompose to a compound rotation each axis
+        s = wp.sqrt(rel_q[0] * rel_q[0] + rel_q[3] * rel_q[3])
+        invs = 1.0 / s
+        invscube = invs * invs * invs
+
+        # handle axis-angle joints
+
+        # rescale twist from quaternion space to angular
+        err_0 = 2.0 * wp.asin(wp.clamp(qtwist[0], -1.0, 1.0))
+        err_1 = qswing[1]
+        err_2 = qswing[2]
+        # analytic gradients of swing-twist decomposition
+        grad_0 = wp.quat(invs - rel_q[0] * rel_q[0] * invscube, 0.0, 0.0, -(rel_q[3] * rel_q[0]) * invscube)
+        grad_1 = wp.quat(
+            -rel_q[3] * (rel_q[3] * rel_q[2] + rel_q[0] * rel_q[1]) * invscube,
+            rel_q[3] * invs,
+            -rel_q[0] * invs,
+            rel_q[0] * (rel_q[3] * rel_q[2] + rel_q[0] * rel_q[1]) * invscube,
+        )
+        grad_2 = wp.quat(
+            rel_q[3] * (rel_q[3] * rel_q[1] - rel_q[0] * rel_q[2]) * invscube,
+            rel_q[0] * invs,
+            rel_q[3] * invs,
+            rel_q[0] * (rel_q[2] * rel_q[0] - rel_q[3] * rel_q[1]) * invscube,
+        )
+        grad_0 *= 2.0 / wp.abs(qtwist[3])
+        # grad_0 *= 2.0 / wp.sqrt(1.0-qtwist[0]*qtwist[0])	# derivative of asin(x) = 1/sqrt(1-x^2)
+
+        # rescale swing
+        swing_sq = qswing[3] * qswing[3]
+        # if swing axis magnitude close to zero vector, just treat in quaternion space
+        angularEps = 1.0e-4
+        if swing_sq + angularEps < 1.0:
+            d = wp.sqrt(1.0 - qswing[3] * qswing[3])
+            theta = 2.0 * wp.acos(wp.clamp(qswing[3], -1.0, 1.0))
+            scale = theta / d
+
+            err_1 *= scale
+            err_2 *= scale
+
+            grad_1 *= scale
+            grad_2 *= scale
+
+        errs = wp.vec3(err_0, err_1, err_2)
+        grad_x = wp.vec3(grad_0[0], grad_1[0], grad_2[0])
+        grad_y = wp.vec3(grad_0[1], grad_1[1], grad_2[1])
+        grad_z = wp.vec3(grad_0[2], grad_1[2], grad_2[2])
+        grad_w = wp.vec3(grad_0[3], grad_1[3], grad_2[3])
+
+        # compute joint target, stiffness, damping
+        axis_limits = wp.spatial_vector(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+        axis_target_pos_ke = wp.spatial_vector()  # [weighted_target_pos, ke_weights]
+        axis_target_vel_kd = wp.spatial_vector()  # [weighted_target_vel, kd_weights]
+        # avoid a for loop here since local variables would need to be modified which is not yet differentiable
+        if ang_axis_count > 0:
+            axis_idx = axis_start + lin_axis_count
+            target_axis_idx = target_axis_start + lin_axis_count
+            axis = joint_axis[axis_idx]
+            lo_temp = axis * joint_limit_lower[axis_idx]
+            up_temp = axis * joint_limit_upper[axis_idx]
+            axis_limits = wp.spatial_vector(vec_min(lo_temp, up_temp), vec_max(lo_temp, up_temp))
+            ke = joint_target_ke[axis_idx]
+            kd = joint_target_kd[axis_idx]
+            target_pos = joint_target_q[target_axis_idx]
+            target_vel = joint_target_qd[axis_idx]
+            if ke > 0.0:  # has position control
+                axis_target_pos_ke = update_joint_axis_weighted_target(axis, target_pos, ke, axis_target_pos_ke)
+            if kd > 0.0:  # has velocity control
+                axis_target_vel_kd = update_joint_axis_weighted_target(axis, target_vel, kd, axis_target_vel_kd)
+        if ang_axis_count > 1:
+            axis_idx = axis_start + lin_axis_count + 1
+            target_axis_idx = target_axis_start + lin_axis_count + 1
+            axis = joint_axis[axis_idx]
+            lower = joint_limit_lower[axis_idx]
+            upper = joint_limit_upper[axis_idx]
+            axis_limits = update_joint_axis_limits(axis, lower, upper, axis_limits)
+            ke = joint_target_ke[axis_idx]
+            kd = joint_target_kd[axis_idx]
+            target_pos = joint_target_q[target_axis_idx]
+            target_vel = joint_target_qd[axis_idx]
+            if ke > 0.0:  # has position control
+                axis_target_pos_ke = update_joint_axis_weighted_target(axis, target_pos, ke, axis_target_pos_ke)
+            if kd > 0.0:  # has velocity control
+                axis_target_vel_kd = update_joint_axis_weighted_target(axis, target_vel, kd, axis_target_vel_kd)
+        if ang_axis_count > 2:
+            axis_idx = axis_start + lin_axis_count + 2
+            target_axis_idx = target_axis_start + lin_axis_count + 2
+            axis = joint_axis[axis_idx]
+            lower = joint_limit_lower[axis_idx]
+            upper = joint_limit_upper[axis_idx]
+            axis_limits = update_joint_axis_limits(axis, lower, upper, axis_limits)
+            ke = joint_target_ke[axis_idx]
+            kd = joint_target_kd[axis_idx]
+            target_pos = joint_target_q[target_axis_idx]
+            target_vel = joint_target_qd[axis_idx]
+            if ke > 0.0:  # has position control
+                axis_target_pos_ke = update_joint_axis_weighted_target(axis, target_pos, ke, axis_target_pos_ke)
+            if kd > 0.0:  # has velocity control
+                axis_target_vel_kd = update_joint_axis_weighted_target(axis, target_vel, kd, axis_target_vel_kd)
+
+        axis_target_pos = wp.spatial_top(axis_target_pos_ke)
+        axis_stiffness = wp.spatial_bottom(axis_target_pos_ke)
+        axis_target_vel = wp.spatial_top(axis_target_vel_kd)
+        axis_damping = wp.spatial_bottom(axis_target_vel_kd)
+        for i in range(3):
+            if axis_stiffness[i] > 0.0:
+                axis_target_pos[i] /= axis_stiffness[i]
+        for i in range(3):
+            if axis_damping[i] > 0.0:
+                axis_target_vel[i] /= axis_damping[i]
+        axis_limits_lower = wp.spatial_top(axis_limits)
+        axis_limits_upper = wp.spatial_bottom(axis_limits)
+
+        # if type == JointType.D6:
+        #     wp.printf("axis_target: %f %f %f\t axis_stiffness: %f %f %f\t axis_damping: %f %f %f\t axis_limits_lower: %f %f %f \t axis_limits_upper: %f %f %f\n",
+        #               axis_target[0], axis_target[1], axis_target[2],
+        #               axis_stiffness[0], axis_stiffness[1], axis_stiffness[2],
+        #               axis_damping[0], axis_damping[1], axis_damping[2],
+        #               axis_limits_lower[0], axis_limits_lower[1], axis_limits_lower[2],
+        #               axis_limits_upper[0], axis_limits_upper[1], axis_limits_upper[2])
+        #     # wp.printf("wp.sqrt(1.0-qtwist[0]*qtwist[0]) = %f\n", wp.sqrt(1.0-qtwist[0]*qtwist[0]))
+
+        for dim in range(3):
+            e = errs[dim]
+
+            # analytic gradients of swing-twist decomposition
+            grad = wp.quat(grad_x[dim], grad_y[dim], grad_z[dim], grad_w[dim])
+
+            quat_c = 0.5 * q_p * grad * wp.quat_inverse(q_c)
+            angular_c = wp.vec3(quat_c[0], quat_c[1], quat_c[2])
+            angular_p = -angular_c
+            # time derivative of the constraint
+            derr = wp.dot(angular_p, omega_p) + wp.dot(angular_c, omega_c)
+
+            err = 0.0
+            compliance = angular_compliance
+            damping = 0.0
+
+            target_vel = axis_target_vel[dim]
+            angular_c_len = wp.length(angular_c)
+            derr_rel = derr - target_vel * angular_c_len
+
+            # consider joint limits irrespective of mode
+            lower = axis_limits_lower[dim]
+            upper = axis_limits_upper[dim]
+            if e < lower:
+                err = e - lower
+            elif e > upper:
+                err = e - upper
+            else:
+                target_pos = axis_target_pos[dim]
+                target_pos = wp.clamp(target_pos, lower, upper)
+
+                if axis_stiffness[dim] > 0.0:
+                    err = e - target_pos
+                    compliance = 1.0 / axis_stiffness[dim]
+                    damping = axis_damping[dim]
+                elif axis_damping[dim] > 0.0:
+                    damping = axis_damping[dim]
+                    compliance = 1.0 / axis_damping[dim]
+
+            d_lambda = (
+                compute_angular_correction(
+                    err, derr_rel, pose_p, pose_c, I_inv_p, I_inv_c, angular_p, angular_c, 0.0, compliance, damping, dt
+                )
+                * angular_relaxation
+            )
+
+            # update deltas
+            ang_delta_p += angular_p * d_lambda
+            ang_delta_c += angular_c * d_lambda
+
+    if id_p >= 0:
+        wp.atomic_add(deltas, id_p, wp.spatial_vector(lin_delta_p, ang_delta_p))
+    if id_c >= 0:
+        wp.atomic_add(deltas, id_c, wp.spatial_vector(lin_delta_c, ang_delta_c))
+
+    # Optionally accumulate the child-side spatial impulse for this joint.
+    # The convention matches `body_parent_f`: incoming joint wrench in world
+    # frame, referenced to the child body's COM (see `r_c` above which is
+    # measured from the child COM).
+    if joint_impulse:
+        wp.atomic_add(joint_impulse, tid, wp.spatial_vector(lin_delta_c, ang_delta_c))
