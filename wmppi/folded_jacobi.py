@@ -8,6 +8,13 @@ each solve applies the pending delta of a body where it reads the body, so the p
 poses the substep ends with, are the summed application's (``tests/test_folded_jacobi.py``). The price is
 arithmetic: every read of a body repeats its application (two per joint and contact, four per mimic), which a
 GPU hides and a CPU pays for.
+
+Branched (``FusedXPBD.branched_fold``), an iteration's one launch becomes four, one a role of its threads (the
+joint, mimic and contact solves, and the application that writes the folded poses for the next iteration), each
+compiled with its role's code only and, on a CUDA device, on a stream of its own: a captured graph then runs them
+as parallel branches, so an iteration's critical path is its longest launch, where the unfolded iterations run a
+solve and then the application. The joint and mimic solves are the lean ones where the model allows them
+(``FusedXPBD.lean_solves``).
 """
 
 from __future__ import annotations
