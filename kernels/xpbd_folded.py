@@ -115,8 +115,8 @@ def _iteration_kernel(roles: int, lean: bool):
     ):
         """One solver iteration (``solve`` != 0) or the end of a substep (``solve`` 0), ``dt`` the substep [s].
 
-        Threads ``[0, joint_rows)`` solve a joint into ``out.joint_deltas``, the next ``mimic_rows`` (0 or the joint
-        count) a mimic follower into ``out.mimic_deltas``, the next ``contact_rows`` a contact row into
+        Threads ``[0, joint_rows)`` solve a joint into ``out.joint_deltas``, the next ``mimic_rows`` (0, the joint
+        count, or with ``lean`` the count of ``mimic_joints``) a mimic follower into ``out.mimic_deltas``, the next ``contact_rows`` a contact row into
         ``out.contact_deltas``, ``out.counts`` and ``impulses``, after adding the previous iteration's impulse of
         that row (``previous_impulses``, weighted by ``bodies.deltas.counts``) to ``contact_impulse`` where that is
         given;

@@ -54,6 +54,17 @@ def test_the_folded_iterations_give_the_summed_application_bit_for_bit(monkeypat
     np.testing.assert_array_equal(folded_forces, forces)
 
 
+def test_the_branched_fold_of_newtons_solves_gives_their_summed_application_bit_for_bit(monkeypatch):
+    # without the lean solves the branched launches run the folded copies of Newton's joint and mimic solves
+    monkeypatch.setattr(FusedXPBD, "lean_solves", False)
+    task = _jacobi("pick", 3)
+    commands = _random_commands(task, 4, seed=5)
+    (poses, forces), (folded_poses, folded_forces) = _both(monkeypatch, task, commands, switch="branched_fold")
+    assert np.abs(poses[-1] - poses[0]).max() > 0.01
+    np.testing.assert_array_equal(folded_poses, poses)
+    np.testing.assert_array_equal(folded_forces, forces)
+
+
 @pytest.mark.parametrize("iterations", [None, 2])
 def test_the_deltas_and_impulses_are_zero_between_steps(monkeypatch, iterations):
     # every slot is clear once a substep ends (the next one's first launch adds to slot 0 unread), and so are
