@@ -15,7 +15,8 @@ which this script does not time), ``mppi.KEY`` options (``mppi.horizon=6``) and
 the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
 ``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
 contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
-next iteration's launch; ``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``lean_solves=false``:
+next iteration's launch; ``branched_fold=true``: the folded iterations as four launches on parallel branches;
+``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``lean_solves=false``:
 the joint and listed mimic solves as Newton compiles them, not their lean builds; ``block_dim=64``:
 threads per block of FusedXPBD's iteration launches, ``null`` for Warp's), values in YAML, on top of each task's file;
 ``default`` is the task as it is. One what-if times a cost, not a setting: ``extra_application=true`` launches
@@ -25,7 +26,8 @@ which moves nothing beyond float rounding and the snapping of velocities below 1
 the next iteration's solves could save at most. ``no_mimics=true`` (wrong physics, timing only) leaves the mimic
 solve out, which bounds what any change to the mimic launch could save. ``fast_math=true`` compiles the lean
 joint and mimic solves with fast math (their arithmetic to float rounding); ``serial_mimics=true`` runs the
-Jacobi mode's mimic solve after the joint solve on its branch.
+Jacobi mode's mimic solve after the joint solve on its branch; ``application_with_contacts=true`` runs the
+branched fold's application (``branched_fold=true``) before the contact solve on its stream.
 """
 
 from __future__ import annotations
@@ -159,8 +161,27 @@ def serial_mimics():
         FusedXPBD.__init__ = init
 
 
+@contextlib.contextmanager
+def application_with_contacts():
+    """The what-if ``application_with_contacts=true``: with ``branched_fold`` the application runs on the contact
+    solve's stream, before it (three graph branches an iteration instead of four; the same arithmetic)."""
+    from wmppi.folded_jacobi import FoldedIterations
+
+    init = FoldedIterations.__init__
+
+    def joined(self, *args, **kwargs):
+        init(self, *args, **kwargs)
+        self._streams = (*self._streams[:2], None)
+
+    FoldedIterations.__init__ = joined
+    try:
+        yield
+    finally:
+        FoldedIterations.__init__ = init
+
+
 WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics, "fast_math": fast_math,
-            "serial_mimics": serial_mimics}
+            "serial_mimics": serial_mimics, "application_with_contacts": application_with_contacts}
 
 
 def check_switches(fields, variant, task=None):

@@ -157,7 +157,7 @@ class FoldedIterations:
                     launches.append((folded_mimic_solves, mimic_rows, mimics))
             if solve or contact_impulse is not None:  # the last launch's contact rows accumulate impulses only
                 launches.append((folded_contact_solves, contact_rows, None))
-            main = wp.get_stream(model.device) if application is not None else None
+            main = wp.get_stream(model.device) if any(self._streams) else None
             for kernel, rows, stream in launches:
                 if rows == 0:
                     continue
