@@ -17,8 +17,9 @@ the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a
 contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
 next iteration's launch; ``branched_fold=true``: the folded iterations as four launches on parallel branches;
 ``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``lean_solves=false``:
-the joint and listed mimic solves as Newton compiles them, not their lean builds; ``block_dim=64``:
-threads per block of FusedXPBD's iteration launches, ``null`` for Warp's), values in YAML, on top of each task's file;
+the joint and listed mimic solves as Newton compiles them, not their lean builds), values in YAML, on top of each
+task's file (``block_dim=64`` is a ``simulation`` field: threads per block of FusedXPBD's iteration launches,
+``null`` for the solver's default);
 ``default`` is the task as it is. One what-if times a cost, not a setting: ``extra_application=true`` launches
 the Jacobi mode's application twice per solver iteration (the second applies the zero deltas the first left,
 which moves nothing beyond float rounding and the snapping of velocities below 1e-4), so the difference from
@@ -87,7 +88,6 @@ SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "world_blocks": ("wmppi.fused_xpbd", "FusedXPBD"),
             "listed_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "lean_solves": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "block_dim": ("wmppi.fused_xpbd", "FusedXPBD"),
             "concurrent_collision": ("wmppi.simulator", "Simulator")}
 
 
@@ -187,16 +187,9 @@ WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics, "fas
 def check_switches(fields, variant, task=None):
     """Exit naming ``variant`` where a switch or what-if has a bad value, or (given ``task``) where a what-if
     would not reach the task's solver."""
-    from wmppi.fused_xpbd import check_block_dim
-
     where = f"bench_planner: --variants {variant}" if variant else "bench_planner: --variants"
     for key, value in fields.items():
-        if key == "block_dim":
-            try:
-                check_block_dim(value, f"{where}: {key}")
-            except ValueError as e:
-                raise SystemExit(str(e)) from None
-        elif (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
+        if (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
             raise SystemExit(f"{where}: {key}={value!r}: write true or false")
         elif key in ("extra_application", "folded_jacobi", "branched_fold", "world_blocks") and value and task is not None \
                 and not task.simulation.jacobi_xpbd:

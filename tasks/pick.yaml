@@ -51,7 +51,9 @@ notes: >
   0.33 s (seeds 10 to 13: 4 of 4); at K = 1024, T = 6 on an H100 142 iterations/s against 104 (with
   Simulator.concurrent_collision, now on), on the CPU at K = 128 273 ms an iteration against 402 to 427 ms.
   2 of 18 ran at 155/s on the H100 but its grip check carried 28 of 32 and its picks were slower (seeds 0 to 3:
-  4.26 s on average against 2.75 s), so the rollouts keep 20 (RESULTS.md).
+  4.26 s on average against 2.75 s), so the rollouts keep 20 (RESULTS.md). The solver's launches take 160 threads
+  a block (block_dim): at K = 1024, T = 6 on an H100 160 to 161 iterations/s against 144 with Warp's 256 (128:
+  147 to 149, 192: 157, 64: 144, 96: 85), the same arithmetic (a CPU ignores it; RESULTS.md, sixteenth session).
 simulation:
   solver: xpbd
   dt: 0.04
@@ -66,6 +68,7 @@ simulation:
   jacobi_xpbd: true            # the rollouts only: 1.6x the iterations per second on an H200 (deltas in turn)
   rollout_substeps: 2          # the rollouts only: 2 substeps of 20 iterations; the world keeps 4 of 12 (notes)
   rollout_iterations: 20
+  block_dim: 160               # CUDA threads per block of the solver's launches: fastest at K = 1024 (notes)
 robots:
   - name: robot
     urdf: mobile_manipulator.urdf

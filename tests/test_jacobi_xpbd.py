@@ -14,7 +14,7 @@ from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels.xpbd import apply_contact_and_joint_deltas_and_clear
 from wmppi.planner import Planner
 from wmppi.simulator import Simulator
-from wmppi.task import load_task
+from wmppi.task import TASKS_DIR, load_task
 from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
@@ -131,6 +131,31 @@ def test_the_summed_application_is_the_default_and_departs_from_the_one_in_turn(
     assert np.abs(summed[-1] - summed[0]).max() > 0.01
     assert not np.array_equal(summed, in_turn)
     np.testing.assert_allclose(summed, in_turn, rtol=0, atol=1e-3)
+
+
+def test_a_tasks_block_size_reaches_its_solver_and_a_bad_one_names_the_field(tmp_path):
+    pick = load_task("pick")
+    assert Simulator(pick, 1, device="cpu").solver.block_dim == 160
+    assert Simulator(load_task("push_box"), 1, device="cpu").solver.block_dim == FusedXPBD.block_dim  # the default
+    sim = Simulator(pick, 1, device="cpu")
+    sim.reset()
+    sim.launch_steps(0)
+    assert sim.solver._block is None  # a CPU launches with Warp's default
+    source = (TASKS_DIR / "pick.yaml").read_text()
+    assert "  block_dim: 160" in source
+    for bad, why in (("100", "multiple of 32"), ("2048", "multiple of 32"), ("true", "must be an integer")):
+        path = tmp_path / "pick.yaml"
+        path.write_text(source.replace("  block_dim: 160", f"  block_dim: {bad}"))
+        with pytest.raises(ConfigError, match=rf"pick.yaml.*simulation.block_dim.*{why}"):
+            load_task(path)
+    newtons = source.replace("  jacobi_xpbd: true", "  jacobi_xpbd: false\n  fused_xpbd: false")
+    path.write_text(newtons)
+    with pytest.raises(ConfigError, match=r"simulation.block_dim.*needs solver 'xpbd' with fused_xpbd true"):
+        load_task(path)
+    options = source.replace("joint_linear_relaxation: 1.0}", "joint_linear_relaxation: 1.0, block_dim: 64}")
+    path.write_text(options)
+    with pytest.raises(ConfigError, match=r"solver_options.block_dim.*set by the simulator from simulation.block_dim"):
+        Simulator(load_task(path), 1, device="cpu")
 
 
 def test_a_bad_block_size_names_the_switch(monkeypatch):
@@ -347,17 +372,20 @@ def test_the_serial_mimics_what_if_runs_the_mimic_solve_on_the_joint_branch_on_c
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="threads per block matter on a CUDA device")
-def test_the_block_size_leaves_the_states_on_cuda(monkeypatch):
-    # pick in the Jacobi mode with the summed application, its iteration's launches in blocks of 64 threads,
-    # against Warp's 256: the same states up to the order of the contact solve's atomic additions
+@pytest.mark.parametrize("block", [64, 160])
+def test_the_block_size_leaves_the_states_on_cuda(monkeypatch, block):
+    # pick in the Jacobi mode with the summed application, its iteration's launches in blocks of 64 threads or
+    # of its task's 160 (simulation.block_dim), against Warp's 256: the same states up to the order of the contact
+    # solve's atomic additions
     monkeypatch.setattr(FusedXPBD, "summed_jacobi", True)
     task = _with(load_task("pick"), jacobi_xpbd=True)
+    assert task.simulation.block_dim == 160
     commands = _random_commands(task, 8, seed=1)
-    default = _poses(task, commands, device="cuda:0")
-    monkeypatch.setattr(FusedXPBD, "block_dim", 64)
+    default = _poses(_with(task, block_dim=None), commands, device="cuda:0")
     blocks, small = _launch_arguments(monkeypatch,
                                       ("solve_lean_body_joints", "apply_contact_and_joint_deltas_and_clear"),
-                                      "block_dim", lambda: _poses(task, commands, device="cuda:0"))
-    assert blocks and {block for _, block in blocks} == {64}
+                                      "block_dim", lambda: _poses(_with(task, block_dim=block), commands,
+                                                                  device="cuda:0"))
+    assert blocks and {b for _, b in blocks} == {block}
     assert np.abs(default[-1] - default[0]).max() > 0.01
     np.testing.assert_allclose(small, default, rtol=0, atol=1e-4)

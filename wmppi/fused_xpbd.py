@@ -85,6 +85,8 @@ class FusedXPBD(SolverXPBD):
             application is in place, so no iteration count needs a copy at the end. For a planner's model; a
             scene without contacts or joints steps as without it, and so does a step that falls back to Newton's
             (gradients). ``concurrent_mimics`` plays no part in it.
+        block_dim: this solver's ``block_dim`` (below), in place of the class default (None: the class default).
+            pick's rollouts take 160 (``simulation.block_dim``).
         **options: ``SolverXPBD``'s options (``iterations``, compliances, ...).
 
     The bodies' kinematic flags are read once, here: with no kinematic body the step skips the launch that copies
@@ -109,7 +111,9 @@ class FusedXPBD(SolverXPBD):
             each compiled with its own code only, on parallel streams on a CUDA device, so that a captured graph's
             critical path is the longest of the four rather than a solve and then an application. The same
             arithmetic as the fold. The class default, read at every step. Not with ``folded_jacobi`` or
-            ``world_blocks``.
+            ``world_blocks``. Off: pick at K = 1024, T = 6 ran at 127 iterations/s with it on an H100, 144/s
+            without (each launch is slower than its unfolded solve, and the four branches' joins cost more than
+            the application they take off the critical path; ``benchmarks/RESULTS.md``).
         world_blocks: in the Jacobi mode (with ``summed_jacobi``), run all the solver iterations of a substep in
             one launch, a block of threads a world, its iterations' phases separated by the block's barrier
             (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of four or more
@@ -133,8 +137,9 @@ class FusedXPBD(SolverXPBD):
             for a differentiable model or in Warp's deterministic mode, which step Newton's own kernels.
         block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
             else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
-            default, read at every step (a captured graph keeps the value it was captured with). 64 made pick's
-            iteration 12% slower on an H200 (``benchmarks/RESULTS.md``).
+            default, read at every step (a captured graph keeps the value it was captured with), unless the solver
+            was built with its own. 64 made pick's iteration 12% slower on an H200; at K = 1024 (14336 joint threads)
+            160 made it 1.11x faster on an H100, 96 1.7x slower (``benchmarks/RESULTS.md``).
     """
 
     concurrent_mimics: bool = False
@@ -146,11 +151,15 @@ class FusedXPBD(SolverXPBD):
     lean_solves: bool = True
     block_dim: int | None = None
 
-    def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, **options):
+    def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, block_dim: int | None = None,
+                 **options):
         super().__init__(model, **options)
         m = model
         self.joint_forces = bool(joint_forces)
         self.jacobi = bool(jacobi)
+        if block_dim is not None:  # this solver's own, in place of the class default
+            check_block_dim(block_dim, "FusedXPBD(block_dim)")
+            self.block_dim = block_dim
         self._kinematic = m.body_count > 0 and bool(
             (m.body_flags.numpy() & int(newton.BodyFlags.KINEMATIC)).any())
         self.fused = (m.body_count > 0 and m.particle_count == 0 and m.spring_count == 0 and m.edge_count == 0

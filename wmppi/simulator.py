@@ -337,12 +337,13 @@ class Simulator:
             options.setdefault("use_mujoco_contacts", False)
         if cls is FusedXPBD:  # joint_f is written only for effort-controlled joints
             for key, why in (("joint_forces", "from the controls' modes (true where a control is effort-driven)"),
-                             ("jacobi", "from simulation.jacobi_xpbd")):
+                             ("jacobi", "from simulation.jacobi_xpbd"), ("block_dim", "from simulation.block_dim")):
                 if key in options:
                     raise ConfigError(f"{self.task.source}: field 'simulation.solver_options.{key}': set by the "
                                       f"simulator {why}")
             options["joint_forces"] = any(c.mode == "effort" for c in self.task.robot.controls)
             options["jacobi"] = self.task.simulation.jacobi_xpbd
+            options["block_dim"] = self.task.simulation.block_dim
         try:
             return cls(self.model, **options)
         except TypeError as e:

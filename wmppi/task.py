@@ -63,6 +63,10 @@ class SimulationConfig:
             ``substeps``). Each substep pays its collision, integration and solver iterations, so fewer make an
             iteration of the planner cheaper; the simulated world keeps ``substeps`` (unless built with
             ``model_physics``).
+        block_dim: XPBD with ``fused_xpbd`` only: CUDA threads per block of the solver iterations' launches (None:
+            ``FusedXPBD.block_dim``, Warp's 256; else a multiple of 32 from 32 to 1024). What is fastest depends on
+            the launches' thread counts (K and the model) and the GPU, and each value compiles the solver's kernels
+            once more; a CPU ignores it. The arithmetic is the same, on a GPU to the order of atomic additions.
         armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
             prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
             explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
@@ -86,6 +90,7 @@ class SimulationConfig:
     jacobi_xpbd: bool = False
     rollout_iterations: int | None = None
     rollout_substeps: int | None = None
+    block_dim: int | None = None
     armature: float = 0.0
 
     def validate(self, source, path):
@@ -112,6 +117,12 @@ class SimulationConfig:
         if self.rollout_substeps is not None:
             check(type(self.rollout_substeps) is int and self.rollout_substeps >= 1, source,
                   f"{path}.rollout_substeps", f"must be an integer >= 1, got {self.rollout_substeps!r}")
+        if self.block_dim is not None:
+            check(type(self.block_dim) is int and 32 <= self.block_dim <= 1024 and self.block_dim % 32 == 0, source,
+                  f"{path}.block_dim", f"must be a multiple of 32 from 32 to 1024 [threads], got {self.block_dim!r}")
+            check(self.solver == "xpbd" and self.fused_xpbd, source, f"{path}.block_dim",
+                  f"needs solver 'xpbd' with fused_xpbd true, got solver {self.solver!r}, fused_xpbd "
+                  f"{self.fused_xpbd}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
