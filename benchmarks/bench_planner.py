@@ -191,8 +191,8 @@ def check_switches(fields, variant, task=None):
     for key, value in fields.items():
         if (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
             raise SystemExit(f"{where}: {key}={value!r}: write true or false")
-        elif key in ("extra_application", "folded_jacobi", "branched_fold", "world_blocks") and value and task is not None \
-                and not task.simulation.jacobi_xpbd:
+        elif key in ("extra_application", "folded_jacobi", "branched_fold", "world_blocks") and value \
+                and task is not None and not task.simulation.jacobi_xpbd:
             raise SystemExit(f"{where}: {key} needs a task with "
                              f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")
         elif key == "no_mimics" and value and (fields.get("folded_jacobi") or fields.get("branched_fold")

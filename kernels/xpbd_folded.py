@@ -116,10 +116,10 @@ def _iteration_kernel(roles: int, lean: bool):
         """One solver iteration (``solve`` != 0) or the end of a substep (``solve`` 0), ``dt`` the substep [s].
 
         Threads ``[0, joint_rows)`` solve a joint into ``out.joint_deltas``, the next ``mimic_rows`` (0, the joint
-        count, or with ``lean`` the count of ``mimic_joints``) a mimic follower into ``out.mimic_deltas``, the next ``contact_rows`` a contact row into
-        ``out.contact_deltas``, ``out.counts`` and ``impulses``, after adding the previous iteration's impulse of
-        that row (``previous_impulses``, weighted by ``bodies.deltas.counts``) to ``contact_impulse`` where that is
-        given;
+        count, or with ``lean`` the count of ``mimic_joints``) a mimic follower into ``out.mimic_deltas``, the
+        next ``contact_rows`` a contact row into ``out.contact_deltas``, ``out.counts`` and ``impulses``, after
+        adding the previous iteration's impulse of that row (``previous_impulses``, weighted by
+        ``bodies.deltas.counts``) to ``contact_impulse`` where that is given;
         each solve reads its bodies through ``folded_body``. The remaining threads, one a body, write the body's
         folded pose and velocity to ``q_out`` and ``qd_out`` (where ``bodies.pending``) and clear its rows of
         ``clear``; the last launch (``solve`` 0) also clears the deltas it applied (their counts too, unless the
