@@ -120,7 +120,7 @@ class TapeRefiner:
                                          armature=task.simulation.armature if config.armature is None
                                          else config.armature, jacobi_xpbd=False,
                                          rollout_iterations=None,  # a tape records Newton's steps, its own solver
-                                         rollout_substeps=None)
+                                         rollout_substeps=None, block_dim=None)
         self.task = dataclasses.replace(task, simulation=sim_config)
         self.sim = Simulator(self.task, plans, pose=pose, device=device, requires_grad=True)
         self.sim.enable_recording(horizon)
