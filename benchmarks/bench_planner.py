@@ -15,8 +15,7 @@ which this script does not time), ``mppi.KEY`` options (``mppi.horizon=6``) and
 the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
 ``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
 contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
-next iteration's launch; ``branched_fold=true``: the folded iterations as four launches on parallel branches;
-``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``lean_solves=false``:
+next iteration's launch; ``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``lean_solves=false``:
 the joint and listed mimic solves as Newton compiles them, not their lean builds), values in YAML, on top of each
 task's file (``block_dim=64`` is a ``simulation`` field: threads per block of FusedXPBD's iteration launches,
 ``null`` for the solver's default);
@@ -27,8 +26,7 @@ which moves nothing beyond float rounding and the snapping of velocities below 1
 the next iteration's solves could save at most. ``no_mimics=true`` (wrong physics, timing only) leaves the mimic
 solve out, which bounds what any change to the mimic launch could save. ``fast_math=true`` compiles the lean
 joint and mimic solves with fast math (their arithmetic to float rounding); ``serial_mimics=true`` runs the
-Jacobi mode's mimic solve after the joint solve on its branch; ``application_with_contacts=true`` runs the
-branched fold's application (``branched_fold=true``) before the contact solve on its stream.
+Jacobi mode's mimic solve after the joint solve on its branch.
 """
 
 from __future__ import annotations
@@ -84,7 +82,6 @@ def parse_variant(text):
 SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
             "folded_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "branched_fold": ("wmppi.fused_xpbd", "FusedXPBD"),
             "world_blocks": ("wmppi.fused_xpbd", "FusedXPBD"),
             "listed_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
             "lean_solves": ("wmppi.fused_xpbd", "FusedXPBD"),
@@ -161,27 +158,8 @@ def serial_mimics():
         FusedXPBD.__init__ = init
 
 
-@contextlib.contextmanager
-def application_with_contacts():
-    """The what-if ``application_with_contacts=true``: with ``branched_fold`` the application runs on the contact
-    solve's stream, before it (three graph branches an iteration instead of four; the same arithmetic)."""
-    from wmppi.folded_jacobi import FoldedIterations
-
-    init = FoldedIterations.__init__
-
-    def joined(self, *args, **kwargs):
-        init(self, *args, **kwargs)
-        self._streams = (*self._streams[:2], None)
-
-    FoldedIterations.__init__ = joined
-    try:
-        yield
-    finally:
-        FoldedIterations.__init__ = init
-
-
 WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics, "fast_math": fast_math,
-            "serial_mimics": serial_mimics, "application_with_contacts": application_with_contacts}
+            "serial_mimics": serial_mimics}
 
 
 def check_switches(fields, variant, task=None):
@@ -191,14 +169,13 @@ def check_switches(fields, variant, task=None):
     for key, value in fields.items():
         if (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
             raise SystemExit(f"{where}: {key}={value!r}: write true or false")
-        elif key in ("extra_application", "folded_jacobi", "branched_fold", "world_blocks") and value \
-                and task is not None and not task.simulation.jacobi_xpbd:
+        elif key in ("extra_application", "folded_jacobi", "world_blocks") and value and task is not None \
+                and not task.simulation.jacobi_xpbd:
             raise SystemExit(f"{where}: {key} needs a task with "
                              f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")
-        elif key == "no_mimics" and value and (fields.get("folded_jacobi") or fields.get("branched_fold")
-                                               or fields.get("world_blocks")):
-            raise SystemExit(f"{where}: no_mimics leaves out the separate mimic launch, which folded_jacobi, "
-                             f"branched_fold and world_blocks do not make (their kernels solve the mimics)")
+        elif key == "no_mimics" and value and (fields.get("folded_jacobi") or fields.get("world_blocks")):
+            raise SystemExit(f"{where}: no_mimics leaves out the separate mimic launch, which folded_jacobi and "
+                             f"world_blocks do not make (their kernels solve the mimics)")
 
 
 @contextlib.contextmanager

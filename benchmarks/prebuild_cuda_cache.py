@@ -31,8 +31,6 @@ def main():
     parser.add_argument("--out", default=".gpu/cache/warpcache.tgz")
     parser.add_argument("--folded", action="store_true",
                         help="plan a step with FusedXPBD.folded_jacobi too (loads its module)")
-    parser.add_argument("--branched", action="store_true",
-                        help="plan a step with FusedXPBD.branched_fold too (loads the folded module)")
     parser.add_argument("--world-blocks", action="store_true",
                         help="plan a step with FusedXPBD.world_blocks too (loads its module)")
     args = parser.parse_args()
@@ -53,8 +51,7 @@ def main():
         world = SimulatedWorld(task, device="cpu")
         world.apply(planner.compute_action(world.observe()))
         world.advance()  # the world's step too (Newton's order where the rollouts run the Jacobi mode)
-        switches = [name for name, asked in (("folded_jacobi", args.folded), ("branched_fold", args.branched),
-                                             ("world_blocks", args.world_blocks))
+        switches = [name for name, asked in (("folded_jacobi", args.folded), ("world_blocks", args.world_blocks))
                     if asked and task.simulation.jacobi_xpbd]
         for switch in switches:
             saved = getattr(FusedXPBD, switch)  # the class default, restored

@@ -26,8 +26,6 @@ from wmppi.kernels.xpbd_folded_solves import (
     solve_body_contact_folded,
     solve_body_joints_folded,
     solve_joint_mimics_folded,
-    solve_lean_body_joints_folded,
-    solve_lean_listed_mimics_folded,
 )
 
 # No adjoint: FusedXPBD steps a differentiable state through Newton's own kernels, never this one, and the adjoint
@@ -36,165 +34,119 @@ from wmppi.kernels.xpbd_folded_solves import (
 wp.set_module_options({"enable_backward": False})
 
 
-# the roles a launch's threads can take, in the order of their rows (a role's rows follow the previous roles')
-JOINT_ROWS, MIMIC_ROWS, CONTACT_ROWS, BODY_ROWS = 1, 2, 4, 8
-ALL_ROWS = JOINT_ROWS | MIMIC_ROWS | CONTACT_ROWS | BODY_ROWS
+@wp.kernel
+def folded_jacobi_iteration(
+    bodies: FoldedBodies,
+    solve: int,
+    joint_rows: int,
+    mimic_rows: int,
+    contact_rows: int,
+    # the joints (Newton's solve_body_joints' inputs but the poses)
+    body_flags: wp.array[wp.int32],
+    joint_type: wp.array[int],
+    joint_enabled: wp.array[bool],
+    joint_parent: wp.array[int],
+    joint_child: wp.array[int],
+    joint_X_p: wp.array[wp.transform],
+    joint_X_c: wp.array[wp.transform],
+    joint_limit_lower: wp.array[float],
+    joint_limit_upper: wp.array[float],
+    joint_qd_start: wp.array[int],
+    joint_target_q_start: wp.array[int],
+    joint_dof_dim: wp.array2d[int],
+    joint_axis: wp.array[wp.vec3],
+    joint_target_q: wp.array[float],
+    joint_target_qd: wp.array[float],
+    joint_target_ke: wp.array[float],
+    joint_target_kd: wp.array[float],
+    joint_mimic_joint: wp.array[int],
+    joint_mimic_coeffs: wp.array[wp.vec2],
+    joint_linear_compliance: float,
+    joint_angular_compliance: float,
+    angular_relaxation: float,
+    linear_relaxation: float,
+    # the contacts (Newton's solve_body_contact_positions' inputs but the poses)
+    shape_body: wp.array[int],
+    contact_count: wp.array[int],
+    contact_point0: wp.array[wp.vec3],
+    contact_point1: wp.array[wp.vec3],
+    contact_surface_velocity: wp.array[wp.vec3],
+    contact_offset0: wp.array[wp.vec3],
+    contact_offset1: wp.array[wp.vec3],
+    contact_normal: wp.array[wp.vec3],
+    contact_thickness0: wp.array[float],
+    contact_thickness1: wp.array[float],
+    contact_shape0: wp.array[int],
+    contact_shape1: wp.array[int],
+    shape_material_mu: wp.array[float],
+    shape_material_mu_torsional: wp.array[float],
+    shape_material_mu_rolling: wp.array[float],
+    contact_relaxation: float,
+    dt: float,
+    no_impulse: wp.array[wp.spatial_vector],
+    # outputs
+    out: FoldedSlot,
+    clear: FoldedSlot,
+    impulses: wp.array[wp.spatial_vector],
+    previous_impulses: wp.array[wp.spatial_vector],
+    contact_impulse: wp.array[wp.spatial_vector],
+    q_out: wp.array[wp.transform],
+    qd_out: wp.array[wp.spatial_vector],
+):
+    """One solver iteration (``solve`` != 0) or the end of a substep (``solve`` 0), ``dt`` the substep [s].
 
-
-def folded_iteration_kernel(roles: int, key: str, *, lean: bool = False) -> wp.Kernel:
-    """:func:`folded_jacobi_iteration`'s kernel compiled with only the thread ``roles`` (an OR of ``JOINT_ROWS``,
-    ``MIMIC_ROWS``, ``CONTACT_ROWS`` and ``BODY_ROWS``), named ``key``: a role left out has no rows (its row count
-    is ignored) and no code, so a one-role kernel's registers are that role's alone. ``lean``: the joint and mimic
-    rows run the lean solves (``wmppi.kernels.xpbd_lean``'s, reading folded poses), the mimic rows one a follower
-    of ``mimic_joints``."""
-    return wp.Kernel(_iteration_kernel(roles, lean), key=key, module=wp.get_module(__name__))
-
-
-def _iteration_kernel(roles: int, lean: bool):
-    joints, mimics = roles & JOINT_ROWS != 0, roles & MIMIC_ROWS != 0
-    contacts, bodies_ = roles & CONTACT_ROWS != 0, roles & BODY_ROWS != 0
-
-    def folded_jacobi_iteration(
-        bodies: FoldedBodies,
-        solve: int,
-        joint_rows: int,
-        mimic_rows: int,
-        contact_rows: int,
-        mimic_joints: wp.array[int],
-        # the joints (Newton's solve_body_joints' inputs but the poses)
-        body_flags: wp.array[wp.int32],
-        joint_type: wp.array[int],
-        joint_enabled: wp.array[bool],
-        joint_parent: wp.array[int],
-        joint_child: wp.array[int],
-        joint_X_p: wp.array[wp.transform],
-        joint_X_c: wp.array[wp.transform],
-        joint_limit_lower: wp.array[float],
-        joint_limit_upper: wp.array[float],
-        joint_qd_start: wp.array[int],
-        joint_target_q_start: wp.array[int],
-        joint_dof_dim: wp.array2d[int],
-        joint_axis: wp.array[wp.vec3],
-        joint_target_q: wp.array[float],
-        joint_target_qd: wp.array[float],
-        joint_target_ke: wp.array[float],
-        joint_target_kd: wp.array[float],
-        joint_mimic_joint: wp.array[int],
-        joint_mimic_coeffs: wp.array[wp.vec2],
-        joint_linear_compliance: float,
-        joint_angular_compliance: float,
-        angular_relaxation: float,
-        linear_relaxation: float,
-        # the contacts (Newton's solve_body_contact_positions' inputs but the poses)
-        shape_body: wp.array[int],
-        contact_count: wp.array[int],
-        contact_point0: wp.array[wp.vec3],
-        contact_point1: wp.array[wp.vec3],
-        contact_surface_velocity: wp.array[wp.vec3],
-        contact_offset0: wp.array[wp.vec3],
-        contact_offset1: wp.array[wp.vec3],
-        contact_normal: wp.array[wp.vec3],
-        contact_thickness0: wp.array[float],
-        contact_thickness1: wp.array[float],
-        contact_shape0: wp.array[int],
-        contact_shape1: wp.array[int],
-        shape_material_mu: wp.array[float],
-        shape_material_mu_torsional: wp.array[float],
-        shape_material_mu_rolling: wp.array[float],
-        contact_relaxation: float,
-        dt: float,
-        no_impulse: wp.array[wp.spatial_vector],
-        # outputs
-        out: FoldedSlot,
-        clear: FoldedSlot,
-        impulses: wp.array[wp.spatial_vector],
-        previous_impulses: wp.array[wp.spatial_vector],
-        contact_impulse: wp.array[wp.spatial_vector],
-        q_out: wp.array[wp.transform],
-        qd_out: wp.array[wp.spatial_vector],
-    ):
-        """One solver iteration (``solve`` != 0) or the end of a substep (``solve`` 0), ``dt`` the substep [s].
-
-        Threads ``[0, joint_rows)`` solve a joint into ``out.joint_deltas``, the next ``mimic_rows`` (0, the joint
-        count, or with ``lean`` the count of ``mimic_joints``) a mimic follower into ``out.mimic_deltas``, the
-        next ``contact_rows`` a contact row into ``out.contact_deltas``, ``out.counts`` and ``impulses``, after
-        adding the previous iteration's impulse of that row (``previous_impulses``, weighted by
-        ``bodies.deltas.counts``) to ``contact_impulse`` where that is given;
-        each solve reads its bodies through ``folded_body``. The remaining threads, one a body, write the body's
-        folded pose and velocity to ``q_out`` and ``qd_out`` (where ``bodies.pending``) and clear its rows of
-        ``clear``; the last launch (``solve`` 0) also clears the deltas it applied (their counts too, unless the
-        contact impulses still need them: the caller then zeroes them).
-        """
-        tid = wp.tid()
-        if wp.static(joints):
-            if tid < joint_rows:
-                if solve != 0:
-                    wp.static(solve_lean_body_joints_folded if lean else solve_body_joints_folded)(
-                        bodies, bodies.com, bodies.inv_m, bodies.inv_I, joint_type, joint_enabled, joint_parent,
-                        joint_child, joint_X_p, joint_X_c, joint_limit_lower, joint_limit_upper, joint_qd_start,
-                        joint_target_q_start, joint_dof_dim, joint_axis, joint_target_q, joint_target_qd,
-                        joint_target_ke, joint_target_kd, joint_linear_compliance, joint_angular_compliance,
-                        angular_relaxation, linear_relaxation, dt, out.joint_deltas, no_impulse, tid)
-                return
-            tid -= joint_rows
-        if wp.static(mimics):
-            if tid < mimic_rows:
-                if wp.static(lean):
-                    if solve != 0:
-                        solve_lean_listed_mimics_folded(
-                            bodies, mimic_joints, bodies.com, bodies.inv_m, bodies.inv_I, joint_type, joint_enabled,
-                            joint_parent, joint_child, joint_X_p, joint_X_c, joint_qd_start, joint_dof_dim, joint_axis,
-                            joint_mimic_joint, joint_mimic_coeffs, angular_relaxation, linear_relaxation, dt,
-                            out.mimic_deltas, no_impulse, tid)
-                elif solve != 0:
-                    solve_joint_mimics_folded(
-                        bodies, bodies.com, bodies.inv_m, bodies.inv_I, joint_type, joint_enabled, joint_parent,
-                        joint_child, joint_X_p, joint_X_c, joint_qd_start, joint_dof_dim, joint_axis,
-                        joint_mimic_joint, joint_mimic_coeffs, angular_relaxation, linear_relaxation, dt,
-                        out.mimic_deltas, no_impulse, tid)
-                return
-            tid -= mimic_rows
-        if wp.static(contacts):
-            if tid < contact_rows:
-                if bodies.pending != 0 and contact_impulse:
-                    accumulate_weighted_contact_impulse_row(contact_count, previous_impulses, contact_shape0,
-                                                            contact_shape1, shape_body, bodies.deltas.counts,
-                                                            contact_impulse, tid)
-                if solve != 0:
-                    surface_velocity = wp.vec3(0.0)
-                    if contact_surface_velocity:
-                        surface_velocity = contact_surface_velocity[tid]
-                    solve_body_contact_folded(
-                        bodies, body_flags, bodies.com, bodies.inv_m, bodies.inv_I, shape_body, contact_count,
-                        contact_point0, contact_point1, surface_velocity, contact_offset0, contact_offset1,
-                        contact_normal, contact_thickness0, contact_thickness1, contact_shape0, contact_shape1,
-                        shape_material_mu, shape_material_mu_torsional, shape_material_mu_rolling,
-                        contact_relaxation, dt, out.contact_deltas, out.counts, impulses, tid)
-                return
-            tid -= contact_rows
-        if wp.static(bodies_):
-            b = tid
-            if bodies.pending != 0:
-                tf, qd = folded_body(bodies, b, dt)
-                q_out[b] = tf
-                qd_out[b] = qd
-                if solve == 0:  # the applied deltas: nothing reads them any more (the counts, unless impulses do)
-                    counts = 1
-                    if contact_impulse:
-                        counts = 0
-                    clear_body(bodies.deltas, b, counts)
-            clear_body(clear, b, 1)
-
-    return folded_jacobi_iteration
-
-
-folded_jacobi_iteration = folded_iteration_kernel(ALL_ROWS, "folded_jacobi_iteration")
-
-# FusedXPBD.branched_fold: a folded iteration's roles as four launches on parallel graph branches, each compiled
-# with its own role's code only
-folded_joint_solves = folded_iteration_kernel(JOINT_ROWS, "folded_joint_solves")
-folded_lean_joint_solves = folded_iteration_kernel(JOINT_ROWS, "folded_lean_joint_solves", lean=True)
-folded_mimic_solves = folded_iteration_kernel(MIMIC_ROWS, "folded_mimic_solves")
-folded_lean_listed_mimics = folded_iteration_kernel(MIMIC_ROWS, "folded_lean_listed_mimics", lean=True)
-folded_contact_solves = folded_iteration_kernel(CONTACT_ROWS, "folded_contact_solves")
-folded_application = folded_iteration_kernel(BODY_ROWS, "folded_application")
+    Threads ``[0, joint_rows)`` solve a joint into ``out.joint_deltas``, the next ``mimic_rows`` (0 or the joint
+    count) a mimic follower into ``out.mimic_deltas``, the next ``contact_rows`` a contact row into
+    ``out.contact_deltas``, ``out.counts`` and ``impulses``, after adding the previous iteration's impulse of
+    that row (``previous_impulses``, weighted by ``bodies.deltas.counts``) to ``contact_impulse`` where that is
+    given;
+    each solve reads its bodies through ``folded_body``. The remaining threads, one a body, write the body's
+    folded pose and velocity to ``q_out`` and ``qd_out`` (where ``bodies.pending``) and clear its rows of
+    ``clear``; the last launch (``solve`` 0) also clears the deltas it applied (their counts too, unless the
+    contact impulses still need them: the caller then zeroes them).
+    """
+    tid = wp.tid()
+    if tid < joint_rows:
+        if solve != 0:
+            solve_body_joints_folded(
+                bodies, bodies.com, bodies.inv_m, bodies.inv_I, joint_type, joint_enabled, joint_parent,
+                joint_child, joint_X_p, joint_X_c, joint_limit_lower, joint_limit_upper, joint_qd_start,
+                joint_target_q_start, joint_dof_dim, joint_axis, joint_target_q, joint_target_qd, joint_target_ke,
+                joint_target_kd, joint_linear_compliance, joint_angular_compliance, angular_relaxation,
+                linear_relaxation, dt, out.joint_deltas, no_impulse, tid)
+        return
+    tid -= joint_rows
+    if tid < mimic_rows:
+        if solve != 0:
+            solve_joint_mimics_folded(
+                bodies, bodies.com, bodies.inv_m, bodies.inv_I, joint_type, joint_enabled, joint_parent,
+                joint_child, joint_X_p, joint_X_c, joint_qd_start, joint_dof_dim, joint_axis, joint_mimic_joint,
+                joint_mimic_coeffs, angular_relaxation, linear_relaxation, dt, out.mimic_deltas, no_impulse, tid)
+        return
+    tid -= mimic_rows
+    if tid < contact_rows:
+        if bodies.pending != 0 and contact_impulse:
+            accumulate_weighted_contact_impulse_row(contact_count, previous_impulses, contact_shape0, contact_shape1,
+                                                    shape_body, bodies.deltas.counts, contact_impulse, tid)
+        if solve != 0:
+            surface_velocity = wp.vec3(0.0)
+            if contact_surface_velocity:
+                surface_velocity = contact_surface_velocity[tid]
+            solve_body_contact_folded(
+                bodies, body_flags, bodies.com, bodies.inv_m, bodies.inv_I, shape_body, contact_count,
+                contact_point0, contact_point1, surface_velocity, contact_offset0, contact_offset1, contact_normal,
+                contact_thickness0, contact_thickness1, contact_shape0, contact_shape1, shape_material_mu,
+                shape_material_mu_torsional, shape_material_mu_rolling, contact_relaxation, dt, out.contact_deltas,
+                out.counts, impulses, tid)
+        return
+    b = tid - contact_rows
+    if bodies.pending != 0:
+        tf, qd = folded_body(bodies, b, dt)
+        q_out[b] = tf
+        qd_out[b] = qd
+        if solve == 0:  # the applied deltas: nothing reads them any more (the counts, unless impulses do)
+            counts = 1
+            if contact_impulse:
+                counts = 0
+            clear_body(bodies.deltas, b, counts)
+    clear_body(clear, b, 1)

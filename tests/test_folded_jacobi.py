@@ -38,29 +38,16 @@ def _both(monkeypatch, task, commands, device="cpu", switch="folded_jacobi"):
     return off, on
 
 
-@pytest.mark.parametrize("switch", ["folded_jacobi", "branched_fold"])
 @pytest.mark.parametrize("name,iterations", [("pick", None), ("pick", 5), ("pick", 3), ("push_box", 1),
                                              ("push_sphere", None)])
-def test_the_folded_iterations_give_the_summed_application_bit_for_bit(monkeypatch, name, iterations, switch):
-    # the same arithmetic in other launches (one an iteration, or four: branched): pick's joints, mimics,
-    # contacts and observed contact forces at its rollouts' iterations, and the pose buffers' two parities and the
-    # slots' three phases at 1, 3 and 5
+def test_the_folded_iterations_give_the_summed_application_bit_for_bit(monkeypatch, name, iterations):
+    # the same arithmetic in other launches: pick's joints, mimics, contacts and observed contact forces at its
+    # rollouts' iterations, and the pose buffers' two parities and the slots' three phases at 1, 3 and 5
     task = _jacobi(name, iterations)
     commands = _random_commands(task, 5, seed=3)
-    (poses, forces), (folded_poses, folded_forces) = _both(monkeypatch, task, commands, switch=switch)
+    (poses, forces), (folded_poses, folded_forces) = _both(monkeypatch, task, commands)
     assert np.abs(poses[-1] - poses[0]).max() > 0.01  # the commands moved something
     assert np.abs(forces).max() > 0.1  # and there were contacts
-    np.testing.assert_array_equal(folded_poses, poses)
-    np.testing.assert_array_equal(folded_forces, forces)
-
-
-def test_the_branched_fold_of_newtons_solves_gives_their_summed_application_bit_for_bit(monkeypatch):
-    # without the lean solves the branched launches run the folded copies of Newton's joint and mimic solves
-    monkeypatch.setattr(FusedXPBD, "lean_solves", False)
-    task = _jacobi("pick", 3)
-    commands = _random_commands(task, 4, seed=5)
-    (poses, forces), (folded_poses, folded_forces) = _both(monkeypatch, task, commands, switch="branched_fold")
-    assert np.abs(poses[-1] - poses[0]).max() > 0.01
     np.testing.assert_array_equal(folded_poses, poses)
     np.testing.assert_array_equal(folded_forces, forces)
 
@@ -178,57 +165,14 @@ def test_the_vendoring_stops_where_newton_changed(monkeypatch):
 
 
 @CUDA
-@pytest.mark.parametrize("switch", ["folded_jacobi", "branched_fold"])
-def test_the_folded_iterations_give_the_summed_application_on_cuda(monkeypatch, switch):
-    # on a GPU the atomic additions' order varies, so to float rounding; captured and replayed too (branched: the
-    # four launches on parallel branches of the graph)
+def test_the_folded_iterations_give_the_summed_application_on_cuda(monkeypatch):
+    # on a GPU the atomic additions' order varies, so to float rounding; captured and replayed too
     task = _jacobi("pick")
     commands = _random_commands(task, 5, seed=3)
-    (poses, forces), (folded_poses, folded_forces) = _both(monkeypatch, task, commands, device="cuda:0",
-                                                           switch=switch)
+    (poses, forces), (folded_poses, folded_forces) = _both(monkeypatch, task, commands, device="cuda:0")
     np.testing.assert_allclose(folded_poses, poses, rtol=0, atol=2e-4)
     np.testing.assert_allclose(folded_forces, forces, rtol=1e-3, atol=1e-2)
     unfolded = _replayed(task, commands).state.body_q.numpy()
-    monkeypatch.setattr(FusedXPBD, switch, True)
+    monkeypatch.setattr(FusedXPBD, "folded_jacobi", True)
     replayed = _replayed(task, commands).state.body_q.numpy()
     np.testing.assert_allclose(replayed, unfolded, rtol=0, atol=2e-4)
-
-
-def test_a_branched_iteration_is_four_launches_of_the_lean_solves(monkeypatch):
-    task = _with(_jacobi("pick"), collide="substep")
-    monkeypatch.setattr(FusedXPBD, "branched_fold", True)
-    sim = Simulator(task, 2, device="cpu")
-    sim.reset()
-    sim.launch_steps(0)
-    counts = count_launches(lambda: sim.launch_steps(0))
-    iterations, substeps = sim.solver.iterations, sim.substeps
-    assert counts["folded_lean_joint_solves"] == iterations * substeps
-    assert counts["folded_lean_listed_mimics"] == iterations * substeps
-    assert counts["folded_application"] == (iterations + 1) * substeps  # and once more to end each substep
-    # the contact impulses are observed in the last substep: its last launch accumulates them
-    assert counts["folded_contact_solves"] == iterations * substeps + 1
-    for other in ("folded_jacobi_iteration", "folded_joint_solves", "folded_mimic_solves",
-                  "apply_contact_and_joint_deltas_and_clear", "solve_lean_body_joints", "solve_body_contact_positions"):
-        assert other not in counts
-    # without the lean solves, the folded copies of Newton's
-    monkeypatch.setattr(FusedXPBD, "lean_solves", False)
-    counts = count_launches(lambda: sim.launch_steps(0))
-    assert counts["folded_joint_solves"] == counts["folded_mimic_solves"] == iterations * substeps
-    assert "folded_lean_joint_solves" not in counts and "folded_lean_listed_mimics" not in counts
-
-
-def test_the_branched_fold_is_not_the_fold_nor_world_blocks(monkeypatch):
-    monkeypatch.setattr(FusedXPBD, "branched_fold", True)
-    sim = Simulator(_jacobi("push_box"), 1, device="cpu")
-    sim.reset()
-    monkeypatch.setattr(FusedXPBD, "folded_jacobi", True)
-    with pytest.raises(ValueError, match="folded_jacobi and FusedXPBD.branched_fold are both set"):
-        sim.launch_steps(0)
-    monkeypatch.setattr(FusedXPBD, "folded_jacobi", False)
-    monkeypatch.setattr(FusedXPBD, "world_blocks", True)
-    with pytest.raises(ValueError, match="world_blocks and FusedXPBD.branched_fold are both set"):
-        sim.launch_steps(0)
-    monkeypatch.setattr(FusedXPBD, "world_blocks", False)
-    monkeypatch.setattr(FusedXPBD, "summed_jacobi", False)
-    with pytest.raises(ValueError, match="branched_fold needs FusedXPBD.summed_jacobi"):
-        sim.launch_steps(0)

@@ -8,13 +8,6 @@ each solve applies the pending delta of a body where it reads the body, so the p
 poses the substep ends with, are the summed application's (``tests/test_folded_jacobi.py``). The price is
 arithmetic: every read of a body repeats its application (two per joint and contact, four per mimic), which a
 GPU hides and a CPU pays for.
-
-Branched (``FusedXPBD.branched_fold``), an iteration's one launch becomes four, one a role of its threads (the
-joint, mimic and contact solves, and the application that writes the folded poses for the next iteration), each
-compiled with its role's code only and, on a CUDA device, on a stream of its own: a captured graph then runs them
-as parallel branches, so an iteration's critical path is its longest launch, where the unfolded iterations run a
-solve and then the application. The joint and mimic solves are the lean ones where the model allows them
-(``FusedXPBD.lean_solves``).
 """
 
 from __future__ import annotations
@@ -23,15 +16,7 @@ import warp as wp
 
 from wmppi.kernels import xpbd_folded
 from wmppi.kernels.xpbd import FoldedBodies, FoldedSlot
-from wmppi.kernels.xpbd_folded import (
-    folded_application,
-    folded_contact_solves,
-    folded_jacobi_iteration,
-    folded_joint_solves,
-    folded_lean_joint_solves,
-    folded_lean_listed_mimics,
-    folded_mimic_solves,
-)
+from wmppi.kernels.xpbd_folded import folded_jacobi_iteration
 
 __all__ = ["FoldedIterations", "bodies_read", "solve_inputs", "zero_slot"]
 
@@ -95,10 +80,6 @@ class FoldedIterations:
         self.q = wp.zeros(n, dtype=wp.transform, device=d)  # the second pose buffer
         self.qd = wp.zeros(n, dtype=wp.spatial_vector, device=d)
         self._impulses = None  # two per-iteration impulse buffers, sized by the contacts, where forces are asked
-        # the branched iterations' streams, beside the current one (which runs the contact rows): the joint and
-        # mimic solves on the Jacobi mode's streams, the application on one of its own (None on a CPU)
-        joints, mimics = solver._jacobi_streams
-        self._streams = (joints, mimics, wp.Stream(d) if joints is not None else None)
 
     def _impulse_buffers(self, rows):
         if self._impulses is None or self._impulses[0].shape[0] != rows:  # kept zero by the launch that reads them
@@ -116,12 +97,10 @@ class FoldedIterations:
         """What a launch's solves read: poses ``q``, ``qd`` and the deltas of slot ``pending`` (None: none)."""
         return bodies_read(self.solver, q, qd, self.slots[0 if pending is None else pending], pending is not None)
 
-    def run(self, state_out, control, contacts, contact_impulse, dt, *, branched=False):
+    def run(self, state_out, control, contacts, contact_impulse, dt):
         """The solver iterations of one substep on ``state_out``'s bodies (integrated, not yet projected), ending
         with the projected poses in ``state_out``; ``contact_impulse`` (or None) accumulates the weighted contact
-        impulses as the unfolded iterations do. ``dt`` is the substep [s]. ``branched``: each iteration's joint,
-        mimic and contact rows and its application as four launches, on parallel streams where there are streams
-        (``FusedXPBD.branched_fold``), instead of one."""
+        impulses as the unfolded iterations do. ``dt`` is the substep [s]."""
         solver, model = self.solver, self.solver.model
         block = solver._block
         impulses = self._impulse_buffers(contacts.rigid_contact_max) if contact_impulse is not None else None
@@ -136,38 +115,11 @@ class FoldedIterations:
             solve = i < iterations
             read = poses[(i - 1) % 2] if i else poses[0]
             write = poses[i % 2] if solve else poses[0]  # the last launch ends in state_out
-            inputs = [self._bodies(*read, (i - 1) % 3 if i else None), int(solve), joint_rows, mimic_rows,
-                      contact_rows, None, *fixed]
-            outputs = [self.slots[i % 3], self.slots[(i + 1) % 3], *self._impulse_pair(impulses, i),
-                       contact_impulse, *write]
-            if not branched:
-                wp.launch(folded_jacobi_iteration, dim=dim, block_dim=block, device=model.device, inputs=inputs,
-                          outputs=outputs)
-                continue
-            joints, mimics, application = self._streams
-            launches = [(folded_application, model.body_count, application)]
-            if solve:
-                lean = solver.lean_solves
-                launches.append((folded_lean_joint_solves if lean and solver._lean_joints else folded_joint_solves,
-                                 joint_rows, joints))
-                if lean and solver._lean_mimics and solver.listed_mimics:  # a thread a follower
-                    inputs[3], inputs[5] = len(solver._mimic_joints), solver._mimic_joints
-                    launches.append((folded_lean_listed_mimics, inputs[3], mimics))
-                else:
-                    launches.append((folded_mimic_solves, mimic_rows, mimics))
-            if solve or contact_impulse is not None:  # the last launch's contact rows accumulate impulses only
-                launches.append((folded_contact_solves, contact_rows, None))
-            main = wp.get_stream(model.device) if any(self._streams) else None
-            for kernel, rows, stream in launches:
-                if rows == 0:
-                    continue
-                if stream is not None:  # fork
-                    stream.wait_stream(main)
-                wp.launch(kernel, dim=rows, block_dim=block, device=model.device, inputs=inputs, outputs=outputs,
-                          stream=stream)
-            for kernel, rows, stream in launches:
-                if rows and stream is not None:  # join
-                    main.wait_stream(stream)
+            wp.launch(folded_jacobi_iteration, dim=dim, block_dim=block, device=model.device,
+                      inputs=[self._bodies(*read, (i - 1) % 3 if i else None), int(solve), joint_rows, mimic_rows,
+                              contact_rows, *fixed],
+                      outputs=[self.slots[i % 3], self.slots[(i + 1) % 3], *self._impulse_pair(impulses, i),
+                               contact_impulse, *write])
         last = self.slots[(iterations - 1) % 3]
         if contact_impulse is not None and last.counts is not None:  # the last launch read them for the impulses
             last.counts.zero_()

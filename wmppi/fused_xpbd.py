@@ -106,14 +106,6 @@ class FusedXPBD(SolverXPBD):
             same poses to float rounding, more arithmetic (each read of a body repeats its application); the class
             default, read at every step. Off: pick at K = 1024, T = 6 ran at 91 iterations/s with it on an H100,
             102/s without (``benchmarks/RESULTS.md``).
-        branched_fold: the folded iterations (as ``folded_jacobi``, which it replaces) as four launches an
-            iteration instead of one: the joint, mimic and contact solves and the previous iteration's application,
-            each compiled with its own code only, on parallel streams on a CUDA device, so that a captured graph's
-            critical path is the longest of the four rather than a solve and then an application. The same
-            arithmetic as the fold. The class default, read at every step. Not with ``folded_jacobi`` or
-            ``world_blocks``. Off: pick at K = 1024, T = 6 ran at 127 iterations/s with it on an H100, 144/s
-            without (each launch is slower than its unfolded solve, and the four branches' joins cost more than
-            the application they take off the critical path; ``benchmarks/RESULTS.md``).
         world_blocks: in the Jacobi mode (with ``summed_jacobi``), run all the solver iterations of a substep in
             one launch, a block of threads a world, its iterations' phases separated by the block's barrier
             (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of four or more
@@ -145,7 +137,6 @@ class FusedXPBD(SolverXPBD):
     concurrent_mimics: bool = False
     summed_jacobi: bool = True
     folded_jacobi: bool = False
-    branched_fold: bool = False
     world_blocks: bool = False
     listed_mimics: bool = True
     lean_solves: bool = True
@@ -224,20 +215,16 @@ class FusedXPBD(SolverXPBD):
         return self.block_dim if self.model.device.is_cuda else None
 
     def _fold(self) -> bool:
-        """Whether a Jacobi step folds the applications (``folded_jacobi`` or ``branched_fold``).
+        """Whether a Jacobi step folds the applications (``folded_jacobi``).
 
         Raises:
-            ValueError: either is set with ``summed_jacobi`` off (only the summed application folds), or both are.
+            ValueError: ``folded_jacobi`` is set with ``summed_jacobi`` off (only the summed application folds).
         """
-        if not (self.folded_jacobi or self.branched_fold):
+        if not self.folded_jacobi:
             return False
-        name = "branched_fold" if self.branched_fold else "folded_jacobi"
         if not self.summed_jacobi:
-            raise ValueError(f"FusedXPBD.{name} needs FusedXPBD.summed_jacobi: only the summed application "
+            raise ValueError("FusedXPBD.folded_jacobi needs FusedXPBD.summed_jacobi: only the summed application "
                              "folds into the next iteration")
-        if self.folded_jacobi and self.branched_fold:
-            raise ValueError("FusedXPBD.folded_jacobi and FusedXPBD.branched_fold are both set: they are two ways "
-                             "to launch the same folded iterations; choose one")
         return True
 
     def _world_blocks(self) -> bool:
@@ -253,9 +240,8 @@ class FusedXPBD(SolverXPBD):
         if not self.summed_jacobi:
             raise ValueError("FusedXPBD.world_blocks needs FusedXPBD.summed_jacobi: the blocks run the summed "
                              "application")
-        if self.folded_jacobi or self.branched_fold:
-            name = "folded_jacobi" if self.folded_jacobi else "branched_fold"
-            raise ValueError(f"FusedXPBD.world_blocks and FusedXPBD.{name} are both set: they are two ways "
+        if self.folded_jacobi:
+            raise ValueError("FusedXPBD.world_blocks and FusedXPBD.folded_jacobi are both set: they are two ways "
                              "to run the same iterations; choose one")
         if self._deterministic:
             raise ValueError("FusedXPBD.world_blocks does not run in Warp's deterministic mode: its blocks read the "
@@ -415,7 +401,7 @@ class FusedXPBD(SolverXPBD):
         if folded:
             if self._folder is None:
                 self._folder = FoldedIterations(self)
-            self._folder.run(state_out, control, contacts, contact_impulse, dt, branched=self.branched_fold)
+            self._folder.run(state_out, control, contacts, contact_impulse, dt)
         if blocks:
             if self._blocks is None:
                 self._blocks = WorldBlockIterations(self)
