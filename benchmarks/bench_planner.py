@@ -282,12 +282,7 @@ def main(argv=None):
             if solver != base.simulation.solver:
                 options = {"xpbd": {"iterations": 4}, "semi_implicit": {"joint_attach_ke": 1.0e4,
                                                                         "joint_attach_kd": 1.0e3}}.get(solver, {})
-                xpbd = solver == "xpbd"  # the task's XPBD-only fields do not carry over to another solver
-                sim = dataclasses.replace(base.simulation, solver=solver, solver_options=options,
-                                          jacobi_xpbd=base.simulation.jacobi_xpbd and xpbd,
-                                          rollout_iterations=base.simulation.rollout_iterations if xpbd else None,
-                                          block_dim=base.simulation.block_dim if xpbd else None)
-                task = dataclasses.replace(base, simulation=sim)
+                task = dataclasses.replace(base, simulation=base.simulation.with_solver(solver, options))
             for (variant, fields), K in ((v, K) for v in variants for K in args.samples):
                 before = memory_mb(device)
                 with switches(fields):

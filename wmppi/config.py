@@ -7,7 +7,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["MPPIConfig", "ConfigError", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32"]
+__all__ = ["MPPIConfig", "ConfigError", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32", "is_block_dim"]
 
 FLOAT32_MAX = 3.4028234663852886e38
 """Values are stored in float32 on the device: larger magnitudes would become infinite there."""
@@ -24,6 +24,12 @@ BETA_RULES = ("bisection", "multiplicative")
 
 class ConfigError(ValueError):
     """A configuration value is invalid; the message names the source and the field."""
+
+
+def is_block_dim(value) -> bool:
+    """Whether ``value`` is a CUDA block size the solver's launches take: an integer multiple of 32 from 32 to
+    1024 [threads] (not a bool)."""
+    return type(value) is int and 32 <= value <= 1024 and value % 32 == 0
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -46,6 +46,7 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_body_joints,
     solve_joint_mimics,
 )
+from wmppi.config import is_block_dim
 from wmppi.folded_jacobi import FoldedIterations
 from wmppi.world_blocks import WorldBlockIterations, world_layout_problem
 from wmppi.kernels.xpbd import (
@@ -62,8 +63,7 @@ __all__ = ["FusedXPBD", "check_block_dim"]
 def check_block_dim(value, where: str):
     """Raise ``ValueError`` naming ``where`` unless ``value`` is None or a multiple of 32 from 32 to 1024 (a CUDA
     block size, in threads)."""
-    if value is not None and (isinstance(value, bool) or not isinstance(value, int) or not 32 <= value <= 1024
-                              or value % 32):
+    if value is not None and not is_block_dim(value):
         raise ValueError(f"{where}: must be None or a multiple of 32 from 32 to 1024, got {value!r}")
 
 

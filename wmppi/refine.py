@@ -115,12 +115,11 @@ class TapeRefiner:
         self.gamma = float(gamma)
         self.horizon = horizon
         plans = 1 if config.plans == "mean" else config.best_count
-        sim_config = dataclasses.replace(task.simulation, solver=config.solver, solver_options=config.solver_options,
+        # a differentiable solver: none of the XPBD-only fields; a tape records the steps of its own substeps
+        sim_config = dataclasses.replace(task.simulation.with_solver(config.solver, config.solver_options),
                                          substeps=config.substeps or task.simulation.substeps,
                                          armature=task.simulation.armature if config.armature is None
-                                         else config.armature, jacobi_xpbd=False,
-                                         rollout_iterations=None,  # a tape records Newton's steps, its own solver
-                                         rollout_substeps=None, block_dim=None)
+                                         else config.armature, rollout_substeps=None)
         self.task = dataclasses.replace(task, simulation=sim_config)
         self.sim = Simulator(self.task, plans, pose=pose, device=device, requires_grad=True)
         self.sim.enable_recording(horizon)

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from wmppi.actors import ObjectConfig, RobotConfig
-from wmppi.config import ConfigError, MPPIConfig
+from wmppi.config import ConfigError, MPPIConfig, is_block_dim
 from wmppi.schema import check, from_mapping, load_yaml
 
 __all__ = ["SimulationConfig", "PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task", "task_path",
@@ -93,6 +93,15 @@ class SimulationConfig:
     block_dim: int | None = None
     armature: float = 0.0
 
+    def with_solver(self, solver: str, solver_options: dict[str, Any]) -> SimulationConfig:
+        """This configuration with another ``solver`` and its ``solver_options``; the XPBD-only fields
+        (``jacobi_xpbd``, ``rollout_iterations``, ``block_dim``) are kept only for XPBD."""
+        xpbd = solver == "xpbd"
+        return dataclasses.replace(self, solver=solver, solver_options=solver_options,
+                                   jacobi_xpbd=self.jacobi_xpbd and xpbd,
+                                   rollout_iterations=self.rollout_iterations if xpbd else None,
+                                   block_dim=self.block_dim if xpbd else None)
+
     def validate(self, source, path):
         check(self.solver in SOLVERS, source, f"{path}.solver", f"must be one of {SOLVERS}, got {self.solver!r}")
         check(self.dt > 0.0, source, f"{path}.dt", f"must be > 0 [s], got {self.dt}")
@@ -118,8 +127,7 @@ class SimulationConfig:
             check(type(self.rollout_substeps) is int and self.rollout_substeps >= 1, source,
                   f"{path}.rollout_substeps", f"must be an integer >= 1, got {self.rollout_substeps!r}")
         if self.block_dim is not None:
-            check(type(self.block_dim) is int and 32 <= self.block_dim <= 1024 and self.block_dim % 32 == 0, source,
-                  f"{path}.block_dim", f"must be a multiple of 32 from 32 to 1024 [threads], got {self.block_dim!r}")
+            check(is_block_dim(self.block_dim), source, f"{path}.block_dim", f"must be a multiple of 32 from 32 to 1024 [threads], got {self.block_dim!r}")
             check(self.solver == "xpbd" and self.fused_xpbd, source, f"{path}.block_dim",
                   f"needs solver 'xpbd' with fused_xpbd true, got solver {self.solver!r}, fused_xpbd "
                   f"{self.fused_xpbd}")
