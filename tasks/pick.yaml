@@ -1,59 +1,11 @@
-# pick: a 12-DOF mobile manipulator moves a cube from a table to an [x, y, z] goal (the seed paper's Fig. 6).
+# pick: a 12-DOF mobile manipulator moves a cube from a table to an [x, y, z] goal (the paper's Fig. 6).
 name: pick
 description: An omnidirectional base with a Panda-like arm and a two-finger gripper moves a 5 cm cube from a table to a goal in the air.
 notes: >
-  All 12 DOF are sampled at once: base x, y, yaw and the 7 arm joints as velocity commands, the two fingers as
-  forces [N]. There are no scripted approach or grasp phases and no attachment: the cube is held by contact and
-  friction alone. Cost: the paper's C_pick (omega_t 8, omega_Op 4 where the paper has 2, omega_ee 1, omega_c 0.1
-  on the table), a joint-limit term that keeps joint 4 away from -pi (XPBD wraps joint angles at +-pi), and two
-  terms of ours: grasp_closure (weight 6, radius 0.03 m: closing the fingers costs away from the cube and pays
-  within about 2.5 cm of it) and yaw_alignment (weight 1: the fingers square to the cube's faces; the 7.6 cm
-  opening leaves 13 mm a side for the square 5 cm cube, 2.7 mm for its 7.07 cm diagonal at 45 deg). XPBD needs
-  gravity compensation on the arm (its drives are soft) and the uncollapsed grasp frame for the end-effector
-  point. Success: the cube's centre within 5 cm of the goal for 0.2 s (a thrown cube that passes through the goal
-  does not count); the time to goal is when it arrived. Why the grip is built this way (CPU, one world,
-  benchmarks/pick_physics.py; RESULTS.md, "pick: a grip that holds"): 16 randomized trials place the cube between
-  the pads in the air, squeeze, hold, lift and carry it. Fingers pushed with 5 or 10 N: 12 and 7 of 16 at 8 XPBD
-  iterations, 16 of 16 at 12 (20 N squeezes the cube out: 3 of 16). Velocity-driven fingers press with a force set
-  by their mass and the iterations, not by their gain (measured before, with gains 100 and 1000), and before the
-  coupling below they carried 0 of 8 where 10 N carried 6 of 8 (a throwaway script); with the coupling, velocity
-  drives fight it. The fingers mimic each other, as the Panda's do: without the coupling two equal forces leave
-  the fingers and the cube free to slide together along the finger axis, and a carried cube drifted until one
-  finger met its limit. The base's speed limit is 0.15 m/s: at 0.3 m/s the planner's carries shook the cube loose.
-  omega_Op 4: with 2 the planner held the cube for seconds but did not carry it towards the goal. Closed loop,
-  the rollouts in Newton's order (every figure up to the Jacobi mode below), at the paper's K = 500: on an H100,
-  59 of 60 seeds (0 to 59) succeeded, in 3.11 +- 2.45 s (seeds 0 to 19: 20 of 20, 3.55 +- 2.29 s); on the 2-core
-  CPU (20 s limit) 19 of 20 (seeds 0 to 19) in 2.85 +- 1.23 s (the failure dropped
-  the cube mid-carry). grasp_closure's radius 0.05 m instead of 0.03 gave 20 of 20 on the CPU but 56 of 60 on the
-  H100 (RESULTS.md), so 0.03 stays. At K = 128, 10 of 12 (seeds 6 to 17) in 4.97 +- 1.63 s; on seeds 0 to 5 at K =
-  128 (success at the first step within 5 cm) T = 10 succeeded in 5 of 6 where the paper's T = 6 succeeded in 2.
-  The rollouts find contacts every substep: once per step (collide: step) the picks took twice as long
-  (RESULTS.md). The rollouts' contact buffer: 48 per world (a traced K = 128 episode had at most 23.1 per world,
-  the mean over the worlds at a horizon's last step, with the cube between the fingers, and 23 in the world;
-  Newton's estimate is 210): 1.15x faster on the CPU, the same on the H100. The rollouts' XPBD runs in its Jacobi
-  mode (jacobi_xpbd; the world keeps Newton's order): the contact, joint and mimic solves of an iteration read the
-  same poses and run as parallel graph branches. On an H200, K = 1024, T = 6: 103 iterations/s against 64 in
-  Newton's order; closed loop at K = 500, seeds 0 to 39: 40 of 40 in 3.49 +- 3.55 s (16 iterations in both the
-  model and the world: 40 of 40 in 2.73 +- 2.20 s, at 83 iterations/s; RESULTS.md). Those figures applied the
-  contacts' and then the joints' deltas in turn; since the seventh session the mode adds them and applies them
-  once (FusedXPBD.summed_jacobi): the scripted grip carried 15 of 16 against 14 of 16, and on the CPU at K = 500,
-  seeds 0 to 39, 40 of 40 in 3.28 +- 2.10 s (the H200 in turn: 40 of 40 in 3.49 +- 3.55 s); on an H200 it runs
-  at 105 iterations/s against 104 in turn (eighth session). 10 iterations in the rollouts only
-  (simulation.rollout_iterations: 10; the world keeps 12) ran at 120/s on the H200 but picked no better on the
-  CPU at K = 500 (seeds 0 to 19: 19 of 20 in 3.54 +- 2.87 s), so the rollouts keep 12. On a CPU the mode in turn is no faster than Newton's order (264 ms per iteration either way at K = 128,
-  T = 6) and the summed application takes 237 ms; at K = 128 the picks took longer in turn (seeds 6 to 17: 11 of
-  12 in 9.57 +- 5.24 s; summed 11 of 12 in 5.69 +- 3.25 s); jacobi_xpbd: false gives Newton's order.
-  Since the fourteenth session the rollouts take 2 substeps of 20 iterations (rollout_substeps,
-  rollout_iterations; the world keeps 4 of 12): 240 solver iterations and 12 collisions a 6-step horizon
-  instead of 288 and 24. The grip check in the rollouts' order (pick_physics.py grip --order jacobi, seeds
-  1 to 32) carried 32 of 32, where 4 of 12 carried 30 (2 of 16: 24; 2 of 18: 28; 16 trials each: 4 of 8: 7,
-  4 of 10: 14, 3 of 12: 7, 1 of 40: 2); closed loop on the CPU at K = 500, seeds 0 to 9: 10 of 10 in 2.80 +-
-  0.33 s (seeds 10 to 13: 4 of 4); at K = 1024, T = 6 on an H100 142 iterations/s against 104 (with
-  Simulator.concurrent_collision, now on), on the CPU at K = 128 273 ms an iteration against 402 to 427 ms.
-  2 of 18 ran at 155/s on the H100 but its grip check carried 28 of 32 and its picks were slower (seeds 0 to 3:
-  4.26 s on average against 2.75 s), so the rollouts keep 20 (RESULTS.md). The solver's launches take 160 threads
-  a block (block_dim): at K = 1024, T = 6 on an H100 160 to 161 iterations/s against 144 with Warp's 256 (128:
-  147 to 149, 192: 157, 64: 144, 96: 85), the same arithmetic (a CPU ignores it; RESULTS.md, sixteenth session).
+  All 12 DOF sampled at once, the fingers as forces; no scripted phases, no attachment. The paper's C_pick with
+  omega_Op 4 (paper 2), T = 10 (paper 6) and terms of ours (grasp_closure, yaw_alignment, joint_limits). The
+  rollouts' model (Jacobi order, 2 substeps of 20 iterations) differs from the world's (Newton's order, 4 of 12).
+  Why, with the measurements: docs/tasks.md; figures: benchmarks/RESULTS.md.
 simulation:
   solver: xpbd
   dt: 0.04

@@ -1,30 +1,11 @@
-# push_sphere: the omnidirectional base rolls a ball to a goal between two walls (the seed paper's Fig. 4).
+# push_sphere: the omnidirectional base rolls a ball to a goal between two walls (the paper's Fig. 4).
 name: push_sphere
 description: An omnidirectional base rolls a 0.3 m ball to a goal between two walls.
 notes: >
-  Same base, solver and contact settings as push_box (chosen there by measurement). The ball rolls, so the
-  cost keeps the robot near it (omega_t) and behind it (omega_a) with a weak pull to the goal (omega_Op);
-  the walls are penalised weakly (omega_c), as in the paper. Success: the ball's centre within 5 cm of the goal.
-  Rolling resistance: with Newton's default (1e-4 m) a pushed ball rolls on for metres; over 20 runs at K = 300
-  (CPU) 12 of 40 episodes failed with the ball 8.7 to 12.8 m away, having passed the goal at speed. 0.005 m on the
-  ball then left pose 2 at 12/20: the ball rolled 2 to 9 cm past the goal, the robot stood on its far side, and
-  getting behind the ball again lies beyond the 0.32 s horizon (traced: the robot stood still for 25 s). 0.02 m
-  on the ball, which XPBD averages with the ground's 1e-4 m to 0.01 m (a rolling-resistance coefficient of 0.067
-  at r = 0.15 m, a ball on carpet: rolling at 0.5 m/s it stops within 0.26 m and 1 s, against 1.04 m and 4 s
-  with 0.005 m) gave pose 2 39/40 and pose 1 39/40 (CPU, K = 300, seeds 0 to 39; RESULTS.md), against 12/20
-  and 20/20 with 0.005 m. Those failures were a ball at rest 5 to 9 cm from the goal with the robot behind it.
-  The cause, traced in the model's own costs (pose 2 seed 36, RESULTS.md): the paper's alignment term, cos(theta)
-  + 1 between ball->robot and ball->goal, turns fast as the ball nears the goal (1 cm off the line at 1 cm from it
-  is 45 deg), so pushing from 6 cm to 1 cm cost 0.41 against 0.32 for standing still, while the goal term had only
-  0.1 x 6 cm left to gain. Two changes: the alignment term fades out within 6 cm of the goal (radius 0.06:
-  times min(1, (r / 0.06 m)^2)), and the robot term measures from the centre of the base's front face (offset
-  0.25 m) rather than from the base's centre, so the base pushes with one face, turned square to the ball (from
-  the centre the distance in contact runs from 0.35 to 0.47 m with the face and the yaw). On the stalled seeds
-  (CPU, K = 300):
-  both changes 4 of 4, the fade alone 3 of 4, the front face alone 2 of 4, a 12-step horizon 0 of 2. Both, CPU, K
-  = 300, seeds 0 to 39: pose 1 40/40 (4.36 +- 0.13 s, 4.28 +- 0.07 s over seeds 0-19 and 20-39), pose 2 40/40
-  (4.29 +- 0.23 s, 4.17 +- 0.11 s), against 39/40 and 39/40 before. On an H200 (K = 300, seeds 0 to 19): 20/20
-  on both poses, each episode's time to goal the CPU's.
+  Same base, solver and contact settings as push_box. The ball's rolling friction is 0.02 m (Newton's default lets
+  a pushed ball roll on for metres); the alignment term fades out within 6 cm of the goal and the robot term
+  measures from the base's front face, which ended the stalls just short of the goal. Why, with the
+  measurements: docs/tasks.md; figures: benchmarks/RESULTS.md.
 simulation:
   solver: xpbd
   dt: 0.04
