@@ -195,6 +195,24 @@ def test_reset_restores_the_start(device):
     np.testing.assert_array_equal(a, np.array(plans))
 
 
+@pytest.mark.parametrize("model, size", [("point_mass", 4), ("unicycle", 3), ("integrator", 5)])
+def test_analytic_plants_match_reference(rng, model, size):
+    # the library's float64 plants (what a closed-loop test advances) against the reference's own
+    rollouts = {"point_mass": (PointMassRollout, ref.point_mass_step, 2),
+                "unicycle": (UnicycleRollout, ref.unicycle_step, 3),
+                "integrator": (IntegratorRollout, ref.integrator_step, size)}
+    cls, step, goal_size = rollouts[model]
+    state = rng.normal(size=size)
+    rollout = cls(start=state, goal=np.zeros(goal_size), dt=0.07, weights=[1.0, 1.0, 1.0, 1.0], device="cpu")
+    for _ in range(5):
+        command = rng.normal(size=2 if model != "integrator" else size)
+        expected = step(state, command, 0.07)
+        state = rollout.advance(state, command)
+        np.testing.assert_allclose(state, expected, rtol=1e-14, atol=1e-14)
+    batch, commands = rng.normal(size=(3, size)), rng.normal(size=(3, 2 if model != "integrator" else size))
+    np.testing.assert_allclose(type(rollout).plant_step(batch, commands, 0.07), step(batch, commands, 0.07), rtol=1e-14)
+
+
 @pytest.mark.parametrize("model, nu", [("point_mass", 2), ("unicycle", 2), ("integrator", 1), ("integrator", 12)])
 def test_analytic_rollout_kernels_match_reference(device, rng, model, nu):
     K, T = 37, 9

@@ -6,10 +6,11 @@ import numpy as np
 import pytest
 import warp as wp
 
-from wmppi.config import ConfigError
 from wmppi.analytic import PointMassRollout
+from wmppi.config import ConfigError
 from wmppi.planner import Planner
-from wmppi.refine import RefineConfig, TapeRefiner
+from wmppi.refine import TapeRefiner
+from wmppi.refine_config import RefineConfig
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
 

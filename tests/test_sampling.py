@@ -25,6 +25,7 @@ def _inverse_normal(u: wp.array(dtype=float), out: wp.array(dtype=float)):
 def test_primes():
     assert first_primes(10).tolist() == [2, 3, 5, 7, 11, 13, 17, 19, 23, 29]
     assert first_primes(1000)[-1] == 7919
+    assert first_primes(300).tolist() == ref.prime_bases(300)  # the sieve against the reference's trial division
 
 
 def test_halton_equals_textbook_radical_inverse(device):

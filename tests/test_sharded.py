@@ -4,8 +4,9 @@ import numpy as np
 import pytest
 
 from wmppi import MPPI, MPPIConfig
+from wmppi import reference as ref
 from wmppi.analytic import PointMassRollout
-from wmppi.sharded import ShardedMPPI, shard_sizes
+from wmppi.sharded import ShardedMPPI, bisect_beta, shard_sizes
 
 PM = dict(start=[0.0, 0.0, 0.2, -0.1], goal=[1.0, -0.5], dt=0.05, weights=[1.0, 0.1, 0.01, 5.0])
 
@@ -14,6 +15,19 @@ def test_shard_sizes():
     assert shard_sizes(10, 3) == [4, 3, 3] and sum(shard_sizes(64, 5)) == 64
     with pytest.raises(ValueError):
         shard_sizes(3, 4)
+
+
+@pytest.mark.parametrize("band", [(5.0, 10.0), (1.5, 2.0), (30.0, 40.0)])
+def test_host_bisection_matches_the_reference(band):
+    costs = np.random.default_rng(3).exponential(4.0, size=50)
+
+    def eta_of(beta):
+        return float(np.exp(-(costs - costs.min()) / beta).sum())
+
+    for beta_prev in (1.0e-3, 1.0, 500.0):
+        beta, eta = bisect_beta(eta_of, beta_prev, *band, 1.0e-6, 1.0e6, 60)
+        assert beta == pytest.approx(ref.solve_beta(costs, beta_prev, *band, 1.0e-6, 1.0e6, 60), rel=1e-12)
+        assert band[0] <= eta <= band[1] and eta == pytest.approx(eta_of(beta))
 
 
 @pytest.mark.parametrize("shards", [1, 2, 3])

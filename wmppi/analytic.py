@@ -5,10 +5,33 @@ from __future__ import annotations
 import numpy as np
 import warp as wp
 
-from wmppi import reference
 from wmppi.kernels import analytic
 
-__all__ = ["PointMassRollout", "UnicycleRollout", "IntegratorRollout"]
+__all__ = ["PointMassRollout", "UnicycleRollout", "IntegratorRollout", "point_mass_step", "unicycle_step",
+           "integrator_step"]
+
+
+def point_mass_step(state, control, dt: float) -> np.ndarray:
+    """One semi-implicit Euler step of the planar double integrator ``(px, py, vx, vy)`` [m, m/s] under the
+    acceleration ``control`` [m/s^2] over ``dt`` [s] (float64; leading batch dimensions allowed)."""
+    state = np.asarray(state, dtype=np.float64)
+    velocity = state[..., 2:4] + np.asarray(control, dtype=np.float64) * dt
+    return np.concatenate([state[..., 0:2] + velocity * dt, velocity], axis=-1)
+
+
+def unicycle_step(state, control, dt: float) -> np.ndarray:
+    """One explicit Euler step of the unicycle ``(x, y, theta)`` [m, m, rad] under ``(v, omega)`` [m/s, rad/s]
+    over ``dt`` [s] (float64; leading batch dimensions allowed)."""
+    state = np.asarray(state, dtype=np.float64)
+    control = np.asarray(control, dtype=np.float64)
+    speed, turn, theta = control[..., 0], control[..., 1], state[..., 2]
+    return np.stack([state[..., 0] + speed * np.cos(theta) * dt, state[..., 1] + speed * np.sin(theta) * dt,
+                     theta + turn * dt], axis=-1)
+
+
+def integrator_step(state, control, dt: float) -> np.ndarray:
+    """One step ``x + u dt`` of the single integrator [m] under the velocity ``control`` [m/s] over ``dt`` [s]."""
+    return np.asarray(state, dtype=np.float64) + np.asarray(control, dtype=np.float64) * dt
 
 
 class _AnalyticRollout:
@@ -64,7 +87,7 @@ class PointMassRollout(_AnalyticRollout):
 
     state_size = 4
     goal_size = 2
-    plant_step = staticmethod(reference.point_mass_step)
+    plant_step = staticmethod(point_mass_step)
     states = None
 
     def rollout(self, controls, step_costs, terminal_costs) -> None:
@@ -97,7 +120,7 @@ class UnicycleRollout(_AnalyticRollout):
     kernel = analytic.rollout_unicycle
     state_size = 3
     goal_size = 3
-    plant_step = staticmethod(reference.unicycle_step)
+    plant_step = staticmethod(unicycle_step)
 
 
 class IntegratorRollout(_AnalyticRollout):
@@ -112,7 +135,7 @@ class IntegratorRollout(_AnalyticRollout):
     """
 
     kernel = analytic.rollout_integrator
-    plant_step = staticmethod(reference.integrator_step)
+    plant_step = staticmethod(integrator_step)
 
     def __init__(self, *, start, goal, dt: float, weights, device=None):
         self.state_size = self.goal_size = len(np.asarray(start).reshape(-1))

@@ -35,7 +35,7 @@ class Planner:
         capture: capture the iteration in a graph.
         trace_body: record the path of this body in every rollout (see :meth:`best_trace`).
         refine: gradient-refinement options overriding the task's ``refine`` section
-            (:class:`~wmppi.refine.RefineConfig` fields, e.g. ``{"steps": 2}``); ``steps: 0`` is plain MPPI.
+            (:class:`~wmppi.refine_config.RefineConfig` fields, e.g. ``{"steps": 2}``); ``steps: 0`` is plain MPPI.
         mppi_overrides: further :class:`~wmppi.config.MPPIConfig` fields.
     """
 

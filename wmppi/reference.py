@@ -1,7 +1,8 @@
 """NumPy (float64) reference of the MPPI math, written independently of the Warp kernels.
 
 The CPU reference of every test: the same definitions as :mod:`wmppi.mppi` (see its module docstring),
-computed plainly on the host. The spline basis comes from SciPy's interpolating B-spline
+computed plainly on the host. It imports nothing of the library it checks (its primes, beta bisection and
+plant steps are its own). The spline basis comes from SciPy's interpolating B-spline
 (``scipy.interpolate.make_interp_spline``), a test-only dependency imported on use.
 """
 
@@ -14,6 +15,7 @@ from statistics import NormalDist
 import numpy as np
 
 __all__ = [
+    "prime_bases",
     "radical_inverse",
     "halton_points",
     "normal_quantile",
@@ -36,6 +38,17 @@ __all__ = [
 ]
 
 _NORMAL = NormalDist()
+
+
+def prime_bases(count: int) -> list[int]:
+    """The first ``count`` primes by trial division (the bases of the Halton dimensions)."""
+    found: list[int] = []
+    candidate = 2
+    while len(found) < count:
+        if all(candidate % p for p in found if p * p <= candidate):
+            found.append(candidate)
+        candidate += 1
+    return found
 
 
 def radical_inverse(index: int, base: int) -> float:
@@ -276,13 +289,11 @@ class ReferenceMPPI:
 
     def iterate(self, plan, beta, sigma=None, *, shift_values=None, noise=None) -> ReferenceResult:
         """One iteration from ``plan`` and ``beta``, with the Halton ``shift_values`` or the Gaussian ``noise``."""
-        from wmppi.halton import first_primes
-
         c = self.config
         sigma = np.asarray(c.noise_sigma if sigma is None else sigma, dtype=np.float64)
         controls = sample_controls(plan, sigma, c.u_min, c.u_max, samples=c.samples, noise=noise,
                                    shift=shift_values, n_knots=c.n_knots, degree=c.spline_degree,
-                                   primes=first_primes(c.n_knots * c.nu), mean_slot=c.mean_slot,
+                                   primes=prime_bases(c.n_knots * c.nu), mean_slot=c.mean_slot,
                                    zero_slot=c.zero_slot)
         step_costs, terminal = self.rollout(controls)
         costs = discounted_costs(step_costs, terminal, c.gamma)

@@ -24,11 +24,10 @@ from wmppi.config import MPPIConfig
 from wmppi.halton import first_primes
 from wmppi.kernels import shard as sk
 from wmppi.mppi import REDUCTION_BLOCK, MPPIDiagnostics, launch_sampling
-from wmppi.reference import bisect_beta
 from wmppi.rollout import Rollout
 from wmppi.spline import spline_basis
 
-__all__ = ["ShardedMPPI", "shard_sizes"]
+__all__ = ["ShardedMPPI", "shard_sizes", "bisect_beta"]
 
 
 def shard_sizes(samples: int, shards: int) -> list[int]:
@@ -36,6 +35,33 @@ def shard_sizes(samples: int, shards: int) -> list[int]:
     if not 1 <= shards <= samples:
         raise ValueError(f"shard_sizes: need 1 <= shards <= samples, got {shards} shards for {samples} samples")
     return [samples // shards + (1 if g < samples % shards else 0) for g in range(shards)]
+
+
+def bisect_beta(eta_of, beta_prev: float, eta_lower: float, eta_upper: float, beta_min: float, beta_max: float,
+                steps: int) -> tuple[float, float]:
+    """``(beta, eta)`` of the ``bisection`` rule on the host: ``beta_prev`` if its eta is in the band, else the first
+    beta of a bisection of log beta over ``[beta_min, beta_max]`` [cost units] whose eta is (the last one tried
+    after ``steps`` halvings otherwise).
+
+    ``eta_of(beta)`` is the normaliser ``sum_k exp(-(C_k - min C) / beta)`` at ``beta``; it decreases as beta
+    shrinks. The same rule as the single-device kernel ``wmppi.kernels.weighting``, on a sum over shards.
+    """
+    eta = eta_of(beta_prev)
+    if eta_lower <= eta <= eta_upper:
+        return beta_prev, eta
+    lo, hi = math.log(beta_min), math.log(beta_max)
+    beta = beta_prev
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        beta = math.exp(mid)
+        eta = eta_of(beta)
+        if eta > eta_upper:
+            hi = mid
+        elif eta < eta_lower:
+            lo = mid
+        else:
+            break
+    return beta, eta
 
 
 class _Shard:

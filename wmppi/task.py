@@ -9,6 +9,7 @@ from typing import Any
 
 from wmppi.actors import ObjectConfig, RobotConfig
 from wmppi.config import ConfigError, MPPIConfig, is_block_dim
+from wmppi.refine_config import RefineConfig
 from wmppi.schema import check, from_mapping, load_yaml
 
 __all__ = ["SimulationConfig", "PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task", "task_path",
@@ -241,7 +242,7 @@ class TaskConfig:
         discount: ``gamma`` of the running cost.
         mppi: MPPI options (:class:`~wmppi.config.MPPIConfig` fields; ``nu``, ``noise_sigma`` and the limits come
             from the robot's controls).
-        refine: gradient refinement options (:class:`~wmppi.refine.RefineConfig` fields); off by default.
+        refine: gradient refinement options (:class:`~wmppi.refine_config.RefineConfig` fields); off by default.
         world_randomization: randomize the simulated world as its actors' ``randomize`` sections say.
         success: the success criterion.
         notes: why the defaults are what they are.
@@ -318,10 +319,8 @@ class TaskConfig:
         data.update(overrides)
         return MPPIConfig.from_dict(data, source=f"{self.source}: mppi")
 
-    def refine_config(self, **overrides):
+    def refine_config(self, **overrides) -> RefineConfig:
         """The gradient-refinement options: the ``refine`` section, then ``overrides``."""
-        from wmppi.refine import RefineConfig
-
         return from_mapping(RefineConfig, dict(self.refine, **overrides), self.source, "refine")
 
     def pose(self, name: str | None = None) -> PoseConfig:
