@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from wmppi.cli import main
-from wmppi.evaluation import (EpisodeRecord, EvaluationResult, ProgressBar, check_arguments, evaluate,
-                              markdown_table, summarize)
+from wmppi.evaluation import EpisodeRecord, EvaluationResult, check_arguments, evaluate, summarize
+from wmppi.progress import ProgressBar
+from wmppi.report import markdown_table
 from wmppi.task import load_task
 
 EPISODE_FIELDS = {"pose", "seed", "success", "time_to_goal", "steps", "plan_time_mean", "final_distance",
@@ -41,8 +42,25 @@ def test_the_commit_is_read_before_the_first_episode(monkeypatch):
         return result
 
     monkeypatch.setattr(wmppi.episode, "run_episode", episode)
-    result = evaluate("push_box", poses=["1"], runs=1, samples=8, max_time=0.08, progress=False)
+    calls = []
+
+    class Recorder:  # an EvaluationProgress: told of each episode's start, state and end
+        def start(self, label):
+            calls.append(("start", label))
+
+        def update(self, sim_time, distance, yaw_error, rate_hz=float("nan")):
+            calls.append(("update", sim_time))
+
+        def finish(self, record):
+            calls.append(("finish", record.seed))
+
+        def close(self):
+            calls.append(("close",))
+
+    result = evaluate("push_box", poses=["1"], runs=1, samples=8, max_time=0.08, progress=Recorder())
     assert head[0] == "b" * 40 and result.commit == "a" * 40
+    assert calls[0] == ("start", "pose 1 run 1/1 seed 0") and calls[-2:] == [("finish", 0), ("close",)]
+    assert [c[0] for c in calls[1:-2]] == ["update"] * result.episodes[0].steps
 
 
 def test_wmppi_eval_writes_results_table_and_plot(tmp_path, capsys):
@@ -141,9 +159,11 @@ def test_cli_rejects_bad_arguments(capsys, tmp_path):
 def test_evaluate_names_the_argument_in_its_errors():
     task = load_task("push_box")
     with pytest.raises(ValueError, match=r"^runs: must be an integer >= 1, got 0"):
-        evaluate(task, runs=0, progress=False)
+        evaluate(task, runs=0)
     with pytest.raises(ValueError, match=r"^poses: unknown pose '3'"):
-        evaluate(task, poses=["1", "3"], runs=1, progress=False)
+        evaluate(task, poses=["1", "3"], runs=1)
+    with pytest.raises(TypeError, match=r"^progress: must have start, update, finish and close"):
+        evaluate(task, runs=1, progress=True)
     assert check_arguments(task, None, 1) == list(task.poses)
     assert check_arguments(task, ["2", "1", "2"], 1) == ["2", "1"]
     assert check_arguments(task, 1, 1) == ["1"]

@@ -1,5 +1,5 @@
 """The ``wmppi`` command: ``wmppi run TASK`` runs the closed loop with a live progress line; ``wmppi eval TASK``
-runs many episodes per pose and writes the paper's Table I (see :mod:`wmppi.evaluation`)."""
+runs many episodes per pose and writes the paper's Table I (see :mod:`wmppi.evaluation` and :mod:`wmppi.report`)."""
 
 from __future__ import annotations
 
@@ -40,7 +40,9 @@ def _eval(args) -> int:
     import warp as wp
 
     from wmppi.config import ConfigError
-    from wmppi.evaluation import check_arguments, evaluate, markdown_table, write_results
+    from wmppi.evaluation import check_arguments, evaluate
+    from wmppi.progress import ProgressBar
+    from wmppi.report import markdown_table, write_results
     from wmppi.task import load_task
 
     try:
@@ -62,7 +64,7 @@ def _eval(args) -> int:
           flush=True)
     try:
         result = evaluate(task, poses=args.pose, runs=args.runs, samples=args.samples, seed=args.seed,
-                          device=device, max_time=args.max_time, progress=True)
+                          device=device, max_time=args.max_time, progress=ProgressBar(len(poses) * args.runs))
         paths = write_results(result, out)
     except (ConfigError, ValueError) as e:
         print(f"\nwmppi: {e}", file=sys.stderr)
