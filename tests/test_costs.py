@@ -319,3 +319,23 @@ def test_push_sphere_rates_the_last_push_above_a_stall():
     stall, last_push = np.array([-0.06, 0.0]), np.array([-0.01, 0.01])
     assert cost(shipped, last_push) < cost(shipped, stall)
     assert cost(paper, last_push) > cost(paper, stall)
+
+
+def test_each_term_type_is_described_once_and_consistently():
+    import dataclasses
+
+    from wmppi.kernels import costs as kernels
+    from wmppi.objective import TERMS, TermSpec
+    from wmppi.task import TermConfig
+
+    fields = {f.name for f in dataclasses.fields(TermConfig)}
+    for name, spec in TERMS.items():
+        assert isinstance(spec, TermSpec) and spec.name == name and spec.doc
+        assert set(spec.required) <= fields, (name, spec.required)
+        # a pose term is a row of the one pose kernel; any other has its own kernel and launch
+        assert (spec.pose_kind is not None) == (spec.kernel is kernels.cost_pose_terms) == (spec.launch is None), name
+        assert spec.option in ("planar", "yaw_symmetry") and spec.radius in (None, "positive", "fade")
+    kinds = [s.pose_kind for s in TERMS.values() if s.pose_kind is not None]
+    assert len(kinds) == len(set(kinds)) == 7
+    assert [n for n, s in TERMS.items() if s.needs_contacts] == ["contact"]
+    assert {n for n, s in TERMS.items() if s.reads_joints} == {"joint_limits", "grasp_closure"}

@@ -13,6 +13,9 @@ recorded in the planner's graph). A custom objective is a subclass with these tw
 from __future__ import annotations
 
 import abc
+import dataclasses
+from collections.abc import Callable
+from typing import Any
 
 import newton
 import numpy as np
@@ -22,43 +25,165 @@ from wmppi.config import ConfigError, finite32
 from wmppi.kernels import costs as k
 from wmppi.task import TaskConfig, TermConfig
 
-__all__ = ["Objective", "WeightedSumObjective", "TERMS"]
+__all__ = ["Objective", "WeightedSumObjective", "TermSpec", "TERMS", "RADIUS_POSITIVE", "RADIUS_FADE"]
 
-# p_actor of body_distance, goal_distance, push_alignment and clearance: the point ``offset`` [m] of the actor's
-# frame (default its origin)
-TERMS = {
-    "body_distance": "weight * |p_actor - p_target| [m] (actor or robot link 'robot/link')",
-    "goal_distance": "weight * |p_actor - p_goal| [m]",
-    "goal_yaw": "weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry; with radius > 0 [m] faded "
-                "in towards the goal: times min(1, (radius / r)^2), r the x-y distance |p_actor - p_goal|",
-    "push_alignment": "weight * (cos(theta) + 1), theta between object->robot (target) and object->goal; with "
-                      "radius > 0 [m] faded out near the goal by min(1, (r / radius)^2), r the x-y distance "
-                      "|p_actor - p_goal|",
-    "roll_pitch": "weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
-    "clearance": "weight * max(0, radius - |p_actor - p_target|) [m] (x-y with planar): keeps an actor (an "
-                 "object, the robot) radius away from another, a fixed obstacle or a body, before the two touch",
-    "yaw_alignment": "weight * |yaw_actor - yaw_target| [rad], modulo the target's symmetry (yaw_symmetry: 4 "
-                     "turns a gripper square to a box's faces)",
-    "contact": "weight * contact force [N] on the named actors: the solver's contact forces where it reports them "
-               "(XPBD, MuJoCo), plus contact_ke * penetration beyond margin (every solver)",
-    "control_effort": "weight * |u_t|^2",
-    "joint_limits": "weight * squared violation [rad^2 or m^2] of the robot's joint limits, the revolute ones "
-                    "shrunk by margin [rad]",
-    "grasp_closure": "weight * ((1 - s) * max_j c_j^2 - s * max(0, min_j c_j)), c_j the closure of the named "
-                     "joints (0 at their initial opening, 1 at the lower limit), s = exp(-(|p_actor - p_target| / "
-                     "radius)^2): "
-                     "away from the target the gripper is held at its opening, near it closing pays once every "
-                     "finger closes",
-}
+RADIUS_POSITIVE = "positive"
+"""A term's ``radius`` is its distance scale and must be > 0 [m]."""
+RADIUS_FADE = "fade"
+"""A term's ``radius`` is a fade distance, >= 0 [m] (0: no fade)."""
+_NEEDS = {"actors": "the actors to penalise", "joints": "the gripper's joints"}  # what an empty list lacks
 
 
-_POSE_KINDS = {"body_distance": k.BODY_DISTANCE, "goal_distance": k.GOAL_DISTANCE, "goal_yaw": k.GOAL_YAW,
-               "push_alignment": k.PUSH_ALIGNMENT, "roll_pitch": k.ROLL_PITCH,
-               "yaw_alignment": k.YAW_ALIGNMENT, "clearance": k.CLEARANCE}
-_JOINT_TERMS = ("joint_limits", "grasp_closure")  # terms that read joint_q
-_FIXED_TARGET_TERMS = ("body_distance", "clearance", "yaw_alignment")  # may name a fixed actor as their target
-_SCALED_POSE_TERMS = ("push_alignment", "clearance", "goal_yaw")  # pose terms that read their radius
-_OFFSET_TERMS = ("body_distance", "goal_distance", "push_alignment", "clearance")  # measure from the actor's offset
+@dataclasses.dataclass(frozen=True, kw_only=True)
+class TermSpec:
+    """One cost term type of a task's ``objective``/``terminal`` lists: what it computes, the fields it reads and
+    the kernel that evaluates it.
+
+    Attributes:
+        name: the ``type`` of the term in a task file.
+        doc: what it adds to a world's cost.
+        required: fields of :class:`~wmppi.task.TermConfig` it cannot do without (names given; lists not empty).
+        radius: how it reads ``radius``: :data:`RADIUS_POSITIVE`, :data:`RADIUS_FADE`, or None (not read).
+        offset: it measures from the point ``offset`` of its actor's frame [m] (default: the origin).
+        fixed_target: its target may be a fixed actor (an obstacle), whose constant pose stands for a body.
+        reads_joints: it reads ``joint_q`` (which the maximal-coordinate solvers recover by IK first).
+        needs_contacts: it reads the simulator's contacts of the named ``actors``.
+        kernel: the Warp kernel that evaluates it.
+        pose_kind: its row kind of ``kernel`` when that is ``cost_pose_terms`` (every pose term of a section in one
+            launch), else None.
+        option: the pose row's integer option: ``"planar"`` (x-y distances) or ``"yaw_symmetry"``.
+        resolve: ``resolve(sim, term, where) -> dict`` of the indices and device arrays it needs beyond its actor,
+            target and contact group, once at bind time (None: none).
+        launch: ``launch(objective, sim, term, bound, controls, step, column, costs)`` adds its cost to
+            ``costs[:, column]``, for a term with its own kernel (``controls`` is None for a terminal cost).
+    """
+
+    name: str
+    doc: str
+    required: tuple[str, ...] = ()
+    radius: str | None = None
+    offset: bool = False
+    fixed_target: bool = False
+    reads_joints: bool = False
+    needs_contacts: bool = False
+    kernel: Any = None
+    pose_kind: int | None = None
+    option: str = "planar"
+    resolve: Callable[..., dict] | None = None
+    launch: Callable[..., None] | None = None
+
+
+def _roll_pitch_reference(sim, term: TermConfig, where: str) -> dict:
+    roll, pitch, yaw = term.reference_rpy
+    return {"reference": wp.quat_rpy(roll, pitch, yaw)}
+
+
+def _joint_limit_coords(sim, term: TermConfig, where: str) -> dict:
+    m = sim.model
+    n = sim.dofs_per_world
+    lower = m.joint_limit_lower.numpy()[:n]
+    upper = m.joint_limit_upper.numpy()[:n]
+    types = m.joint_type.numpy()[: m.joint_count // sim.world_count]
+    q_start = m.joint_q_start.numpy()
+    qd_start = m.joint_qd_start.numpy()
+    coords, lo, hi = [], [], []
+    # the margin is an angle: revolute limits are shrunk by it on the host, prismatic ones (fingers a few cm
+    # long) are kept as they are
+    for j, jt in enumerate(types):
+        if jt in (int(newton.JointType.REVOLUTE), int(newton.JointType.PRISMATIC)):
+            m_j = term.margin if jt == int(newton.JointType.REVOLUTE) else 0.0
+            coords.append(q_start[j])
+            lo.append(lower[qd_start[j]] + m_j)
+            hi.append(upper[qd_start[j]] - m_j)
+    return {"coords": wp.array(np.array(coords, dtype=np.int32)), "lower": wp.array(np.array(lo, dtype=np.float32)),
+            "upper": wp.array(np.array(hi, dtype=np.float32))}
+
+
+def _gripper_coords(sim, term: TermConfig, where: str) -> dict:
+    m = sim.model
+    lower = m.joint_limit_lower.numpy()
+    q_start = m.joint_q_start.numpy()
+    qd_start = m.joint_qd_start.numpy()
+    coords, lo, opening = [], [], []
+    for i, name in enumerate(term.joints):
+        j = sim.joint_index(name, f"{where}.joints[{i}]")
+        coords.append(q_start[j])
+        lo.append(lower[qd_start[j]])
+        opening.append(sim.initial_state.joint_q[q_start[j]])  # the opening is the initial one
+        if not opening[-1] > lo[-1]:
+            raise ConfigError(f"{sim.task.source}: field '{where}.joints[{i}]': joint {name!r} starts closed "
+                              f"(at its lower limit); grasp_closure measures closure from the initial opening")
+    return {"coords": wp.array(np.array(coords, dtype=np.int32)), "lower": wp.array(np.array(lo, dtype=np.float32)),
+            "opening": wp.array(np.array(opening, dtype=np.float32))}
+
+
+def _launch_contact(objective, sim, term, r, controls, step, column, costs):
+    sim.launch_contact_cost(r["group"], costs, column, weight=term.weight, margin=term.margin,
+                            stiffness=sim.task.simulation.contact_ke, forces=sim.has_contact_forces)
+
+
+def _launch_control_effort(objective, sim, term, r, controls, step, column, costs):
+    if controls is not None:  # a terminal cost has no controls
+        wp.launch(k.cost_control_effort, dim=sim.world_count,
+                  inputs=[controls, step, objective.control_scale, term.weight, column, costs], device=sim.device)
+
+
+def _launch_joint_limits(objective, sim, term, r, controls, step, column, costs):
+    wp.launch(k.cost_joint_limits, dim=sim.world_count,
+              inputs=[sim.state.joint_q, sim.coords_per_world, r["coords"], r["lower"], r["upper"], term.weight,
+                      column, costs], device=sim.device)
+
+
+def _launch_grasp_closure(objective, sim, term, r, controls, step, column, costs):
+    s = sim.state
+    wp.launch(k.cost_grasp_closure, dim=sim.world_count,
+              inputs=[s.body_q, sim.bodies_per_world, r["body"], r["target"], s.joint_q, sim.coords_per_world,
+                      r["coords"], r["lower"], r["opening"], term.radius, term.weight, column, costs],
+              device=sim.device)
+
+
+# p_actor of the terms with ``offset``: the point ``offset`` [m] of the actor's frame (default its origin)
+TERMS: dict[str, TermSpec] = {spec.name: spec for spec in (
+    TermSpec(name="body_distance", doc="weight * |p_actor - p_target| [m] (actor or robot link 'robot/link')",
+             required=("actor", "target"), offset=True, fixed_target=True, kernel=k.cost_pose_terms,
+             pose_kind=k.BODY_DISTANCE),
+    TermSpec(name="goal_distance", doc="weight * |p_actor - p_goal| [m]", required=("actor",), offset=True,
+             kernel=k.cost_pose_terms, pose_kind=k.GOAL_DISTANCE),
+    TermSpec(name="goal_yaw", doc="weight * |yaw_actor - yaw_goal| [rad], modulo the actor's symmetry; with radius "
+             "> 0 [m] faded in towards the goal: times min(1, (radius / r)^2), r the x-y distance |p_actor - p_goal|",
+             required=("actor",), radius=RADIUS_FADE, kernel=k.cost_pose_terms, pose_kind=k.GOAL_YAW,
+             option="yaw_symmetry"),
+    TermSpec(name="push_alignment", doc="weight * (cos(theta) + 1), theta between object->robot (target) and "
+             "object->goal; with radius > 0 [m] faded out near the goal by min(1, (r / radius)^2), r the x-y "
+             "distance |p_actor - p_goal|",
+             required=("actor", "target"), radius=RADIUS_FADE, offset=True, kernel=k.cost_pose_terms,
+             pose_kind=k.PUSH_ALIGNMENT),
+    TermSpec(name="roll_pitch", doc="weight * |(roll, pitch)| [rad] of a link relative to reference_rpy",
+             required=("actor",), kernel=k.cost_pose_terms, pose_kind=k.ROLL_PITCH, resolve=_roll_pitch_reference),
+    TermSpec(name="clearance", doc="weight * max(0, radius - |p_actor - p_target|) [m] (x-y with planar): keeps an "
+             "actor (an object, the robot) radius away from another, a fixed obstacle or a body, before the two touch",
+             required=("actor", "target"), radius=RADIUS_POSITIVE, offset=True, fixed_target=True,
+             kernel=k.cost_pose_terms, pose_kind=k.CLEARANCE),
+    TermSpec(name="yaw_alignment", doc="weight * |yaw_actor - yaw_target| [rad], modulo the target's symmetry "
+             "(yaw_symmetry: 4 turns a gripper square to a box's faces)",
+             required=("actor", "target"), fixed_target=True, kernel=k.cost_pose_terms, pose_kind=k.YAW_ALIGNMENT,
+             option="yaw_symmetry"),
+    TermSpec(name="contact", doc="weight * contact force [N] on the named actors: the solver's contact forces where "
+             "it reports them (XPBD, MuJoCo), plus contact_ke * penetration beyond margin (every solver)",
+             required=("actors",), needs_contacts=True, kernel=k.cost_contact, launch=_launch_contact),
+    TermSpec(name="control_effort", doc="weight * |u_t|^2", kernel=k.cost_control_effort,
+             launch=_launch_control_effort),
+    TermSpec(name="joint_limits", doc="weight * squared violation [rad^2 or m^2] of the robot's joint limits, the "
+             "revolute ones shrunk by margin [rad]",
+             reads_joints=True, kernel=k.cost_joint_limits, resolve=_joint_limit_coords, launch=_launch_joint_limits),
+    TermSpec(name="grasp_closure", doc="weight * ((1 - s) * max_j c_j^2 - s * max(0, min_j c_j)), c_j the closure of "
+             "the named joints (0 at their initial opening, 1 at the lower limit), s = exp(-(|p_actor - p_target| / "
+             "radius)^2): away from the target the gripper is held at its opening, near it closing pays once every "
+             "finger closes",
+             required=("actor", "target", "joints"), radius=RADIUS_POSITIVE, reads_joints=True,
+             kernel=k.cost_grasp_closure, resolve=_gripper_coords, launch=_launch_grasp_closure),
+)}
+"""Every cost term type by name."""
 
 
 class Objective(abc.ABC):
@@ -107,37 +232,7 @@ class WeightedSumObjective(Objective):
         self.source = source
         for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
             for i, term in enumerate(terms):
-                where = f"{source}: field '{section}[{i}]"
-                if term.type not in TERMS:
-                    raise ConfigError(f"{where}.type': unknown term {term.type!r} (terms: {', '.join(TERMS)})")
-                needs = {"body_distance": ("actor", "target"), "goal_distance": ("actor",), "goal_yaw": ("actor",),
-                         "push_alignment": ("actor", "target"), "roll_pitch": ("actor",),
-                         "grasp_closure": ("actor", "target"), "yaw_alignment": ("actor", "target"),
-                         "clearance": ("actor", "target")}.get(term.type, ())
-                for field in needs:
-                    if getattr(term, field) is None:
-                        raise ConfigError(f"{where}.{field}': required by a {term.type} term")
-                if term.type == "contact" and not term.actors:
-                    raise ConfigError(f"{where}.actors': a contact term needs the actors to penalise")
-                if term.type == "grasp_closure" and not term.joints:
-                    raise ConfigError(f"{where}.joints': a grasp_closure term needs the gripper's joints")
-                if term.type in ("grasp_closure", "clearance") and not term.radius > 0.0:
-                    raise ConfigError(f"{where}.radius': a {term.type} term needs a radius > 0 [m], "
-                                      f"got {term.radius}")
-                if term.type in ("goal_yaw", "push_alignment") and not term.radius >= 0.0:
-                    raise ConfigError(f"{where}.radius': the {term.type} fade radius must be >= 0 [m] "
-                                      f"(0: no fade), got {term.radius}")
-                if term.yaw_symmetry < 1:
-                    raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
-                try:
-                    offset = np.asarray(term.offset, dtype=np.float64)
-                except (TypeError, ValueError):
-                    offset = np.zeros(0)
-                if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-                    raise ConfigError(f"{where}.offset': must be 3 finite numbers [m], got {term.offset}")
-                if any(term.offset) and term.type not in _OFFSET_TERMS:
-                    raise ConfigError(f"{where}.offset': a {term.type} term does not measure from a point of its "
-                                      f"actor (offset applies to {', '.join(_OFFSET_TERMS)}), got {term.offset}")
+                _check_term(term, f"{source}: field '{section}[{i}]")
 
     @classmethod
     def from_task(cls, task: TaskConfig) -> WeightedSumObjective:
@@ -155,7 +250,7 @@ class WeightedSumObjective(Objective):
                     self._bound[id(term)] = self._resolve(sim, term, f"{section}[{i}]")
                 self._pose_tables[section] = self._pose_table(terms)
         # the maximal-coordinate solvers leave joint_q stale: sections with a joint term recover it first
-        self._needs_ik = {section: sim.maximal_coordinates and any(t.type in _JOINT_TERMS for t in terms)
+        self._needs_ik = {section: sim.maximal_coordinates and any(TERMS[t.type].reads_joints for t in terms)
                           for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms))}
 
     def _pose_table(self, terms):
@@ -163,16 +258,16 @@ class WeightedSumObjective(Objective):
         of ``cost_pose_terms``."""
         rows, weights, references, scales, offsets, fixed_targets = [], [], [], [], [], []
         for term in terms:
-            kind = _POSE_KINDS.get(term.type)
-            if kind is None:
+            spec = TERMS[term.type]
+            if spec.pose_kind is None:
                 continue
             r = self._bound[id(term)]
-            option = term.yaw_symmetry if term.type in ("goal_yaw", "yaw_alignment") else int(term.planar)
+            option = term.yaw_symmetry if spec.option == "yaw_symmetry" else int(term.planar)
             # push_alignment's body is the object (the term's actor) and its target the robot
-            rows.append((kind, r["body"], r.get("target", r["body"]), option))
+            rows.append((spec.pose_kind, r["body"], r.get("target", r["body"]), option))
             weights.append(term.weight)
             references.append(r.get("reference", wp.quat_identity()))
-            scales.append(term.radius if term.type in _SCALED_POSE_TERMS else 0.0)
+            scales.append(term.radius if spec.radius is not None else 0.0)
             offsets.append(term.offset)
             fixed_targets.append(r.get("target_pose", wp.transform_identity()))
         if not rows:
@@ -184,83 +279,25 @@ class WeightedSumObjective(Objective):
                 wp.array(np.array(fixed_targets, dtype=np.float32).reshape(-1, 7), dtype=wp.transform))
 
     def _resolve(self, sim, term: TermConfig, where: str) -> dict:
+        spec = TERMS[term.type]
         r = {}
         if term.actor is not None:
             r["body"] = sim.body_index(term.actor, f"{where}.actor")
         if term.target is not None:
             fixed = sim.fixed_pose(term.target)
-            if fixed is not None and term.type in _FIXED_TARGET_TERMS:  # its pose, constant, stands for a body
+            if fixed is not None and spec.fixed_target:  # its pose, constant, stands for a body
                 r["target"], r["target_pose"] = -1, fixed
             elif fixed is not None:
+                measuring = ", ".join(name for name, s in TERMS.items() if s.fixed_target)
                 raise ConfigError(f"{sim.task.source}: field '{where}.target': actor {term.target!r} is fixed and "
-                                  f"has no body; only {', '.join(_FIXED_TARGET_TERMS)} terms measure to a fixed actor")
+                                  f"has no body; only {measuring} terms measure to a fixed actor")
             else:
                 r["target"] = sim.body_index(term.target, f"{where}.target")
-        if term.type == "contact":
+        if spec.needs_contacts:
             r["group"] = sim.contact_group(term.actors)
-        if term.type == "roll_pitch":
-            roll, pitch, yaw = term.reference_rpy
-            r["reference"] = wp.quat_rpy(roll, pitch, yaw)
-        if term.type == "joint_limits":
-            m = sim.model
-            n = sim.dofs_per_world
-            lower = m.joint_limit_lower.numpy()[:n]
-            upper = m.joint_limit_upper.numpy()[:n]
-            types = m.joint_type.numpy()[: m.joint_count // sim.world_count]
-            q_start = m.joint_q_start.numpy()
-            qd_start = m.joint_qd_start.numpy()
-            coords, lo, hi = [], [], []
-            # the margin is an angle: revolute limits are shrunk by it on the host, prismatic ones (fingers a
-            # few cm long) are kept as they are
-            for j, jt in enumerate(types):
-                if jt in (int(newton.JointType.REVOLUTE), int(newton.JointType.PRISMATIC)):
-                    m_j = term.margin if jt == int(newton.JointType.REVOLUTE) else 0.0
-                    coords.append(q_start[j])
-                    lo.append(lower[qd_start[j]] + m_j)
-                    hi.append(upper[qd_start[j]] - m_j)
-            r["coords"] = wp.array(np.array(coords, dtype=np.int32))
-            r["lower"] = wp.array(np.array(lo, dtype=np.float32))
-            r["upper"] = wp.array(np.array(hi, dtype=np.float32))
-        if term.type == "grasp_closure":
-            m = sim.model
-            lower = m.joint_limit_lower.numpy()
-            q_start = m.joint_q_start.numpy()
-            qd_start = m.joint_qd_start.numpy()
-            coords, lo, opening = [], [], []
-            for i, name in enumerate(term.joints):
-                j = sim.joint_index(name, f"{where}.joints[{i}]")
-                coords.append(q_start[j])
-                lo.append(lower[qd_start[j]])
-                opening.append(sim.initial_state.joint_q[q_start[j]])  # the opening is the initial one
-                if not opening[-1] > lo[-1]:
-                    raise ConfigError(f"{sim.task.source}: field '{where}.joints[{i}]': joint {name!r} starts closed "
-                                      f"(at its lower limit); grasp_closure measures closure from the initial opening")
-            r["coords"] = wp.array(np.array(coords, dtype=np.int32))
-            r["lower"] = wp.array(np.array(lo, dtype=np.float32))
-            r["opening"] = wp.array(np.array(opening, dtype=np.float32))
+        if spec.resolve is not None:
+            r.update(spec.resolve(sim, term, where))
         return r
-
-    def _launch(self, sim, term, controls, step, column, costs):
-        r = self._bound[id(term)]
-        K, s = sim.world_count, sim.state
-        d = sim.device
-        t = term.type
-        if t == "contact":
-            sim.launch_contact_cost(r["group"], costs, column, weight=term.weight, margin=term.margin,
-                                    stiffness=sim.task.simulation.contact_ke, forces=sim.has_contact_forces)
-        elif t == "control_effort":
-            if controls is not None:
-                wp.launch(k.cost_control_effort, dim=K, inputs=[controls, step, self.control_scale, term.weight,
-                                                                column, costs], device=d)
-        elif t == "joint_limits":
-            wp.launch(k.cost_joint_limits, dim=K, inputs=[s.joint_q, sim.coords_per_world, r["coords"], r["lower"],
-                                                          r["upper"], term.weight, column, costs],
-                      device=d)
-        elif t == "grasp_closure":
-            wp.launch(k.cost_grasp_closure, dim=K,
-                      inputs=[s.body_q, sim.bodies_per_world, r["body"], r["target"], s.joint_q, sim.coords_per_world,
-                              r["coords"], r["lower"], r["opening"], term.radius, term.weight, column, costs],
-                      device=d)
 
     def _launch_section(self, sim, section, terms, controls, step, column, costs):
         table = self._pose_tables[section]
@@ -272,11 +309,42 @@ class WeightedSumObjective(Objective):
             s = sim.state
             newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
         for term in terms:
-            if term.type not in _POSE_KINDS:
-                self._launch(sim, term, controls, step, column, costs)
+            launch = TERMS[term.type].launch
+            if launch is not None:
+                launch(self, sim, term, self._bound[id(term)], controls, step, column, costs)
 
     def running(self, sim, controls, step, costs):
         self._launch_section(sim, "objective", self.running_terms, controls, step, step, costs)
 
     def terminal(self, sim, costs):
         self._launch_section(sim, "terminal", self.terminal_terms, None, 0, 0, costs)
+
+
+def _check_term(term: TermConfig, where: str) -> None:
+    """Raise :class:`ConfigError` at the first field of ``term`` its type cannot use (``where`` names it)."""
+    spec = TERMS.get(term.type)
+    if spec is None:
+        raise ConfigError(f"{where}.type': unknown term {term.type!r} (terms: {', '.join(TERMS)})")
+    for field in spec.required:
+        value = getattr(term, field)
+        if value is None:
+            raise ConfigError(f"{where}.{field}': required by a {term.type} term")
+        if not value and field in _NEEDS:
+            raise ConfigError(f"{where}.{field}': a {term.type} term needs {_NEEDS[field]}")
+    if spec.radius == RADIUS_POSITIVE and not term.radius > 0.0:
+        raise ConfigError(f"{where}.radius': a {term.type} term needs a radius > 0 [m], got {term.radius}")
+    if spec.radius == RADIUS_FADE and not term.radius >= 0.0:
+        raise ConfigError(f"{where}.radius': the {term.type} fade radius must be >= 0 [m] (0: no fade), "
+                          f"got {term.radius}")
+    if term.yaw_symmetry < 1:
+        raise ConfigError(f"{where}.yaw_symmetry': must be >= 1, got {term.yaw_symmetry}")
+    try:
+        offset = np.asarray(term.offset, dtype=np.float64)
+    except (TypeError, ValueError):
+        offset = np.zeros(0)
+    if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+        raise ConfigError(f"{where}.offset': must be 3 finite numbers [m], got {term.offset}")
+    if any(term.offset) and not spec.offset:
+        measuring = ", ".join(name for name, s in TERMS.items() if s.offset)
+        raise ConfigError(f"{where}.offset': a {term.type} term does not measure from a point of its "
+                          f"actor (offset applies to {measuring}), got {term.offset}")
