@@ -11,10 +11,10 @@ __all__ = ["point_mass_states", "point_mass_costs", "rollout_unicycle", "rollout
 
 @wp.kernel
 def point_mass_states(
-    controls: wp.array3d(dtype=float),
-    start: wp.array(dtype=float),
+    controls: wp.array3d[float],
+    start: wp.array[float],
     dt: float,
-    states: wp.array2d(dtype=wp.vec4),
+    states: wp.array2d[wp.vec4],
 ):
     """States of the planar double integrator after each step, in closed form. Launch over ``(K, T)``.
 
@@ -38,12 +38,12 @@ def point_mass_states(
 
 @wp.kernel
 def point_mass_costs(
-    controls: wp.array3d(dtype=float),
-    states: wp.array2d(dtype=wp.vec4),
-    goal: wp.array(dtype=float),
-    weights: wp.array(dtype=float),
-    step_costs: wp.array2d(dtype=float),
-    terminal_costs: wp.array(dtype=float),
+    controls: wp.array3d[float],
+    states: wp.array2d[wp.vec4],
+    goal: wp.array[float],
+    weights: wp.array[float],
+    step_costs: wp.array2d[float],
+    terminal_costs: wp.array[float],
 ):
     """Running cost ``w0 |p - goal|^2 + w1 |v|^2 + w2 |a|^2`` of each step, terminal cost
     ``w3 (|p - goal|^2 + |v|^2)``; ``weights = (w0, w1, w2, w3)``. Launch over ``(K, T)``."""
@@ -59,13 +59,13 @@ def point_mass_costs(
 
 @wp.kernel
 def rollout_unicycle(
-    controls: wp.array3d(dtype=float),
-    start: wp.array(dtype=float),
-    goal: wp.array(dtype=float),
-    weights: wp.array(dtype=float),
+    controls: wp.array3d[float],
+    start: wp.array[float],
+    goal: wp.array[float],
+    weights: wp.array[float],
     dt: float,
-    step_costs: wp.array2d(dtype=float),
-    terminal_costs: wp.array(dtype=float),
+    step_costs: wp.array2d[float],
+    terminal_costs: wp.array[float],
 ):
     """Unicycle. State ``(x, y, theta)`` [m, m, rad], control ``(v, omega)`` [m/s, rad/s].
 
@@ -94,13 +94,13 @@ def rollout_unicycle(
 
 @wp.kernel
 def rollout_integrator(
-    controls: wp.array3d(dtype=float),
-    start: wp.array(dtype=float),
-    goal: wp.array(dtype=float),
-    weights: wp.array(dtype=float),
+    controls: wp.array3d[float],
+    start: wp.array[float],
+    goal: wp.array[float],
+    weights: wp.array[float],
     dt: float,
-    step_costs: wp.array2d(dtype=float),
-    terminal_costs: wp.array(dtype=float),
+    step_costs: wp.array2d[float],
+    terminal_costs: wp.array[float],
 ):
     """Single integrator in ``nu`` dimensions: ``x += u dt``, any number of controls.
 

@@ -11,11 +11,11 @@ __all__ = ["group_contact_world"]
 @wp.func
 def group_contact_world(
     row: int,
-    contact_count: wp.array(dtype=int),
-    shape0: wp.array(dtype=int),
-    shape1: wp.array(dtype=int),
-    shape_world: wp.array(dtype=int),
-    shape_groups: wp.array(dtype=int),
+    contact_count: wp.array[int],
+    shape0: wp.array[int],
+    shape1: wp.array[int],
+    shape_world: wp.array[int],
+    shape_groups: wp.array[int],
     group_bit: int,
 ) -> int:
     """The world of contact row ``row`` if it is live, touches a shape of the group and not the ground; else -1."""

@@ -120,18 +120,18 @@ def pose_term(kind: int, x_body: wp.transform, offset: wp.vec3, x_target: wp.tra
 
 @wp.kernel
 def cost_pose_terms(
-    body_q: wp.array(dtype=wp.transform),
+    body_q: wp.array[wp.transform],
     bodies_per_world: int,
-    terms: wp.array(dtype=wp.vec4i),
-    weights: wp.array(dtype=float),
-    references: wp.array(dtype=wp.quat),
-    scales: wp.array(dtype=float),
-    offsets: wp.array(dtype=wp.vec3),
-    fixed_targets: wp.array(dtype=wp.transform),
-    goal: wp.array(dtype=wp.vec3),
-    goal_yaw: wp.array(dtype=float),
+    terms: wp.array[wp.vec4i],
+    weights: wp.array[float],
+    references: wp.array[wp.quat],
+    scales: wp.array[float],
+    offsets: wp.array[wp.vec3],
+    fixed_targets: wp.array[wp.transform],
+    goal: wp.array[wp.vec3],
+    goal_yaw: wp.array[float],
     column: int,
-    costs: wp.array2d(dtype=float),
+    costs: wp.array2d[float],
 ):
     """Every pose term of an objective in one launch: ``costs[w, column] += sum_i weights[i] * term_i``.
 
@@ -166,19 +166,19 @@ def cost_pose_terms(
 
 @wp.kernel
 def cost_contact(
-    contact_count: wp.array(dtype=int),
-    shape0: wp.array(dtype=int),
-    shape1: wp.array(dtype=int),
-    distance: wp.array(dtype=float),
-    contact_f: wp.array(dtype=wp.spatial_vector),
-    shape_world: wp.array(dtype=int),
-    shape_groups: wp.array(dtype=int),
+    contact_count: wp.array[int],
+    shape0: wp.array[int],
+    shape1: wp.array[int],
+    distance: wp.array[float],
+    contact_f: wp.array[wp.spatial_vector],
+    shape_world: wp.array[int],
+    shape_groups: wp.array[int],
     group_bit: int,
     margin: float,
     stiffness: float,
     weight: float,
     column: int,
-    costs: wp.array2d(dtype=float),
+    costs: wp.array2d[float],
 ):
     """``weight * (|f_i| + stiffness * max(0, margin - d_i))`` of every contact row touching the group [N].
 
@@ -198,12 +198,12 @@ def cost_contact(
 
 @wp.kernel
 def cost_control_effort(
-    controls: wp.array3d(dtype=float),
+    controls: wp.array3d[float],
     step: int,
-    scale: wp.array(dtype=float),
+    scale: wp.array[float],
     weight: float,
     column: int,
-    costs: wp.array2d(dtype=float),
+    costs: wp.array2d[float],
 ):
     """``weight * sum_c scale[c] * u_c^2`` of the controls of ``step``."""
     w = wp.tid()
@@ -216,14 +216,14 @@ def cost_control_effort(
 
 @wp.kernel
 def cost_joint_limits(
-    joint_q: wp.array(dtype=float),
+    joint_q: wp.array[float],
     coords_per_world: int,
-    coords: wp.array(dtype=int),
-    lower: wp.array(dtype=float),
-    upper: wp.array(dtype=float),
+    coords: wp.array[int],
+    lower: wp.array[float],
+    upper: wp.array[float],
     weight: float,
     column: int,
-    costs: wp.array2d(dtype=float),
+    costs: wp.array2d[float],
 ):
     """``weight * sum_j (max(0, lower_j - q_j)^2 + max(0, q_j - upper_j)^2)`` [rad^2 or m^2].
 
@@ -241,19 +241,19 @@ def cost_joint_limits(
 
 @wp.kernel
 def cost_grasp_closure(
-    body_q: wp.array(dtype=wp.transform),
+    body_q: wp.array[wp.transform],
     bodies_per_world: int,
     body_a: int,
     body_b: int,
-    joint_q: wp.array(dtype=float),
+    joint_q: wp.array[float],
     coords_per_world: int,
-    coords: wp.array(dtype=int),
-    lower: wp.array(dtype=float),
-    opening: wp.array(dtype=float),
+    coords: wp.array[int],
+    lower: wp.array[float],
+    opening: wp.array[float],
     radius: float,
     weight: float,
     column: int,
-    costs: wp.array2d(dtype=float),
+    costs: wp.array2d[float],
 ):
     """``weight * ((1 - s) * max_j c_j^2 - s * max(0, min_j c_j))``: away from the object the gripper is held at its
     opening; near it, closing pays once every finger closes.

@@ -8,10 +8,10 @@ __all__ = ["discounted_total", "select_best", "load_plans", "gradient_norms", "g
 
 @wp.kernel
 def discounted_total(
-    step_costs: wp.array2d(dtype=float),
-    terminal_costs: wp.array2d(dtype=float),
+    step_costs: wp.array2d[float],
+    terminal_costs: wp.array2d[float],
     gamma: float,
-    total: wp.array(dtype=float),
+    total: wp.array[float],
 ):
     """``total[m] = sum_t gamma^t step_costs[m, t] + terminal_costs[m, 0]`` (differentiable)."""
     m, t = wp.tid()
@@ -22,12 +22,14 @@ def discounted_total(
 
 @wp.kernel
 def load_plans(
-    plan_star: wp.array2d(dtype=float),
-    controls: wp.array3d(dtype=float),
-    best: wp.array(dtype=int),
-    plans: wp.array3d(dtype=float),
+    plan_star: wp.array2d[float],
+    controls: wp.array3d[float],
+    best: wp.array[int],
+    plans: wp.array3d[float],
 ):
-    """Plan 0 is ``plan_star``; plan ``m > 0`` is sample ``best[m]`` (see :func:`select_best`). Launch over (M, T, nu)."""
+    """Plan 0 is ``plan_star``; plan ``m > 0`` is sample ``best[m]`` (see :func:`select_best`).
+
+    Launch over (M, T, nu)."""
     m, t, i = wp.tid()
     if m == 0:
         plans[0, t, i] = plan_star[t, i]
@@ -36,7 +38,7 @@ def load_plans(
 
 
 @wp.kernel
-def select_best(costs: wp.array(dtype=float), best: wp.array(dtype=int)):
+def select_best(costs: wp.array[float], best: wp.array[int]):
     """``best[1:]`` = indices of the ``len(best) - 1`` lowest finite costs, ascending (one thread)."""
     count = best.shape[0]
     for m in range(1, count):
@@ -56,15 +58,15 @@ def select_best(costs: wp.array(dtype=float), best: wp.array(dtype=int)):
 
 @wp.kernel
 def gradient_step(
-    plans: wp.array3d(dtype=float),
-    grad: wp.array3d(dtype=float),
+    plans: wp.array3d[float],
+    grad: wp.array3d[float],
     grad_norm_max: float,
     learning_rate: float,
     scale: float,
-    norms: wp.array(dtype=float),
-    u_min: wp.array(dtype=float),
-    u_max: wp.array(dtype=float),
-    trial: wp.array3d(dtype=float),
+    norms: wp.array[float],
+    u_min: wp.array[float],
+    u_max: wp.array[float],
+    trial: wp.array3d[float],
 ):
     """``trial = clamp(plans - scale * learning_rate * g)``, ``g`` the gradient clipped to norm ``grad_norm_max``.
 
@@ -83,7 +85,7 @@ def gradient_step(
 
 
 @wp.kernel
-def gradient_norms(grad: wp.array3d(dtype=float), norms: wp.array(dtype=float)):
+def gradient_norms(grad: wp.array3d[float], norms: wp.array[float]):
     """``norms[m] = |grad[m]|`` (one thread per plan)."""
     m = wp.tid()
     acc = float(0.0)
@@ -96,11 +98,11 @@ def gradient_norms(grad: wp.array3d(dtype=float), norms: wp.array(dtype=float)):
 
 @wp.kernel
 def accept_better(
-    trial_cost: wp.array(dtype=float),
-    trial: wp.array3d(dtype=float),
-    cost: wp.array(dtype=float),
-    plans: wp.array3d(dtype=float),
-    accepted: wp.array(dtype=int),
+    trial_cost: wp.array[float],
+    trial: wp.array3d[float],
+    cost: wp.array[float],
+    plans: wp.array3d[float],
+    accepted: wp.array[int],
 ):
     """Where ``trial_cost[m] < cost[m]`` (finite): ``plans[m] = trial[m]``, ``cost[m] = trial_cost[m]``, flag it.
 
@@ -117,7 +119,7 @@ def accept_better(
 
 
 @wp.kernel
-def count_accepted(flags: wp.array(dtype=int), total: wp.array(dtype=int)):
+def count_accepted(flags: wp.array[int], total: wp.array[int]):
     """``total[0] += flags[m]``, then clear the flag: accepted gradient steps, once per plan and step."""
     m = wp.tid()
     wp.atomic_add(total, 0, flags[m])
@@ -125,7 +127,7 @@ def count_accepted(flags: wp.array(dtype=int), total: wp.array(dtype=int)):
 
 
 @wp.kernel
-def store_best_plan(plans: wp.array3d(dtype=float), cost: wp.array(dtype=float), plan_star: wp.array2d(dtype=float)):
+def store_best_plan(plans: wp.array3d[float], cost: wp.array[float], plan_star: wp.array2d[float]):
     """``plan_star`` = the plan of the lowest finite cost (plan 0, the refined mean, on ties). Launch over (T, nu)."""
     t, i = wp.tid()
     best = int(0)

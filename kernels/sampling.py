@@ -60,13 +60,13 @@ def iteration_seed(seed: int, iteration: int) -> int:
 @wp.kernel
 def sample_halton_knots(
     seed: int,
-    iteration: wp.array(dtype=int),
+    iteration: wp.array[int],
     shifted: int,
-    primes: wp.array(dtype=int),
+    primes: wp.array[int],
     reserved: int,
     first_sample: int,
-    shift: wp.array(dtype=float),
-    knots: wp.array2d(dtype=float),
+    shift: wp.array[float],
+    knots: wp.array2d[float],
 ):
     """Standard normal knot noise ``knots[k, d] = z(frac(halton(k - reserved + 1, primes[d]) + shift[d]))``.
 
@@ -88,16 +88,16 @@ def sample_halton_knots(
 
 @wp.kernel
 def sample_spline(
-    plan: wp.array2d(dtype=float),
-    sigma: wp.array(dtype=float),
-    basis: wp.array2d(dtype=float),
-    knots: wp.array2d(dtype=float),
-    u_min: wp.array(dtype=float),
-    u_max: wp.array(dtype=float),
+    plan: wp.array2d[float],
+    sigma: wp.array[float],
+    basis: wp.array2d[float],
+    knots: wp.array2d[float],
+    u_min: wp.array[float],
+    u_max: wp.array[float],
     mean_slot: int,
     zero_slot: int,
     first_sample: int,
-    controls: wp.array3d(dtype=float),
+    controls: wp.array3d[float],
 ):
     """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * sum_j basis[t, j] * knots[k, j * nu + i])``.
 
@@ -123,16 +123,16 @@ def sample_spline(
 
 @wp.kernel
 def sample_gaussian(
-    plan: wp.array2d(dtype=float),
-    sigma: wp.array(dtype=float),
+    plan: wp.array2d[float],
+    sigma: wp.array[float],
     seed: int,
-    iteration: wp.array(dtype=int),
-    u_min: wp.array(dtype=float),
-    u_max: wp.array(dtype=float),
+    iteration: wp.array[int],
+    u_min: wp.array[float],
+    u_max: wp.array[float],
     mean_slot: int,
     zero_slot: int,
     first_sample: int,
-    controls: wp.array3d(dtype=float),
+    controls: wp.array3d[float],
 ):
     """``controls[k, t, i] = clamp(plan[t, i] + sigma[i] * n)`` with ``n`` standard normal per entry."""
     k, t, i = wp.tid()
@@ -151,7 +151,7 @@ def sample_gaussian(
 
 
 @wp.kernel
-def clamp_plan(plan: wp.array2d(dtype=float), u_min: wp.array(dtype=float), u_max: wp.array(dtype=float)):
+def clamp_plan(plan: wp.array2d[float], u_min: wp.array[float], u_max: wp.array[float]):
     """Clamp a ``(T, nu)`` plan to the control limits in place."""
     t, i = wp.tid()
     plan[t, i] = clamp_control(plan[t, i], u_min[i], u_max[i])

@@ -13,12 +13,12 @@ __all__ = ["shard_costs", "shard_eta", "shard_weighted_sum"]
 
 @wp.kernel
 def shard_costs(
-    step_costs: wp.array2d(dtype=float),
-    terminal_costs: wp.array(dtype=float),
+    step_costs: wp.array2d[float],
+    terminal_costs: wp.array[float],
     gamma: float,
     first: int,
-    costs: wp.array(dtype=float),
-    partial: wp.array(dtype=float),
+    costs: wp.array[float],
+    partial: wp.array[float],
 ):
     """Discounted costs (+inf when not finite) and ``partial = (min, sum of finite, finite count, argmin)``."""
     _, lane = wp.tid()
@@ -56,7 +56,7 @@ def shard_costs(
 
 
 @wp.kernel
-def shard_eta(costs: wp.array(dtype=float), min_cost: float, beta: float, out: wp.array(dtype=float)):
+def shard_eta(costs: wp.array[float], min_cost: float, beta: float, out: wp.array[float]):
     """``out[0] = sum_k exp(-(C_k - min_cost) / beta)`` over the shard's samples (0 for non-finite ones)."""
     _, lane = wp.tid()
     stride = wp.block_dim()
@@ -72,13 +72,13 @@ def shard_eta(costs: wp.array(dtype=float), min_cost: float, beta: float, out: w
 
 @wp.kernel
 def shard_weighted_sum(
-    controls: wp.array3d(dtype=float),
-    costs: wp.array(dtype=float),
+    controls: wp.array3d[float],
+    costs: wp.array[float],
     min_cost: float,
     beta: float,
     inv_eta: float,
-    weights: wp.array(dtype=float),
-    sums: wp.array2d(dtype=float),
+    weights: wp.array[float],
+    sums: wp.array2d[float],
 ):
     """``sums[t, i] = sum_k w_k controls[k, t, i]`` with the global ``w_k = exp(-(C_k - min) / beta) / eta``.
 

@@ -2,30 +2,33 @@
 
 import warp as wp
 
+from wmppi.kernels.weighting import COUNT_ALL_BAD
+
 __all__ = ["weighted_mean", "shift_plan"]
 
 
 @wp.kernel
 def weighted_mean(
-    controls: wp.array3d(dtype=float),
-    weights: wp.array(dtype=float),
-    counts: wp.array(dtype=int),
-    plan: wp.array2d(dtype=float),
+    controls: wp.array3d[float],
+    weights: wp.array[float],
+    counts: wp.array[int],
+    plan: wp.array2d[float],
     covariance: int,
-    plan_star: wp.array2d(dtype=float),
-    variance: wp.array2d(dtype=float),
+    plan_star: wp.array2d[float],
+    variance: wp.array2d[float],
 ):
     """``plan_star[t, i] = sum_k weights[k] * controls[k, t, i]``, one tiled block per ``(t, i)``.
 
     With ``covariance != 0`` also ``variance[t, i] = sum_k weights[k] * (controls[k, t, i] - plan_star[t, i])^2``.
-    When every sample was bad (``counts[2] != 0``) the previous ``plan`` is kept.
+    When every sample was bad (``counts[COUNT_ALL_BAD] != 0``, written by ``weighting.compute_weights``) the
+    previous ``plan`` is kept.
     """
     j, lane = wp.tid()
     stride = wp.block_dim()
     nu = plan.shape[1]
     t = j // nu
     i = j - t * nu
-    if counts[2] != 0:
+    if counts[COUNT_ALL_BAD] != 0:
         if lane == 0:
             plan_star[t, i] = plan[t, i]
             variance[t, i] = 0.0
@@ -52,16 +55,16 @@ def weighted_mean(
 
 @wp.kernel
 def shift_plan(
-    plan_star: wp.array2d(dtype=float),
-    counts: wp.array(dtype=int),
+    plan_star: wp.array2d[float],
+    counts: wp.array[int],
     covariance: int,
-    variance: wp.array2d(dtype=float),
+    variance: wp.array2d[float],
     covariance_rate: float,
     sigma_min: float,
-    sigma: wp.array(dtype=float),
-    plan: wp.array2d(dtype=float),
-    command: wp.array(dtype=float),
-    iteration: wp.array(dtype=int),
+    sigma: wp.array[float],
+    plan: wp.array2d[float],
+    command: wp.array[float],
+    iteration: wp.array[int],
 ):
     """Warm start: ``plan[t] = plan_star[min(t + 1, T - 1)]``; ``command = plan_star[0]``; advance the iteration.
 
@@ -73,7 +76,7 @@ def shift_plan(
     plan[t, i] = plan_star[wp.min(t + 1, horizon - 1), i]
     if t == 0:
         command[i] = plan_star[0, i]
-        if covariance != 0 and counts[2] == 0:
+        if covariance != 0 and counts[COUNT_ALL_BAD] == 0:
             var = float(0.0)
             for s in range(horizon):
                 var += variance[s, i]

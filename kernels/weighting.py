@@ -7,19 +7,26 @@ leave the device. Samples whose cost is NaN or infinite get zero weight and are 
 
 import warp as wp
 
-__all__ = ["compute_weights", "discounted_cost", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA", "STAT_MIN_COST",
-           "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED"]
+__all__ = ["compute_weights", "discounted_cost", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA",
+           "STAT_MIN_COST", "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED"]
 
-BETA_BISECTION = 0
-BETA_MULTIPLICATIVE = 1
+# the ``rule`` of compute_weights (``MPPIConfig.beta_rule``)
+BETA_BISECTION = wp.constant(0)
+BETA_MULTIPLICATIVE = wp.constant(1)
 
 # layout of the ``stats`` (float) and ``counts`` (int) diagnostics arrays
-STAT_ETA, STAT_BETA, STAT_MIN_COST, STAT_MEAN_COST = 0, 1, 2, 3
-COUNT_BEST, COUNT_BAD, COUNT_ALL_BAD, COUNT_BAND_MISSED = 0, 1, 2, 3
+STAT_ETA = wp.constant(0)
+STAT_BETA = wp.constant(1)
+STAT_MIN_COST = wp.constant(2)
+STAT_MEAN_COST = wp.constant(3)
+COUNT_BEST = wp.constant(0)
+COUNT_BAD = wp.constant(1)
+COUNT_ALL_BAD = wp.constant(2)
+COUNT_BAND_MISSED = wp.constant(3)
 
 
 @wp.func
-def discounted_cost(step_costs: wp.array2d(dtype=float), terminal_costs: wp.array(dtype=float), k: int,
+def discounted_cost(step_costs: wp.array2d[float], terminal_costs: wp.array[float], k: int,
                     gamma: float) -> float:
     """``sum_t gamma^t step_costs[k, t] + terminal_costs[k]``."""
     cost = float(0.0)
@@ -32,8 +39,8 @@ def discounted_cost(step_costs: wp.array2d(dtype=float), terminal_costs: wp.arra
 
 @wp.kernel
 def compute_weights(
-    step_costs: wp.array2d(dtype=float),
-    terminal_costs: wp.array(dtype=float),
+    step_costs: wp.array2d[float],
+    terminal_costs: wp.array[float],
     gamma: float,
     rule: int,
     eta_lower: float,
@@ -42,11 +49,11 @@ def compute_weights(
     beta_min: float,
     beta_max: float,
     bisection_steps: int,
-    beta_state: wp.array(dtype=float),
-    costs: wp.array(dtype=float),
-    weights: wp.array(dtype=float),
-    stats: wp.array(dtype=float),
-    counts: wp.array(dtype=int),
+    beta_state: wp.array[float],
+    costs: wp.array[float],
+    weights: wp.array[float],
+    stats: wp.array[float],
+    counts: wp.array[int],
 ):
     """``C_k = sum_t gamma^t step_costs[k, t] + terminal_costs[k]``; ``w_k = exp(-(C_k - min C) / beta) / eta``.
 
@@ -95,14 +102,14 @@ def compute_weights(
             weights[k] = 0.0
             k += stride
         if lane == 0:
-            stats[0] = 0.0
-            stats[1] = beta
-            stats[2] = wp.inf
-            stats[3] = wp.inf
-            counts[0] = -1
-            counts[1] = bad
-            counts[2] = 1
-            counts[3] = 1
+            stats[STAT_ETA] = 0.0
+            stats[STAT_BETA] = beta
+            stats[STAT_MIN_COST] = wp.inf
+            stats[STAT_MEAN_COST] = wp.inf
+            counts[COUNT_BEST] = -1
+            counts[COUNT_BAD] = bad
+            counts[COUNT_ALL_BAD] = 1
+            counts[COUNT_BAND_MISSED] = 1
         return
 
     # eta at the previous beta
@@ -114,7 +121,7 @@ def compute_weights(
     eta = wp.tile_sum(wp.tile(local_eta))[0]
 
     in_band = eta >= eta_lower and eta <= eta_upper
-    if rule == 0 and not in_band:
+    if rule == BETA_BISECTION and not in_band:
         lo = wp.log(beta_min)
         hi = wp.log(beta_max)
         for _step in range(bisection_steps):
@@ -141,7 +148,7 @@ def compute_weights(
         k += stride
 
     next_beta = beta
-    if rule == 1:
+    if rule == BETA_MULTIPLICATIVE:
         if eta > eta_upper:
             next_beta = beta * (1.0 - beta_step)
         elif eta < eta_lower:
@@ -149,11 +156,11 @@ def compute_weights(
         next_beta = wp.clamp(next_beta, beta_min, beta_max)
     if lane == 0:
         beta_state[0] = next_beta
-        stats[0] = eta
-        stats[1] = beta
-        stats[2] = min_cost
-        stats[3] = total / float(good)
-        counts[0] = best
-        counts[1] = bad
-        counts[2] = 0
-        counts[3] = wp.where(in_band, 0, 1)
+        stats[STAT_ETA] = eta
+        stats[STAT_BETA] = beta
+        stats[STAT_MIN_COST] = min_cost
+        stats[STAT_MEAN_COST] = total / float(good)
+        counts[COUNT_BEST] = best
+        counts[COUNT_BAD] = bad
+        counts[COUNT_ALL_BAD] = 0
+        counts[COUNT_BAND_MISSED] = wp.where(in_band, 0, 1)

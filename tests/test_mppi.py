@@ -141,7 +141,7 @@ class _PoisonedRollout:
 
 
 @wp.kernel
-def _poison(mask: wp.array(dtype=int), step_costs: wp.array2d(dtype=float)):
+def _poison(mask: wp.array[int], step_costs: wp.array2d[float]):
     k = wp.tid()
     if mask[k] != 0:
         step_costs[k, 0] = wp.nan

@@ -16,7 +16,7 @@ from wmppi.world import SimulatedWorld
 
 
 @wp.kernel
-def _total(step_costs: wp.array2d(dtype=float), terminal: wp.array(dtype=float), out: wp.array(dtype=float)):
+def _total(step_costs: wp.array2d[float], terminal: wp.array[float], out: wp.array[float]):
     k, t = wp.tid()
     wp.atomic_add(out, k, step_costs[k, t])
     if t == 0:

@@ -11,13 +11,13 @@ from wmppi.spline import knot_times, spline_basis
 
 
 @wp.kernel
-def _radical_inverse(indices: wp.array(dtype=int), bases: wp.array(dtype=int), out: wp.array2d(dtype=float)):
+def _radical_inverse(indices: wp.array[int], bases: wp.array[int], out: wp.array2d[float]):
     i, b = wp.tid()
     out[i, b] = sampling.radical_inverse(indices[i], bases[b])
 
 
 @wp.kernel
-def _inverse_normal(u: wp.array(dtype=float), out: wp.array(dtype=float)):
+def _inverse_normal(u: wp.array[float], out: wp.array[float]):
     i = wp.tid()
     out[i] = sampling.inverse_normal(u[i])
 
