@@ -115,7 +115,8 @@ class ShardedMPPI:
         self.config = config
         sizes = shard_sizes(config.samples, len(devices))
         firsts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
-        self.shards = [_Shard(config, d, int(f), n, r) for d, f, n, r in zip(devices, firsts, sizes, rollouts, strict=True)]
+        self.shards = [_Shard(config, d, int(f), n, r)
+                       for d, f, n, r in zip(devices, firsts, sizes, rollouts, strict=True)]
         self.plan = np.zeros((config.horizon, config.nu))
         if initial_plan is not None:
             plan = np.asarray(initial_plan, dtype=np.float64)
