@@ -6,16 +6,17 @@ import numpy as np
 import pytest
 import warp as wp
 
-from wmppi.config import ConfigError
 from wmppi.analytic import PointMassRollout
+from wmppi.config import ConfigError
 from wmppi.planner import Planner
-from wmppi.refine import RefineConfig, TapeRefiner
+from wmppi.refine import TapeRefiner
+from wmppi.refine_config import RefineConfig
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
 
 
 @wp.kernel
-def _total(step_costs: wp.array2d(dtype=float), terminal: wp.array(dtype=float), out: wp.array(dtype=float)):
+def _total(step_costs: wp.array2d[float], terminal: wp.array[float], out: wp.array[float]):
     k, t = wp.tid()
     wp.atomic_add(out, k, step_costs[k, t])
     if t == 0:

@@ -11,13 +11,13 @@ from wmppi.spline import knot_times, spline_basis
 
 
 @wp.kernel
-def _radical_inverse(indices: wp.array(dtype=int), bases: wp.array(dtype=int), out: wp.array2d(dtype=float)):
+def _radical_inverse(indices: wp.array[int], bases: wp.array[int], out: wp.array2d[float]):
     i, b = wp.tid()
     out[i, b] = sampling.radical_inverse(indices[i], bases[b])
 
 
 @wp.kernel
-def _inverse_normal(u: wp.array(dtype=float), out: wp.array(dtype=float)):
+def _inverse_normal(u: wp.array[float], out: wp.array[float]):
     i = wp.tid()
     out[i] = sampling.inverse_normal(u[i])
 
@@ -25,6 +25,7 @@ def _inverse_normal(u: wp.array(dtype=float), out: wp.array(dtype=float)):
 def test_primes():
     assert first_primes(10).tolist() == [2, 3, 5, 7, 11, 13, 17, 19, 23, 29]
     assert first_primes(1000)[-1] == 7919
+    assert first_primes(300).tolist() == ref.prime_bases(300)  # the sieve against the reference's trial division
 
 
 def test_halton_equals_textbook_radical_inverse(device):
