@@ -9,24 +9,15 @@ replayed from its own captured graph, and the whole iteration (sampling, rollout
 shift) replayed from the planner's graph, each timed over back-to-back replays with one synchronisation;
 their ratio; iterations per second; and the device memory the planner holds (Warp's memory pool on a GPU).
 Prints a Markdown table. A variant is ``NAME:FIELD=VALUE,...`` of ``simulation`` fields (``collide``,
-``substeps``, ``contacts_per_world``, ``solver_options.KEY``; where a task sets ``rollout_substeps`` or
-``rollout_iterations`` those set the rollouts, and ``substeps`` and ``solver_options.iterations`` only the world,
-which this script does not time), ``mppi.KEY`` options (``mppi.horizon=6``) and
-the library's switches (``concurrent_mimics=true``: FusedXPBD's mimic solve on a parallel graph branch;
-``concurrent_collision=true``: the collision beside the integration; ``summed_jacobi=false``: the Jacobi mode's
-contact and joint deltas applied in turn; ``folded_jacobi=true``: each summed application folded into the
-next iteration's launch; ``listed_mimics=false``: Newton's mimic launch, a thread a joint; ``lean_solves=false``:
-the joint and listed mimic solves as Newton compiles them, not their lean builds), values in YAML, on top of each
-task's file (``block_dim=64`` is a ``simulation`` field: threads per block of FusedXPBD's iteration launches,
-``null`` for the solver's default);
-``default`` is the task as it is. One what-if times a cost, not a setting: ``extra_application=true`` launches
-the Jacobi mode's application twice per solver iteration (the second applies the zero deltas the first left,
-which moves nothing beyond float rounding and the snapping of velocities below 1e-4), so the difference from
-``default`` is what one application node adds to the critical path, and so what folding the application into
-the next iteration's solves could save at most. ``no_mimics=true`` (wrong physics, timing only) leaves the mimic
-solve out, which bounds what any change to the mimic launch could save. ``fast_math=true`` compiles the lean
-joint and mimic solves with fast math (their arithmetic to float rounding); ``serial_mimics=true`` runs the
-Jacobi mode's mimic solve after the joint solve on its branch.
+``substeps``, ``contacts_per_world``, ``concurrent_collision``, ``solver_options.KEY``, and ``xpbd.KEY`` for the
+XPBD options: ``xpbd.jacobi``, ``xpbd.block_dim``, ``xpbd.lean_solves``, ``xpbd.listed_mimics``, ...; where a task
+sets ``rollout_substeps`` or ``xpbd.rollout_iterations`` those set the rollouts, and ``substeps`` and
+``solver_options.iterations`` only the world, which this script does not time) and ``mppi.KEY`` options
+(``mppi.horizon=6``), values in YAML, on top of each task's file; ``default`` is the task as it is.
+What-ifs time a cost, not a setting: ``no_mimics=true`` (wrong physics, timing only) leaves the mimic solve out,
+which bounds what any change to the mimic launch could save; ``fast_math=true`` compiles the lean joint and mimic
+solves with fast math (their arithmetic to float rounding); ``serial_mimics=true`` runs the Jacobi mode's mimic
+solve after the joint solve on its branch.
 """
 
 from __future__ import annotations
@@ -75,35 +66,6 @@ def parse_variant(text):
     if not colon and name != "default":
         raise SystemExit(f"bench_planner: --variants {text!r}: write NAME:FIELD=VALUE,... (or default)")
     return name, parse_fields(body, f"bench_planner: --variants {text!r}")
-
-
-# switches of the library's classes a variant may set (``concurrent_mimics=true``), held while its planner is
-# built and its graphs captured (they are read at capture; the replays need them no more)
-SWITCHES = {"concurrent_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "summed_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "folded_jacobi": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "world_blocks": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "listed_mimics": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "lean_solves": ("wmppi.fused_xpbd", "FusedXPBD"),
-            "concurrent_collision": ("wmppi.simulator", "Simulator")}
-
-
-@contextlib.contextmanager
-def extra_application():
-    """The what-if ``extra_application=true``: each Jacobi application followed by a second one (of zeros)."""
-    from wmppi.fused_xpbd import FusedXPBD
-
-    once = FusedXPBD._apply_jacobi_and_clear
-
-    def twice(self, state_out, dt, inv_weight):
-        once(self, state_out, dt, inv_weight)
-        return once(self, state_out, dt, inv_weight)
-
-    FusedXPBD._apply_jacobi_and_clear = twice
-    try:
-        yield
-    finally:
-        FusedXPBD._apply_jacobi_and_clear = once
 
 
 @contextlib.contextmanager
@@ -158,75 +120,62 @@ def serial_mimics():
         FusedXPBD.__init__ = init
 
 
-WHAT_IFS = {"extra_application": extra_application, "no_mimics": no_mimics, "fast_math": fast_math,
-            "serial_mimics": serial_mimics}
+WHAT_IFS = {"no_mimics": no_mimics, "fast_math": fast_math, "serial_mimics": serial_mimics}
 
 
 def check_switches(fields, variant, task=None):
-    """Exit naming ``variant`` where a switch or what-if has a bad value, or (given ``task``) where a what-if
-    would not reach the task's solver."""
+    """Exit naming ``variant`` where a what-if has a bad value, or (given ``task``) where ``serial_mimics`` would
+    not reach the task's solver."""
     where = f"bench_planner: --variants {variant}" if variant else "bench_planner: --variants"
+    xpbd = task.simulation.xpbd_config() if task is not None else None
     for key, value in fields.items():
-        if (key in SWITCHES or key in WHAT_IFS) and not isinstance(value, bool):
+        if key in WHAT_IFS and not isinstance(value, bool):
             raise SystemExit(f"{where}: {key}={value!r}: write true or false")
-        elif key in ("extra_application", "folded_jacobi", "world_blocks") and value and task is not None \
-                and not task.simulation.jacobi_xpbd:
-            raise SystemExit(f"{where}: {key} needs a task with "
-                             f"simulation.jacobi_xpbd true ({task.name} steps in Newton's order)")
-        elif key == "no_mimics" and value and (fields.get("folded_jacobi") or fields.get("world_blocks")):
-            raise SystemExit(f"{where}: no_mimics leaves out the separate mimic launch, which folded_jacobi and "
-                             f"world_blocks do not make (their kernels solve the mimics)")
+        if key == "serial_mimics" and value and task is not None and not (xpbd and xpbd.jacobi):
+            raise SystemExit(f"{where}: serial_mimics needs a task with simulation.xpbd.jacobi true ({task.name} "
+                             f"steps in Newton's order)")
 
 
 @contextlib.contextmanager
 def switches(fields):
-    """Sets the ``SWITCHES`` a variant names on their classes and enters its ``WHAT_IFS``; restores both on
-    exit."""
-    import importlib
-
+    """Enters the ``WHAT_IFS`` a variant names; leaves them on exit."""
     check_switches(fields, None)
-    saved = []
-    try:
-        with contextlib.ExitStack() as what_ifs:
-            for key, value in fields.items():
-                if key in WHAT_IFS:
-                    if value:
-                        what_ifs.enter_context(WHAT_IFS[key]())
-                    continue
-                if key not in SWITCHES:
-                    continue
-                module, name = SWITCHES[key]
-                cls = getattr(importlib.import_module(module), name)
-                saved.append((cls, key, getattr(cls, key)))
-                setattr(cls, key, value)
-            yield
-    finally:
-        for cls, key, value in reversed(saved):
-            setattr(cls, key, value)
+    with contextlib.ExitStack() as what_ifs:
+        for key, value in fields.items():
+            if key in WHAT_IFS and value:
+                what_ifs.enter_context(WHAT_IFS[key]())
+        yield
 
 
 def with_simulation(task, fields, variant="default"):
-    """The task with its ``simulation`` section's fields replaced (``solver_options.KEY`` sets one option)."""
+    """The task with its ``simulation`` section's fields replaced (``solver_options.KEY`` sets one option,
+    ``xpbd.KEY`` one XPBD option)."""
     from wmppi.config import ConfigError
-    from wmppi.task import SimulationConfig
+    from wmppi.task import SimulationConfig, XPBDConfig
 
-    known = {f.name for f in dataclasses.fields(SimulationConfig)}
+    known = {f.name for f in dataclasses.fields(SimulationConfig)} - {"xpbd"}
+    xpbd_known = {f.name for f in dataclasses.fields(XPBDConfig)}
     mppi = {key.split(".", 1)[1]: value for key, value in fields.items() if key.startswith("mppi.")}
-    fields = {key: value for key, value in fields.items()
-              if not key.startswith("mppi.") and key not in SWITCHES and key not in WHAT_IFS}
-    for key in fields:
-        if not key.startswith("solver_options.") and key not in known:
-            raise SystemExit(f"bench_planner: --variants {variant}: unknown field {key!r} (known: "
-                             f"{', '.join(sorted(known))}, solver_options.KEY, mppi.KEY, {', '.join(SWITCHES)}, "
-                             f"{', '.join(WHAT_IFS)})")
-    sim = task.simulation
-    options = dict(sim.solver_options)
-    plain = {}
+    fields = {key: value for key, value in fields.items() if not key.startswith("mppi.") and key not in WHAT_IFS}
+    options, xpbd, plain = dict(task.simulation.solver_options), {}, {}
     for key, value in fields.items():
-        if key.startswith("solver_options."):
-            options[key.split(".", 1)[1]] = value
-        else:
+        group, dot, name = key.partition(".")
+        if group == "solver_options" and dot:
+            options[name] = value
+        elif group == "xpbd" and name in xpbd_known:
+            xpbd[name] = value
+        elif key in known:
             plain[key] = value
+        else:
+            moved = {**SimulationConfig.MOVED_FIELDS, "lean_solves": "xpbd.lean_solves",
+                     "listed_mimics": "xpbd.listed_mimics"}.get(key)
+            raise SystemExit(f"bench_planner: --variants {variant}: " + (
+                f"{key!r} moved to {moved!r}" if moved else
+                f"unknown field {key!r} (known: {', '.join(sorted(known))}, solver_options.KEY, "
+                f"{', '.join('xpbd.' + k for k in sorted(xpbd_known))}, mppi.KEY, {', '.join(WHAT_IFS)})"))
+    sim = task.simulation
+    if xpbd:
+        plain["xpbd"] = dataclasses.replace(sim.xpbd or XPBDConfig(), **xpbd)
     sim = dataclasses.replace(sim, solver_options=options, **plain)
     try:
         sim.validate(f"--variants {variant}", "simulation")

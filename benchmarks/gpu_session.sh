@@ -32,7 +32,6 @@ for part in $parts; do
       # test_fused_xpbd.py first: its CUDA cases (the graph branches) exist nowhere else; -rfEp names each result,
       # the whole log comes back in tests_full.txt
       timeout ${TESTS_LIMIT:-300} python3 -m pytest -q -rfEp -k "cuda" tests/test_fused_xpbd.py tests/test_jacobi_xpbd.py \
-        tests/test_folded_jacobi.py tests/test_world_blocks.py \
         tests/test_sampling.py tests/test_weighting.py tests/test_update.py tests/test_mppi.py tests/test_refine.py \
         2>&1 | grep -v '^Module' | tee "$OUT/tests_full.txt" | tail -40 | tee "$OUT/tests.txt" ;;
     kernels)

@@ -1,7 +1,7 @@
 """Registers, stack frame and machine code of each CUDA kernel in a Warp kernel cache, read from its cubins on
 any machine.
 
-    python benchmarks/kernel_resources.py [--cache CACHE ...] [--match world_block solve_body ...]
+    python benchmarks/kernel_resources.py [--cache CACHE ...] [--match solve_lean solve_body ...]
 
 ``CACHE`` is a Warp kernel cache folder or a packed one (``.gpu/cache/warpcache.tgz``, the default). For each
 ``.sm<arch>.cubin`` it reads the attributes ptxas wrote into the ELF ``.nv.info`` section (``EIATTR_REGCOUNT``

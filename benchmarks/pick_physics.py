@@ -13,12 +13,11 @@ hand 6 cm above the cube, squares it to the cube's faces, descends, closes the f
 
     python benchmarks/pick_physics.py grip --fingers velocity effort:10 --trials 8
     python benchmarks/pick_physics.py scripted --iterations 8 12
-    python benchmarks/pick_physics.py grip --trials 16 --order serial jacobi jacobi-in-turn
+    python benchmarks/pick_physics.py grip --trials 16 --order serial jacobi
 
 Without ``--fingers`` the task's own finger controls are used; ``effort:F`` closes with F newtons per finger,
-``velocity`` at the control's lower limit. ``--order``: Newton's (``serial``), the rollouts' ``jacobi_xpbd`` with
-its summed application (``jacobi``) or with the contacts' and the joints' deltas applied in turn
-(``jacobi-in-turn``, ``FusedXPBD.summed_jacobi`` off), each stepped in the world.
+``velocity`` at the control's lower limit. ``--order``: Newton's (``serial``) or the rollouts' ``xpbd.jacobi``
+(``jacobi``), each stepped in the world.
 """
 
 from __future__ import annotations
@@ -34,9 +33,8 @@ import warp as wp
 
 from wmppi.actors import ControlConfig
 from wmppi.episode import yaw_of
-from wmppi.fused_xpbd import FusedXPBD
 from wmppi.robot import RobotDescription
-from wmppi.task import load_task
+from wmppi.task import XPBDConfig, load_task
 from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -48,7 +46,8 @@ FINGERS = ("panda_finger_joint1", "panda_finger_joint2")
 def _variant(task, iterations, fingers, jacobi=False, substeps=0, options=""):
     """The task with its XPBD iterations, substeps and ``options`` (``NAME=VALUE,...`` of ``solver_options``), its
     finger controls and its solver order replaced; the closing command."""
-    sim = dataclasses.replace(task.simulation, jacobi_xpbd=jacobi)
+    xpbd = task.simulation.xpbd or XPBDConfig()
+    sim = dataclasses.replace(task.simulation, xpbd=dataclasses.replace(xpbd, jacobi=jacobi))
     if options:
         extra = parse_fields(options, f"pick_physics: --options {options!r}", "NAME")
         sim = dataclasses.replace(sim, solver_options={**sim.solver_options, **extra})
@@ -56,7 +55,7 @@ def _variant(task, iterations, fingers, jacobi=False, substeps=0, options=""):
         sim = dataclasses.replace(sim, substeps=substeps, rollout_substeps=None)
     if iterations:  # the one count of the check's world (a task's rollout_iterations would override it)
         sim = dataclasses.replace(sim, solver_options={**sim.solver_options, "iterations": iterations},
-                                  rollout_iterations=None)
+                                  xpbd=dataclasses.replace(sim.xpbd, rollout_iterations=None))
     controls = list(task.robot.controls)
     for i, c in enumerate(controls):
         if c.joint in FINGERS and fingers != "task":
@@ -71,7 +70,7 @@ def _variant(task, iterations, fingers, jacobi=False, substeps=0, options=""):
 
 
 def grip_trial(task, close, seed) -> bool:
-    world = SimulatedWorld(task, seed=seed, device="cpu", model_physics=task.simulation.jacobi_xpbd)
+    world = SimulatedWorld(task, seed=seed, device="cpu", model_physics=task.simulation.xpbd.jacobi)
     sim, rng = world.sim, np.random.default_rng(seed)
     names = [c.joint for c in task.robot.controls]
     s = world.observe()
@@ -101,7 +100,7 @@ def grip_trial(task, close, seed) -> bool:
 
 def scripted(task, close, seed, speed, max_time=20.0):
     """Time [s] at which the cube reaches the goal under the scripted controller, or None."""
-    world = SimulatedWorld(task, seed=seed, device="cpu", model_physics=task.simulation.jacobi_xpbd)
+    world = SimulatedWorld(task, seed=seed, device="cpu", model_physics=task.simulation.xpbd.jacobi)
     sim = world.sim
     description = RobotDescription.from_urdf(task.resolve_urdf(task.robot.urdf))
     names = [c.joint for c in task.robot.controls]
@@ -194,9 +193,8 @@ def main():
     p.add_argument("--trials", type=int, default=8, help="grip: randomized trials (seeds 1..N)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0], help="scripted: world seeds")
     p.add_argument("--speed", type=float, default=0.15, help="scripted: hand speed limit [m/s]")
-    p.add_argument("--order", nargs="+", default=["serial"], choices=("serial", "jacobi", "jacobi-in-turn"),
-                   help="XPBD's solver order: Newton's (serial) or the rollouts' jacobi_xpbd with its summed "
-                        "application (jacobi) or with the deltas applied in turn (jacobi-in-turn), stepped in the world")
+    p.add_argument("--order", nargs="+", default=["serial"], choices=("serial", "jacobi"),
+                   help="XPBD's solver order: Newton's (serial) or the rollouts' xpbd.jacobi, stepped in the world")
     args = p.parse_args()
     for options in args.options:  # every set checked before the first trial runs
         parse_fields(options, f"pick_physics: --options {options!r}", "NAME")
@@ -207,10 +205,10 @@ def main():
             args.fingers, args.substeps, args.iterations, args.options, args.order):
         task, close = _variant(base, iterations, fingers, order != "serial", substeps, options)
         sim = task.simulation  # the model's physics (jacobi orders) steps rollout_* where a task sets them
-        its = (sim.rollout_iterations if sim.jacobi_xpbd and sim.rollout_iterations
+        jacobi = sim.xpbd.jacobi
+        its = (sim.xpbd.rollout_iterations if jacobi and sim.xpbd.rollout_iterations
                else sim.solver_options.get("iterations"))
-        subs = sim.rollout_substeps if sim.jacobi_xpbd and sim.rollout_substeps else sim.substeps
-        FusedXPBD.summed_jacobi = order != "jacobi-in-turn"
+        subs = sim.rollout_substeps if jacobi and sim.rollout_substeps else sim.substeps
         if args.check == "grip":
             ok = [grip_trial(task, close, seed) for seed in range(1, args.trials + 1)]
             result = f"carried {sum(ok)}/{len(ok)} ({''.join('x' if o else '.' for o in ok)})"

@@ -29,16 +29,11 @@ def main():
     parser.add_argument("--arch", type=int, default=90, help="CUDA compute capability x 10 (90: H100, H200)")
     parser.add_argument("--samples", type=int, default=8, help="K of the CPU planning step that loads the modules")
     parser.add_argument("--out", default=".gpu/cache/warpcache.tgz")
-    parser.add_argument("--folded", action="store_true",
-                        help="plan a step with FusedXPBD.folded_jacobi too (loads its module)")
-    parser.add_argument("--world-blocks", action="store_true",
-                        help="plan a step with FusedXPBD.world_blocks too (loads its module)")
     args = parser.parse_args()
 
     import warp as wp
     import warp._src.context as warp_context
 
-    from wmppi.fused_xpbd import FusedXPBD
     from wmppi.planner import Planner
     from wmppi.task import load_task
     from wmppi.world import SimulatedWorld
@@ -51,15 +46,6 @@ def main():
         world = SimulatedWorld(task, device="cpu")
         world.apply(planner.compute_action(world.observe()))
         world.advance()  # the world's step too (Newton's order where the rollouts run the Jacobi mode)
-        switches = [name for name, asked in (("folded_jacobi", args.folded), ("world_blocks", args.world_blocks))
-                    if asked and task.simulation.jacobi_xpbd]
-        for switch in switches:
-            saved = getattr(FusedXPBD, switch)  # the class default, restored
-            setattr(FusedXPBD, switch, True)
-            try:
-                Planner(task, samples=args.samples, device="cpu").compute_action(world.observe())
-            finally:
-                setattr(FusedXPBD, switch, saved)
     modules = [m for m in warp_context.user_modules.values() if m.execs]
     t0 = time.perf_counter()
     failed, folders = [], set()

@@ -5,8 +5,8 @@
 its contact count once they are read. Newton's step zeroes both arrays with a memset before every constraint
 solve instead; folding the clear into the kernel that consumes them removes three of the seven graph nodes of
 every solver iteration (see :mod:`wmppi.fused_xpbd`). ``apply_contact_and_joint_deltas_and_clear`` applies the
-contact and the joint deltas of one iteration in one launch, for ``FusedXPBD``'s Jacobi mode: in turn, or summed
-into one delta applied once.
+contact and the joint deltas of one iteration in one launch, summed into one delta, for ``FusedXPBD``'s Jacobi
+mode.
 """
 
 import warp as wp
@@ -60,32 +60,6 @@ def apply_body_delta(
     return wp.transform(p1, q1), wp.spatial_vector(v1, w1)
 
 
-@wp.struct
-class FoldedSlot:
-    """The deltas and contact counts one folded Jacobi iteration adds to (``counts`` and ``mimic_deltas`` may be
-    empty)."""
-
-    contact_deltas: wp.array[wp.spatial_vector]
-    counts: wp.array[float]
-    joint_deltas: wp.array[wp.spatial_vector]
-    mimic_deltas: wp.array[wp.spatial_vector]
-
-
-@wp.struct
-class FoldedBodies:
-    """What a folded Jacobi iteration's solves read of the bodies: the poses and velocities the previous
-    iteration read, and the deltas it left, not yet applied (``pending`` 0: none, ``q`` and ``qd`` are current)."""
-
-    q: wp.array[wp.transform]
-    qd: wp.array[wp.spatial_vector]
-    com: wp.array[wp.vec3]
-    inertia: wp.array[wp.mat33]
-    inv_m: wp.array[float]
-    inv_I: wp.array[wp.mat33]
-    deltas: FoldedSlot
-    pending: int
-
-
 @wp.func
 def contact_weight(counts: wp.array[float], b: int) -> float:
     """``1 / n`` for a body that ``n`` > 0 contacts moved (1 without weighting, or with none)."""
@@ -95,40 +69,6 @@ def contact_weight(counts: wp.array[float], b: int) -> float:
         if n > 0.0:
             weight = 1.0 / n
     return weight
-
-
-@wp.func
-def summed_delta(deltas: FoldedSlot, b: int) -> wp.spatial_vector:
-    """Body ``b``'s delta as the summed Jacobi application forms it: the contacts' delta weighted by
-    :func:`contact_weight`, plus the joints' and the mimics' (the arithmetic of
-    ``apply_contact_and_joint_deltas_and_clear`` with ``summed`` != 0)."""
-    dj = deltas.joint_deltas[b]
-    if deltas.mimic_deltas:
-        dj = dj + deltas.mimic_deltas[b]
-    return deltas.contact_deltas[b] * contact_weight(deltas.counts, b) + dj
-
-
-@wp.func
-def clear_body(deltas: FoldedSlot, b: int, counts: int):
-    """Zero body ``b``'s deltas, and its contact count where ``counts`` != 0."""
-    deltas.contact_deltas[b] = wp.spatial_vector()
-    deltas.joint_deltas[b] = wp.spatial_vector()
-    if deltas.mimic_deltas:
-        deltas.mimic_deltas[b] = wp.spatial_vector()
-    if counts != 0 and deltas.counts:
-        deltas.counts[b] = 0.0
-
-
-@wp.func
-def folded_body(bodies: FoldedBodies, b: int, dt: float):
-    """Body ``b``'s pose and velocity with its pending delta applied (the summed Jacobi application of one body,
-    computed where it is read); ``dt`` is the substep [s]."""
-    tf = bodies.q[b]
-    qd = bodies.qd[b]
-    if bodies.pending != 0:
-        tf, qd = apply_body_delta(tf, qd, bodies.com[b], bodies.inertia[b], bodies.inv_m[b], bodies.inv_I[b],
-                                  summed_delta(bodies.deltas, b), 1.0, dt)
-    return tf, qd
 
 
 @wp.func
@@ -184,30 +124,23 @@ def apply_contact_and_joint_deltas_and_clear(
     constraint_inv_weights: wp.array[float],
     joint_deltas: wp.array[wp.spatial_vector],
     mimic_deltas: wp.array[wp.spatial_vector],
-    summed: int,
     dt: float,
     # outputs
     q_out: wp.array[wp.transform],
     qd_out: wp.array[wp.spatial_vector],
 ):
-    """One Jacobi step between XPBD's contact and joint blocks: both solves read ``q_in``; their deltas are
-    applied here as Newton applies them after each of its serial solves, the contacts' first (weighted by
-    their count), then the joints' plus the mimics' (``mimic_deltas`` may be empty); with ``summed`` != 0 the
-    weighted contact delta and the joints' are added and applied once, from ``q_in``. ``dt`` is the substep [s].
-    Every delta and count is cleared once read."""
+    """One Jacobi step between XPBD's contact and joint blocks: the contact, joint and mimic solves all read
+    ``q_in``; the contacts' delta weighted by their count (as Newton weights it), plus the joints' and the
+    mimics' (``mimic_deltas`` may be empty), is applied once, from ``q_in``. ``dt`` is the substep [s]. Every delta
+    and count is cleared once read."""
     tid = wp.tid()
     dc = take_delta(contact_deltas, tid)
     weight = take_weight(constraint_inv_weights, tid)
     dj = take_delta(joint_deltas, tid)
     if mimic_deltas:
         dj = dj + take_delta(mimic_deltas, tid)
-    com, inertia, inv_m, inv_I = body_com[tid], body_I[tid], body_inv_m[tid], body_inv_I[tid]
-    first, first_weight = dc, weight  # in turn: the contacts' delta, then the joints'
-    if summed != 0:  # summed: one application of both
-        first, first_weight = dc * weight + dj, 1.0
-    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], com, inertia, inv_m, inv_I, first, first_weight, dt)
-    if summed == 0:
-        tf, qd = apply_body_delta(tf, qd, com, inertia, inv_m, inv_I, dj, 1.0, dt)
+    tf, qd = apply_body_delta(q_in[tid], qd_in[tid], body_com[tid], body_I[tid], body_inv_m[tid], body_inv_I[tid],
+                              dc * weight + dj, 1.0, dt)
     q_out[tid] = tf
     qd_out[tid] = qd
 

@@ -11,14 +11,23 @@ import warp as wp
 
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.simulator import Simulator
-from wmppi.task import load_task
+from wmppi.task import XPBDConfig, load_task
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from profile_iteration import count_launches  # noqa: E402  (the node count the benchmark publishes)
 
 
+_XPBD_FIELDS = {f.name for f in dataclasses.fields(XPBDConfig)}
+
+
 def _with(task, **fields):
-    return dataclasses.replace(task, simulation=dataclasses.replace(task.simulation, **fields))
+    """``task`` with ``simulation`` fields replaced; :class:`XPBDConfig`'s names (``jacobi``, ``block_dim``, ...)
+    set the ``simulation.xpbd`` block."""
+    sim = task.simulation
+    xpbd = {key: fields.pop(key) for key in list(fields) if key in _XPBD_FIELDS}
+    if xpbd:
+        fields["xpbd"] = dataclasses.replace(sim.xpbd or XPBDConfig(), **xpbd)
+    return dataclasses.replace(task, simulation=dataclasses.replace(sim, **fields))
 
 
 def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
@@ -29,7 +38,7 @@ def _rollout(task, fused, commands, worlds=2, device="cpu", streams=True):
     ``(steps, shapes, shapes, 6)``: there the collision pipeline writes its rows in the order its atomic counters
     hand them out, which may differ from run to run.
     """
-    sim = Simulator(_with(task, fused_xpbd=fused), worlds, device=device)
+    sim = Simulator(_with(task, fused=fused), worlds, device=device)
     assert type(sim.solver) is (FusedXPBD if fused else newton.solvers.SolverXPBD)
     if not streams:
         sim.solver._jacobi_streams = (None, None)
@@ -98,19 +107,15 @@ def _pick_commands(task, steps=8):
     return commands
 
 
-def _poses_by_switch(monkeypatch, switch, task, commands):
-    """{value: the fused rollout's poses} with ``FusedXPBD.<switch>`` False, then True."""
-    poses = {}
-    for value in (False, True):
-        monkeypatch.setattr(FusedXPBD, switch, value)
-        poses[value], _ = _rollout(task, True, commands)
-    return poses
+def _poses_by_switch(switch, task, commands):
+    """{value: the fused rollout's poses} with ``simulation.xpbd.<switch>`` False, then True."""
+    return {value: _rollout(_with(task, **{switch: value}), True, commands)[0] for value in (False, True)}
 
 
 def test_pick_states_are_newtons():
     # the 12-DOF arm with gravity compensation, 4 substeps of 12 iterations (the world's), joint limits and the
     # fingers' mimic coupling, in Newton's order (pick's rollouts run the Jacobi mode: tests/test_jacobi_xpbd.py)
-    task = _with(load_task("pick"), jacobi_xpbd=False, rollout_iterations=None, rollout_substeps=None)
+    task = _with(load_task("pick"), jacobi=False, rollout_iterations=None, rollout_substeps=None)
     commands = _pick_commands(task)
     plain, _ = _rollout(task, False, commands)
     fused, _ = _rollout(task, True, commands)
@@ -138,10 +143,10 @@ def test_pick_states_are_newtons():
 @pytest.mark.parametrize("jacobi", [False, True])
 def test_the_listed_mimic_launch_is_newtons_arithmetic(monkeypatch, jacobi):
     # one thread a follower joint instead of one a joint: the same follower solves, so the same bits on the CPU
-    task = _with(load_task("pick"), jacobi_xpbd=jacobi)
+    # the listed kernel itself (its lean build: below)
+    task = _with(load_task("pick"), jacobi=jacobi, lean_solves=False)
     commands = _pick_commands(task)
-    monkeypatch.setattr(FusedXPBD, "lean_solves", False)  # the listed kernel itself (its lean build: below)
-    poses = _poses_by_switch(monkeypatch, "listed_mimics", task, commands)
+    poses = _poses_by_switch("listed_mimics", task, commands)
     assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01
     np.testing.assert_array_equal(poses[True], poses[False])
     sim = Simulator(task, 3, device="cpu")
@@ -152,31 +157,32 @@ def test_the_listed_mimic_launch_is_newtons_arithmetic(monkeypatch, jacobi):
         dims.setdefault(kernel.key, set()).add(dim if isinstance(dim, int) else tuple(dim))
         return original(kernel, dim, *args, **kwargs)
 
+    unlisted = Simulator(_with(task, listed_mimics=False), 3, device="cpu")
     monkeypatch.setattr(wp, "launch", recording)
     sim.reset()
     sim.launch_steps(0)
     followers = int((sim.model.joint_mimic_joint.numpy() >= 0).sum())
     assert followers == 3  # pick: panda_finger_joint2 mimics panda_finger_joint1, in each of the 3 worlds
     assert dims["solve_listed_joint_mimics"] == {followers} and "solve_joint_mimics" not in dims
-    monkeypatch.setattr(FusedXPBD, "listed_mimics", False)
     dims.clear()
+    sim = unlisted
+    sim.reset()
     sim.launch_steps(0)
     assert dims["solve_joint_mimics"] == {sim.model.joint_count} and "solve_listed_joint_mimics" not in dims
 
 
 @pytest.mark.parametrize("jacobi", [False, True])
-def test_the_lean_solves_are_newtons_arithmetic(monkeypatch, jacobi):
+def test_the_lean_solves_are_newtons_arithmetic(jacobi):
     # pick has no DISTANCE joint, no D6 joint and prismatic fingers: the lean builds of the joint and the listed
     # mimic solves run, and give Newton's kernels' bits on the CPU
-    task = _with(load_task("pick"), jacobi_xpbd=jacobi)
+    task = _with(load_task("pick"), jacobi=jacobi)
     commands = _pick_commands(task)
-    poses = _poses_by_switch(monkeypatch, "lean_solves", task, commands)
+    poses = _poses_by_switch("lean_solves", task, commands)
     assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01
     np.testing.assert_array_equal(poses[True], poses[False])
-    sim = Simulator(task, 2, device="cpu")
-    sim.reset()
     for lean in (True, False):
-        monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
+        sim = Simulator(_with(task, lean_solves=lean), 2, device="cpu")
+        sim.reset()
         counts = count_launches(lambda: sim.launch_steps(0))
         assert (counts["solve_lean_body_joints"] > 0) == lean and (counts["solve_body_joints"] > 0) != lean
         assert (counts["solve_lean_listed_mimics"] > 0) == lean
@@ -220,14 +226,13 @@ def _joint_model(case):
 
 
 @pytest.mark.parametrize("case", ["d6", "distance", "d6_mimic"])
-def test_joints_the_lean_solves_leave_out_step_newtons_kernels(monkeypatch, case):
+def test_joints_the_lean_solves_leave_out_step_newtons_kernels(case):
     # the lean builds have no code for these joints: a model that has them launches Newton's kernel of that
     # solve, and its states are those without the lean solves
     model = _joint_model(case)
     states = {}
     for lean in (False, True):
-        monkeypatch.setattr(FusedXPBD, "lean_solves", lean)
-        solver = FusedXPBD(model, iterations=4)
+        solver = FusedXPBD(model, iterations=4, lean_solves=lean)
         a, b, control = model.state(), model.state(), model.control()
         counts = count_launches(lambda: solver.step(a, b, control, None, 1.0 / 240.0))
         for _ in range(40):
@@ -249,7 +254,7 @@ def test_a_differentiable_or_deterministic_model_keeps_newtons_joint_and_mimic_k
     # models step Newton's own
     if case == "deterministic":  # the solvers built now take it as their module option
         monkeypatch.setattr(wp.config, "deterministic", wp.DeterministicMode.RUN_TO_RUN)
-    task = _with(load_task("pick"), jacobi_xpbd=False)
+    task = _with(load_task("pick"), jacobi=False)
     sim = Simulator(task, 1, device="cpu", requires_grad=case == "requires_grad")
     sim.reset()
     counts = count_launches(lambda: sim.launch_steps(0))
@@ -260,24 +265,17 @@ def test_a_differentiable_or_deterministic_model_keeps_newtons_joint_and_mimic_k
 
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the second stream is a CUDA stream")
-@pytest.mark.parametrize("case", ["pick:concurrent_mimics", "pick:concurrent_collision", "pick:both",
-                                  "push_box:concurrent_collision", "push_box_step:concurrent_collision"])
-def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
-    # the mimic solve and the collision on their own streams, eagerly and replayed from a captured graph, against
-    # the serial step. Each branch matters to its case: without the mimic solve pick's fingers end 3 cm elsewhere,
-    # and push_box collided once per step instead of every substep ends 1 cm elsewhere (CPU); push_box_step is
-    # push_box as shipped (collide: step, only the first substep forks)
-    name, switch = case.split(":")
-    task = _with(load_task(name.removesuffix("_step")), jacobi_xpbd=False)  # these branches serve Newton's order
+@pytest.mark.parametrize("name", ["pick", "push_box", "push_box_step"])
+def test_concurrent_collision_gives_the_serial_states_on_cuda(monkeypatch, name):
+    # the collision on its own stream, eagerly and replayed from a captured graph, against the serial step. The
+    # branch matters: push_box collided once per step instead of every substep ends 1 cm elsewhere (CPU);
+    # push_box_step is push_box as shipped (collide: step, only the first substep forks)
+    task = _with(load_task(name.removesuffix("_step")), jacobi=False)  # this branch serves Newton's order too
     if name == "push_box":
         task = _with(task, collide="substep")
     commands = _pick_commands(task) if name == "pick" else _push_commands(task)
-    monkeypatch.setattr(Simulator, "concurrent_collision", False)  # the serial reference (the default is on)
-    serial, serial_f = _rollout(task, True, commands, device="cuda:0")
-    if switch in ("concurrent_mimics", "both"):
-        monkeypatch.setattr(FusedXPBD, "concurrent_mimics", True)
-    if switch in ("concurrent_collision", "both"):
-        monkeypatch.setattr(Simulator, "concurrent_collision", True)
+    assert task.simulation.concurrent_collision  # the default is on
+    serial, serial_f = _rollout(_with(task, concurrent_collision=False), True, commands, device="cuda:0")
     # where the branch's work went: the stream of each mimic launch and of each collision
     mimic_streams, collide_streams = [], []
     launch, collide = wp.launch, newton.CollisionPipeline.collide
@@ -297,13 +295,9 @@ def test_concurrent_branches_give_the_serial_states_on_cuda(monkeypatch, case):
     concurrent, concurrent_f = _rollout(task, True, commands, device="cuda:0")
     monkeypatch.setattr(wp, "launch", launch)
     monkeypatch.setattr(newton.CollisionPipeline, "collide", collide)
-    if switch in ("concurrent_mimics", "both"):
-        assert mimic_streams and all(s is not None for s in mimic_streams)
-    else:
-        assert all(s is None for s in mimic_streams)
+    assert all(s is None for s in mimic_streams)  # Newton's order: the mimic solve on the step's stream
     default = wp.get_stream("cuda:0")
-    assert collide_streams and all((s != default) == (switch in ("concurrent_collision", "both"))
-                                   for s in collide_streams)
+    assert collide_streams and all(s != default for s in collide_streams)
     assert np.abs(serial[-1] - serial[0]).max() > 0.01
     # atomic additions on a GPU come in any order, serial or not
     np.testing.assert_allclose(concurrent, serial, rtol=0, atol=1e-4)
@@ -317,7 +311,7 @@ def test_an_iteration_costs_four_nodes_instead_of_seven():
     task = load_task("push_box")
     counts = {}
     for fused in (False, True):
-        sim = Simulator(_with(task, fused_xpbd=fused), 2, device="cpu")
+        sim = Simulator(_with(task, fused=fused), 2, device="cpu")
         sim.reset()
         sim.launch_steps(0)  # warm: the fused buffers exist
         counts[fused] = sum(count_launches(lambda: sim.launch_steps(0)).values())
@@ -344,12 +338,12 @@ def test_models_it_does_not_cover_take_newtons_step():
     assert b.particle_q.numpy()[0, 2] < 1.0
 
 
-def test_bad_fused_xpbd_names_the_field():
+def test_bad_fused_names_the_field():
     from wmppi.config import ConfigError
 
     task = load_task("push_box")
-    with pytest.raises(ConfigError, match="fused_xpbd"):
-        _with(task, fused_xpbd="yes").simulation.validate("push_box.yaml", "simulation")
+    with pytest.raises(ConfigError, match="simulation.xpbd.fused"):
+        _with(task, fused="yes").simulation.validate("push_box.yaml", "simulation")
 
 
 def _pendulum_and_kinematic_body():

@@ -1,4 +1,4 @@
-"""FusedXPBD's Jacobi mode (``simulation.jacobi_xpbd``): contacts and joints solved from the same poses."""
+"""FusedXPBD's Jacobi mode (``simulation.xpbd.jacobi``): contacts and joints solved from the same poses."""
 
 import sys
 from pathlib import Path
@@ -14,7 +14,7 @@ from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels.xpbd import apply_contact_and_joint_deltas_and_clear
 from wmppi.planner import Planner
 from wmppi.simulator import Simulator
-from wmppi.task import TASKS_DIR, load_task
+from wmppi.task import TASKS_DIR, XPBDConfig, load_task
 from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
@@ -53,13 +53,11 @@ def _random_commands(task, steps, seed):
     return np.random.default_rng(seed).uniform(lo, hi, size=(2, steps, len(lo)))
 
 
-@pytest.mark.parametrize("summed", [False, True])
 @pytest.mark.parametrize("mimics", [True, False])
-def test_the_contact_and_joint_application_is_newtons(mimics, summed):
-    # the fused application against Newton's apply_body_deltas: launched twice, the contacts' deltas weighted by
-    # their counts, then the joints' plus the mimics' deltas (none without mimics); or, summed, launched once
-    # on the weighted contact deltas plus the joints' and the mimics'. Static bodies keep their state; all
-    # inputs cleared. On the CPU the bits agree.
+def test_the_contact_and_joint_application_is_newtons(mimics):
+    # the fused application against Newton's apply_body_deltas launched once on the weighted contact deltas plus
+    # the joints' and the mimics' (none without mimics). Static bodies keep their state; all inputs cleared. On
+    # the CPU the bits agree.
     rng = np.random.default_rng(3)
     n = 64
     quat = rng.normal(size=(n, 4))
@@ -82,17 +80,12 @@ def test_the_contact_and_joint_application_is_newtons(mimics, summed):
     weights = wp.array(counts.astype(**f32))
     q_out, qd_out = wp.zeros(n, dtype=wp.transform), wp.zeros(n, dtype=wp.spatial_vector)
     wp.launch(apply_contact_and_joint_deltas_and_clear, dim=n,
-              inputs=[*args, deltas[0], weights, deltas[1], deltas[2] if mimics else None, int(summed), 0.01],
+              inputs=[*args, deltas[0], weights, deltas[1], deltas[2] if mimics else None, 0.01],
               outputs=[q_out, qd_out])
     joints = dj.astype(**f32) + dm.astype(**f32)
-    if summed:  # the weight as the kernel forms it: 1 / count where a contact moved the body
-        weight = np.where(counts > 0, 1.0 / np.maximum(counts, 1.0), 1.0).astype(np.float32)
-        inputs = [*args, wp.array(dc.astype(**f32) * weight[:, None] + joints, dtype=wp.spatial_vector), None, 0.01]
-    else:
-        q1, qd1 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
-        wp.launch(apply_body_deltas, dim=n, inputs=[*args, wp.array(dc.astype(**f32), dtype=wp.spatial_vector),
-                                                    wp.array(counts.astype(**f32)), 0.01], outputs=[q1, qd1])
-        inputs = [q1, qd1, *args[2:], wp.array(joints, dtype=wp.spatial_vector), None, 0.01]
+    # the weight as the kernel forms it: 1 / count where a contact moved the body
+    weight = np.where(counts > 0, 1.0 / np.maximum(counts, 1.0), 1.0).astype(np.float32)
+    inputs = [*args, wp.array(dc.astype(**f32) * weight[:, None] + joints, dtype=wp.spatial_vector), None, 0.01]
     q2, qd2 = wp.zeros_like(q_out), wp.zeros_like(qd_out)
     wp.launch(apply_body_deltas, dim=n, inputs=inputs, outputs=[q2, qd2])
     assert np.abs(q2.numpy() - q).max() > 1e-3  # the deltas moved the dynamic bodies
@@ -103,69 +96,51 @@ def test_the_contact_and_joint_application_is_newtons(mimics, summed):
         assert not cleared.numpy().any()
 
 
-@pytest.mark.parametrize("summed", [False, True])
-def test_push_box_stays_near_newtons_order_and_departs_from_it(monkeypatch, summed):
+def test_push_box_stays_near_newtons_order_and_departs_from_it():
     # a Jacobi step between the blocks is another solver: the pushed box ends within millimetres of Newton's
-    # Gauss-Seidel order (0.9 cm after 30 steps on the CPU, against a 0.57 m push), but not on it; so does
-    # the application of the summed deltas
+    # Gauss-Seidel order (0.9 cm after 30 steps on the CPU, against a 0.57 m push), but not on it
     task = _with(load_task("push_box"), collide="substep")
     commands = _push_commands(task)
     serial = _poses(task, commands)
-    monkeypatch.setattr(FusedXPBD, "summed_jacobi", summed)
-    jacobi = _poses(_with(task, jacobi_xpbd=True), commands)
+    jacobi = _poses(_with(task, jacobi=True), commands)
     assert np.abs(serial[-1] - serial[0]).max() > 0.3
     assert np.isfinite(jacobi).all()
     difference = np.abs(jacobi - serial).max()
     assert 1e-4 < difference < 0.03, difference
 
 
-def test_the_summed_application_is_the_default_and_departs_from_the_one_in_turn(monkeypatch):
-    # pick's rollouts apply the summed deltas unless told otherwise; the two applications give other bits (the
-    # joints' step starts from the pose the contacts' step left) but nearly the same motion
-    task = _with(load_task("pick"), jacobi_xpbd=True)
-    commands = _random_commands(task, 6, seed=2)
-    assert FusedXPBD.summed_jacobi
-    summed = _poses(task, commands)
-    monkeypatch.setattr(FusedXPBD, "summed_jacobi", False)
-    in_turn = _poses(task, commands)
-    assert np.abs(summed[-1] - summed[0]).max() > 0.01
-    assert not np.array_equal(summed, in_turn)
-    np.testing.assert_allclose(summed, in_turn, rtol=0, atol=1e-3)
-
-
 def test_a_tasks_block_size_reaches_its_solver_and_a_bad_one_names_the_field(tmp_path):
     pick = load_task("pick")
     assert Simulator(pick, 1, device="cpu").solver.block_dim == 160
-    assert Simulator(load_task("push_box"), 1, device="cpu").solver.block_dim == FusedXPBD.block_dim  # the default
+    assert Simulator(load_task("push_box"), 1, device="cpu").solver.block_dim == XPBDConfig().block_dim  # default
     sim = Simulator(pick, 1, device="cpu")
     sim.reset()
     sim.launch_steps(0)
     assert sim.solver._block is None  # a CPU launches with Warp's default
     source = (TASKS_DIR / "pick.yaml").read_text()
-    assert "  block_dim: 160" in source
+    assert "    block_dim: 160" in source
     for bad, why in (("100", "multiple of 32"), ("2048", "multiple of 32"), ("true", "must be an integer")):
         path = tmp_path / "pick.yaml"
-        path.write_text(source.replace("  block_dim: 160", f"  block_dim: {bad}"))
-        with pytest.raises(ConfigError, match=rf"pick.yaml.*simulation.block_dim.*{why}"):
+        path.write_text(source.replace("    block_dim: 160", f"    block_dim: {bad}"))
+        with pytest.raises(ConfigError, match=rf"pick.yaml.*simulation.xpbd.block_dim.*{why}"):
             load_task(path)
-    newtons = source.replace("  jacobi_xpbd: true", "  jacobi_xpbd: false\n  fused_xpbd: false")
+    newtons = source.replace("    jacobi: true", "    jacobi: false\n    fused: false")
     path.write_text(newtons)
-    with pytest.raises(ConfigError, match=r"simulation.block_dim.*needs solver 'xpbd' with fused_xpbd true"):
+    with pytest.raises(ConfigError, match=r"simulation.xpbd.block_dim.*needs fused true"):
         load_task(path)
-    options = source.replace("joint_linear_relaxation: 1.0}", "joint_linear_relaxation: 1.0, block_dim: 64}")
-    path.write_text(options)
-    with pytest.raises(ConfigError, match=r"solver_options.block_dim.*set by the simulator from simulation.block_dim"):
-        Simulator(load_task(path), 1, device="cpu")
+    for key, value in (("block_dim", "64"), ("lean_solves", "false"), ("listed_mimics", "false")):
+        options = source.replace("joint_linear_relaxation: 1.0}", f"joint_linear_relaxation: 1.0, {key}: {value}}}")
+        path.write_text(options)
+        with pytest.raises(ConfigError,
+                           match=rf"solver_options.{key}.*set by the simulator from simulation.xpbd.{key}"):
+            Simulator(load_task(path), 1, device="cpu")
 
 
-def test_a_bad_block_size_names_the_switch(monkeypatch):
-    task = load_task("push_box")
+def test_a_bad_block_size_names_the_argument():
+    model = Simulator(load_task("push_box"), 1, device="cpu").model
     for bad in (48, 0, 2048, True, 64.0):
-        monkeypatch.setattr(FusedXPBD, "block_dim", bad)
         with pytest.raises(ValueError, match=r"FusedXPBD.block_dim.*multiple of 32"):
-            sim = Simulator(task, 1, device="cpu")
-            sim.reset()
-            sim.launch_steps(0)
+            FusedXPBD(model, block_dim=bad)
 
 
 @pytest.mark.parametrize("name", ["pick", "push_box"])
@@ -175,7 +150,7 @@ def test_an_iteration_applies_its_deltas_once(name):
     task = _with(load_task(name), collide="substep")
     counts = {}
     for jacobi in (False, True):
-        sim = Simulator(_with(task, jacobi_xpbd=jacobi), 2, device="cpu")
+        sim = Simulator(_with(task, jacobi=jacobi), 2, device="cpu")
         assert sim.solver.jacobi == jacobi
         sim.reset()
         sim.launch_steps(0)
@@ -193,28 +168,6 @@ def test_an_iteration_applies_its_deltas_once(name):
     assert sum(counts[False].values()) - sum(counts[True].values()) >= iterations
 
 
-def test_the_extra_application_what_if_adds_a_node_and_moves_nothing():
-    # bench_planner's extra_application=true: a second application per iteration, of the zeros the first left;
-    # the poses stay those of one application (to float rounding, over 8 steps of pick), and leaving the
-    # what-if restores one application
-    task = load_task("pick")
-    commands = _random_commands(task, 8, seed=2)
-    poses, counts = {}, {}
-    for extra in (False, True, False):
-        with switches({"extra_application": extra}):
-            sim = Simulator(task, 2, device="cpu")
-            sim.reset()
-            counts[extra] = count_launches(lambda: sim.launch_steps(0))["apply_contact_and_joint_deltas_and_clear"]
-            poses[extra] = _poses(task, commands)
-    iterations = sim.solver.iterations * sim.substeps  # the rollouts' own counts
-    assert counts == {False: iterations, True: 2 * iterations}
-    assert np.abs(poses[False][-1] - poses[False][0]).max() > 0.01  # the commands moved the robot
-    np.testing.assert_allclose(poses[True], poses[False], atol=1e-3)
-    with pytest.raises(SystemExit, match="extra_application=1: write true or false"):
-        with switches({"extra_application": 1}):
-            pass
-
-
 def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
     task = load_task("pick")
     counts = {}
@@ -227,10 +180,9 @@ def test_the_no_mimics_what_if_leaves_out_the_mimic_solve_only_while_entered():
     assert [c["solve_lean_listed_mimics"] for c in counts[False]] == [iterations, iterations]
     assert counts[True][0]["solve_lean_listed_mimics"] == 0
     assert counts[True][0]["solve_lean_body_joints"] == iterations
-    for merged in ("folded_jacobi", "world_blocks"):  # their kernels solve the mimics: nothing to leave out
-        with pytest.raises(SystemExit, match="no_mimics leaves out the separate mimic launch"):
-            with switches({"no_mimics": True, merged: True}):
-                pass
+    with pytest.raises(SystemExit, match="no_mimics=0: write true or false"):
+        with switches({"no_mimics": 0}):
+            pass
 
 
 def test_the_fast_math_what_if_sets_the_lean_modules_option_only_while_entered():
@@ -248,18 +200,18 @@ def test_the_fast_math_what_if_sets_the_lean_modules_option_only_while_entered()
 
 
 def test_the_world_keeps_newtons_order():
-    task = _with(load_task("push_box"), jacobi_xpbd=True)
+    task = _with(load_task("push_box"), jacobi=True)
     assert Simulator(task, 1, device="cpu").solver.jacobi  # the rollouts
     assert not SimulatedWorld(task, device="cpu", capture=False).sim.solver.jacobi  # the plant
     assert SimulatedWorld(task, device="cpu", capture=False, model_physics=True).sim.solver.jacobi
     pick = load_task("pick")  # ships the mode: its planner's rollouts run it, its world does not
-    assert pick.simulation.jacobi_xpbd and Planner(pick, samples=8, capture=False).sim.solver.jacobi
+    assert pick.simulation.xpbd.jacobi and Planner(pick, samples=8, capture=False).sim.solver.jacobi
     assert not SimulatedWorld(pick, device="cpu", capture=False).sim.solver.jacobi
 
 
 def test_rollout_iterations_set_the_model_not_the_world():
     pick = _with(load_task("pick"), rollout_iterations=5)
-    assert pick.simulation.solver_options["iterations"] == 12
+    assert pick.simulation.solver_options["iterations"] == 12 and pick.simulation.xpbd.jacobi
     assert Planner(pick, samples=8, capture=False).sim.solver.iterations == 5  # the rollouts
     assert SimulatedWorld(pick, device="cpu", capture=False).sim.solver.iterations == 12  # the plant
     assert SimulatedWorld(pick, device="cpu", capture=False, model_physics=True).sim.solver.iterations == 5
@@ -302,12 +254,12 @@ def test_a_rollout_of_fewer_substeps_steps_with_the_longer_substep():
 
 def test_bad_jacobi_settings_name_the_field():
     task = load_task("push_box")
-    with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd.*solver 'semi_implicit'"):
-        _with(task, solver="semi_implicit", jacobi_xpbd=True).simulation.validate("push_box.yaml", "simulation")
-    with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd.*fused_xpbd False"):
-        _with(task, fused_xpbd=False, jacobi_xpbd=True).simulation.validate("push_box.yaml", "simulation")
-    with pytest.raises(ConfigError, match=r"simulation.jacobi_xpbd': must be true or false"):
-        _with(task, jacobi_xpbd="yes").simulation.validate("push_box.yaml", "simulation")
+    with pytest.raises(ConfigError, match=r"simulation.xpbd'.*solver 'xpbd' only, got solver 'semi_implicit'"):
+        _with(task, solver="semi_implicit", jacobi=True).simulation.validate("push_box.yaml", "simulation")
+    with pytest.raises(ConfigError, match=r"simulation.xpbd.jacobi.*fused False"):
+        _with(task, fused=False, jacobi=True).simulation.validate("push_box.yaml", "simulation")
+    with pytest.raises(ConfigError, match=r"simulation.xpbd.jacobi': must be true or false"):
+        _with(task, jacobi="yes").simulation.validate("push_box.yaml", "simulation")
     with pytest.raises(ConfigError, match=r"'simulation.solver_options.jacobi'"):
         Simulator(_with(task, solver_options={"iterations": 3, "jacobi": True}), 1, device="cpu")
 
@@ -340,8 +292,7 @@ def test_a_free_body_on_the_ground_steps_as_in_newtons_order():
 def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
     # pick, the mimics and the contacts included: the solves on their streams, eagerly and replayed from a
     # captured graph, against the same solver on one stream; with the collision on its branch too
-    monkeypatch.setattr(Simulator, "concurrent_collision", collision == "concurrent")
-    task = _with(load_task("pick"), jacobi_xpbd=True)
+    task = _with(load_task("pick"), jacobi=True, concurrent_collision=collision == "concurrent")
     commands = _random_commands(task, 8, seed=0)
     serial = _poses(task, commands, device="cuda:0", streams=False)
     streams, branched = _launch_arguments(monkeypatch, ("solve_lean_body_joints", "solve_lean_listed_mimics"),
@@ -359,7 +310,7 @@ def test_the_three_solves_run_as_branches_on_cuda(monkeypatch, collision):
 
 @pytest.mark.skipif(not wp.is_cuda_available(), reason="the solves' streams are CUDA streams")
 def test_the_serial_mimics_what_if_runs_the_mimic_solve_on_the_joint_branch_on_cuda(monkeypatch):
-    task = _with(load_task("pick"), jacobi_xpbd=True)
+    task = _with(load_task("pick"), jacobi=True)
     commands = _random_commands(task, 8, seed=0)
     serial = _poses(task, commands, device="cuda:0", streams=False)
     with switches({"serial_mimics": True}):
@@ -375,11 +326,10 @@ def test_the_serial_mimics_what_if_runs_the_mimic_solve_on_the_joint_branch_on_c
 @pytest.mark.parametrize("block", [64, 160])
 def test_the_block_size_leaves_the_states_on_cuda(monkeypatch, block):
     # pick in the Jacobi mode with the summed application, its iteration's launches in blocks of 64 threads or
-    # of its task's 160 (simulation.block_dim), against Warp's 256: the same states up to the order of the contact
-    # solve's atomic additions
-    monkeypatch.setattr(FusedXPBD, "summed_jacobi", True)
-    task = _with(load_task("pick"), jacobi_xpbd=True)
-    assert task.simulation.block_dim == 160
+    # of its task's 160 (simulation.xpbd.block_dim), against Warp's 256: the same states up to the order of the
+    # contact solve's atomic additions
+    task = _with(load_task("pick"), jacobi=True)
+    assert task.simulation.xpbd.block_dim == 160
     commands = _random_commands(task, 8, seed=1)
     default = _poses(_with(task, block_dim=None), commands, device="cuda:0")
     blocks, small = _launch_arguments(monkeypatch,

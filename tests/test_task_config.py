@@ -41,10 +41,16 @@ def test_shipped_task_loads():
     (lambda d: d["simulation"].update(collide="sometimes"), "simulation.collide"),
     (lambda d: d["simulation"].update(contacts_per_world=0), "simulation.contacts_per_world"),
     (lambda d: d["simulation"].update(armature=-0.1), "simulation.armature"),
-    (lambda d: d["simulation"].update(rollout_iterations=0), "simulation.rollout_iterations"),
-    (lambda d: d["simulation"].update(rollout_iterations=2.5), "simulation.rollout_iterations"),
-    (lambda d: d["simulation"].update(rollout_iterations=True), "simulation.rollout_iterations"),
-    (lambda d: d["simulation"].update(solver="semi_implicit", rollout_iterations=4), "simulation.rollout_iterations"),
+    (lambda d: d["simulation"].update(xpbd={"rollout_iterations": 0}), "simulation.xpbd.rollout_iterations"),
+    (lambda d: d["simulation"].update(xpbd={"rollout_iterations": 2.5}), "simulation.xpbd.rollout_iterations"),
+    (lambda d: d["simulation"].update(xpbd={"rollout_iterations": True}), "simulation.xpbd.rollout_iterations"),
+    (lambda d: d["simulation"].update(solver="semi_implicit", xpbd={"rollout_iterations": 4}), "simulation.xpbd"),
+    (lambda d: d["simulation"].update(solver="mujoco", xpbd={}), "simulation.xpbd"),
+    (lambda d: d["simulation"].update(xpbd={"lean_solves": "yes"}), "simulation.xpbd.lean_solves"),
+    (lambda d: d["simulation"].update(xpbd={"listed_mimics": 1}), "simulation.xpbd.listed_mimics"),
+    (lambda d: d["simulation"].update(xpbd={"fused": False, "jacobi": True}), "simulation.xpbd.jacobi"),
+    (lambda d: d["simulation"].update(xpbd={"fuse": True}), "simulation.xpbd.fuse"),
+    (lambda d: d["simulation"].update(concurrent_collision="on"), "simulation.concurrent_collision"),
     (lambda d: d["simulation"].update(rollout_substeps=0), "simulation.rollout_substeps"),
     (lambda d: d["simulation"].update(rollout_substeps=2.0), "simulation.rollout_substeps"),
     (lambda d: d["simulation"].update(rollout_substeps=True), "simulation.rollout_substeps"),
@@ -138,3 +144,14 @@ def test_missing_file_and_bad_yaml(tmp_path):
     bad.write_text("name: [unclosed\n")
     with pytest.raises(ConfigError, match=f"{re.escape(str(bad))}: not valid YAML"):
         load_task(bad)
+
+
+@pytest.mark.parametrize("old, new, value", [("fused_xpbd", "xpbd.fused", False),
+                                             ("jacobi_xpbd", "xpbd.jacobi", True),
+                                             ("rollout_iterations", "xpbd.rollout_iterations", 4),
+                                             ("block_dim", "xpbd.block_dim", 128)])
+def test_a_moved_simulation_field_says_where_it_went(tmp_path, old, new, value):
+    path = _write(tmp_path, lambda d: d["simulation"].update({old: value}))
+    with pytest.raises(ConfigError, match=rf"{re.escape(str(path))}: field 'simulation.{old}': moved to "
+                                          rf"simulation\.{re.escape(new)}$"):
+        load_task(path)

@@ -1,17 +1,12 @@
-"""Writes ``kernels/xpbd_folded_solves.py`` (Newton's XPBD constraint solves that read folded poses),
-``kernels/xpbd_listed_mimics.py`` (Newton's mimic solve over a list of follower joints) and
+"""Writes ``kernels/xpbd_listed_mimics.py`` (Newton's mimic solve over a list of follower joints) and
 ``kernels/xpbd_lean.py`` (Newton's joint and listed mimic solves without the paths of joint types a model lacks).
 
-    python tools/vendor_newton_xpbd.py            # (re)write the three files from the installed Newton
+    python tools/vendor_newton_xpbd.py            # (re)write both files from the installed Newton
     python tools/vendor_newton_xpbd.py --check    # exit 1, with a diff, if a file is not what it would write
 
-``FusedXPBD``'s folded Jacobi mode (``wmppi.kernels.xpbd_folded``) runs a solver iteration's contact, joint and
-mimic solves and the previous iteration's delta application in one launch: each solve reads a body's pose as the
-previous iteration's application would have left it (``folded_body``). Newton's solves read ``body_q[b]`` and
-``body_qd[b]`` from arrays, so they are copied here from the installed Newton (Apache-2.0) with only those reads
-changed, and made ``wp.func``s of the thread index. The edits below are the whole difference: every one must match
+The kernels are copied from the installed Newton (Apache-2.0) with only the edits below. Every edit must match
 Newton's text exactly as often as stated, or this script stops, so a Newton release that changes these kernels is
-caught here rather than copied wrongly. The test suite runs ``--check`` against the Newton version the file names.
+caught here rather than copied wrongly. The test suite runs ``--check`` against the Newton version the files name.
 """
 
 from __future__ import annotations
@@ -23,70 +18,10 @@ import sys
 from pathlib import Path
 
 KERNELS = Path(__file__).resolve().parent.parent / "kernels"
-TARGET = KERNELS / "xpbd_folded_solves.py"
 LISTED_TARGET = KERNELS / "xpbd_listed_mimics.py"
 LEAN_TARGET = KERNELS / "xpbd_lean.py"
 
 # (Newton's module, its function, our name, [(old, new, times)]); old and new are exact text
-JOINTS = ("newton._src.solvers.xpbd.kernels", "solve_body_joints", "solve_body_joints_folded", [
-    ("@wp.kernel\ndef solve_body_joints(\n    body_q: wp.array[wp.transform],\n    body_qd: wp.array[wp.spatial_vector],\n",
-     "@wp.func\ndef solve_body_joints_folded(\n    bodies: FoldedBodies,\n", 1),
-    ("    joint_impulse: wp.array[wp.spatial_vector],\n):\n    tid = wp.tid()\n",
-     "    joint_impulse: wp.array[wp.spatial_vector],\n    tid: int,\n):\n", 1),
-    ("        pose_p = body_q[id_p]\n", "        pose_p, qd_p = folded_body(bodies, id_p, dt)\n", 1),
-    ("body_qd[id_p]", "qd_p", 2),
-    ("    pose_c = body_q[id_c]\n", "    pose_c, qd_c = folded_body(bodies, id_c, dt)\n", 1),
-    ("body_qd[id_c]", "qd_c", 2),
-])
-CONTACTS = ("newton._src.solvers.xpbd.kernels", "_solve_body_contact_positions", "solve_body_contact_folded", [
-    ("def _solve_body_contact_positions(\n    body_q: wp.array[wp.transform],\n    body_qd: wp.array[wp.spatial_vector],\n",
-     "def solve_body_contact_folded(\n    bodies: FoldedBodies,\n", 1),
-    ("    if body_a >= 0:\n        X_wb_a = body_q[body_a]\n    if body_b >= 0:\n        X_wb_b = body_q[body_b]\n",
-     "    qd_a = wp.spatial_vector()\n    qd_b = wp.spatial_vector()\n"
-     "    if body_a >= 0:\n        X_wb_a, qd_a = folded_body(bodies, body_a, dt)\n"
-     "    if body_b >= 0:\n        X_wb_b, qd_b = folded_body(bodies, body_b, dt)\n"
-     "    pose_a = X_wb_a\n    pose_b = X_wb_b\n", 1),
-    ("body_q[body_a]", "pose_a", 1),
-    ("body_q[body_b]", "pose_b", 1),
-    ("body_qd[body_a]", "qd_a", 2),
-    ("body_qd[body_b]", "qd_b", 2),
-])
-COORDINATE = ("newton._src.sim.joint_mimic", "eval_joint_mimic_coordinate", "eval_joint_mimic_coordinate_folded", [
-    ("def eval_joint_mimic_coordinate(\n", "def eval_joint_mimic_coordinate_folded(\n", 1),
-    ("    body_q: wp.array[wp.transform],\n", "    parent_pose: wp.transform,\n    child_pose: wp.transform,\n", 1),
-    ("        pose_p = body_q[parent]\n", "        pose_p = parent_pose\n", 1),
-    ("    pose_c = body_q[child]\n", "    pose_c = child_pose\n", 1),
-])
-MASS = ("newton._src.solvers.xpbd.kernels", "_joint_mimic_effective_mass", "joint_mimic_effective_mass_folded", [
-    ("def _joint_mimic_effective_mass(\n", "def joint_mimic_effective_mass_folded(\n", 1),
-    ("    body_q: wp.array[wp.transform],\n", "    pose: wp.transform,\n", 1),
-    ("body_q[body]", "pose", 1),
-])
-_POSES = ("    # the four bodies' poses, folded once (a coordinate and an effective mass read them 6 times each)\n"
-          "    pose_0 = wp.transform_identity()\n    pose_1 = wp.transform_identity()\n"
-          "    pose_2 = wp.transform_identity()\n    pose_3 = wp.transform_identity()\n"
-          "    unused = wp.spatial_vector()\n"
-          "    if follower_parent >= 0:\n        pose_0, unused = folded_body(bodies, follower_parent, dt)\n"
-          "    pose_1, unused = folded_body(bodies, follower_child, dt)\n"
-          "    if reference_parent >= 0:\n        pose_2, unused = folded_body(bodies, reference_parent, dt)\n"
-          "    pose_3, unused = folded_body(bodies, reference_child, dt)\n\n")
-MIMICS = ("newton._src.solvers.xpbd.kernels", "solve_joint_mimics", "solve_joint_mimics_folded", [
-    ('@wp.kernel(module="unique")\ndef solve_joint_mimics(\n    body_q: wp.array[wp.transform],\n',
-     "@wp.func\ndef solve_joint_mimics_folded(\n    bodies: FoldedBodies,\n", 1),
-    ("    joint_impulse: wp.array[wp.spatial_vector],\n):\n", "    joint_impulse: wp.array[wp.spatial_vector],\n    tid: int,\n):\n", 1),
-    ("    follower = wp.tid()\n", "    follower = tid\n", 1),
-    ("    for component in range(6):\n", _POSES + "    for component in range(6):\n", 1),
-    ("eval_joint_mimic_coordinate(\n            follower,\n            component,\n            body_q,\n",
-     "eval_joint_mimic_coordinate_folded(\n            follower,\n            component,\n            pose_0,\n"
-     "            pose_1,\n", 1),
-    ("eval_joint_mimic_coordinate(\n            reference,\n            component,\n            body_q,\n",
-     "eval_joint_mimic_coordinate_folded(\n            reference,\n            component,\n            pose_2,\n"
-     "            pose_3,\n", 1),
-    ("_joint_mimic_effective_mass(body_0, gradient_0, body_q,", "joint_mimic_effective_mass_folded(body_0, gradient_0, pose_0,", 1),
-    ("_joint_mimic_effective_mass(body_1, gradient_1, body_q,", "joint_mimic_effective_mass_folded(body_1, gradient_1, pose_1,", 1),
-    ("_joint_mimic_effective_mass(body_2, gradient_2, body_q,", "joint_mimic_effective_mass_folded(body_2, gradient_2, pose_2,", 1),
-    ("_joint_mimic_effective_mass(body_3, gradient_3, body_q,", "joint_mimic_effective_mass_folded(body_3, gradient_3, pose_3,", 1),
-])
 
 # Newton launches its mimic solve over every joint, and a thread returns unless its joint follows another: at
 # K = 1024 pick has 14 joints a world and one follower, so 448 warps of a 255-register kernel run for 1024
@@ -170,37 +105,7 @@ wp.set_module_options({{"enable_backward": False}})  # a differentiable model st
 NEWTON_VERSION = "{version}"
 '''
 
-HEADER = '''"""Newton {version}'s XPBD constraint solves, reading each body's pose through ``folded_body``.
-
-GENERATED by ``tools/vendor_newton_xpbd.py`` from the installed Newton {version} (Apache-2.0, Copyright (c) 2025
-The Newton Developers); do not edit by hand. Each function below is Newton's, line for line, except for the edits
-that script lists: the body poses and velocities come from ``folded_body(bodies, b, dt)`` instead of
-``body_q[b]`` and ``body_qd[b]``, the kernels are ``wp.func``s of the thread index ``tid``, and the mimic solve
-folds its four bodies' poses once before its loop. ``wmppi.kernels.xpbd_folded`` launches them.
-"""
-
-import warp as wp
-from newton._src.math import velocity_at_point, vec_max, vec_min  # noqa: F401  (the solves call them)
-from newton._src.sim import BodyFlags, JointType  # noqa: F401
-from newton._src.sim.articulation import eval_angular_coordinates  # noqa: F401
-from newton._src.sim.contacts import contact_surface_point, contact_surface_separation  # noqa: F401
-from newton._src.solvers.xpbd.kernels import (  # noqa: F401
-    compute_angular_correction,
-    compute_angular_correction_3d,
-    compute_contact_constraint_delta,
-    compute_linear_correction_3d,
-    compute_positional_correction,
-    update_joint_axis_limits,
-    update_joint_axis_weighted_target,
-)
-
-from wmppi.kernels.xpbd import FoldedBodies, folded_body  # noqa: F401
-
-NEWTON_VERSION = "{version}"
-'''
-
-
-def vendored(spec, forbidden=("body_q[", "body_qd[", "wp.tid()")) -> str:
+def vendored(spec, forbidden) -> str:
     """One function's text: Newton's source with ``spec``'s edits, each checked to match as often as stated, and
     none of ``forbidden`` left."""
     import importlib
@@ -217,16 +122,6 @@ def vendored(spec, forbidden=("body_q[", "body_qd[", "wp.tid()")) -> str:
         if left in text:
             raise SystemExit(f"vendor_newton_xpbd: {ours}: {left!r} is left after the edits")
     return text
-
-
-def generate() -> str:
-    """The text of ``TARGET``."""
-    import newton
-
-    parts = [HEADER.format(version=newton.__version__)]
-    for spec in (MASS, COORDINATE, MIMICS, JOINTS, CONTACTS):
-        parts.append("\n\n" + vendored(spec))
-    return "".join(parts).rstrip() + "\n"
 
 
 def generate_listed() -> str:
@@ -249,7 +144,7 @@ def generate_lean() -> str:
 
 def targets() -> dict:
     """Each generated file and its text."""
-    return {TARGET: generate(), LISTED_TARGET: generate_listed(), LEAN_TARGET: generate_lean()}
+    return {LISTED_TARGET: generate_listed(), LEAN_TARGET: generate_lean()}
 
 
 def check() -> str:
@@ -268,7 +163,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     if args.check:
         diff = check()
-        sys.stdout.write(diff or f"{TARGET.name}, {LISTED_TARGET.name}, {LEAN_TARGET.name}: up to date\n")
+        sys.stdout.write(diff or f"{LISTED_TARGET.name}, {LEAN_TARGET.name}: up to date\n")
         return 1 if diff else 0
     for path, text in targets().items():
         path.write_text(text)

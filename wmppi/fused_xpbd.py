@@ -13,15 +13,11 @@ cleared by the kernel that accumulates them (no memset per iteration). A step al
 result: the joint-force launch and its copy of ``body_f`` where the caller promises zero joint forces
 (``joint_forces=False``), and the kinematic-state copy where the model has no kinematic body. Every other launch
 keeps Newton's kernel and inputs, in Newton's order, so the states it produces are those of ``SolverXPBD``
-(``tests/test_fused_xpbd.py`` checks this; with ``concurrent_mimics`` the mimic and joint solves run side by side).
+(``tests/test_fused_xpbd.py`` checks this).
 
-``jacobi=True`` (``simulation.jacobi_xpbd``, for the rollouts only) is another solver: the contact, joint and mimic
-solves of an iteration read the same poses and write their own deltas, which one launch applies (by default as one
-summed delta), so a captured graph runs the three solves as parallel branches (``tests/test_jacobi_xpbd.py``).
-With ``folded_jacobi`` the summed mode runs each iteration as one launch, the previous application folded into
-its solves (:mod:`wmppi.folded_jacobi`; the same poses bit for bit on a CPU, ``tests/test_folded_jacobi.py``);
-with ``world_blocks`` all the iterations of a substep run in one launch, a block of threads a world
-(:mod:`wmppi.world_blocks`; the same poses bit for bit on a CPU, ``tests/test_world_blocks.py``).
+``jacobi=True`` (``simulation.xpbd.jacobi``, for the rollouts only) is another solver: the contact, joint and mimic
+solves of an iteration read the same poses and write their own deltas, which one launch applies as one summed
+delta, so a captured graph runs the three solves as parallel branches (``tests/test_jacobi_xpbd.py``).
 
 The joint and mimic solves are Newton's kernels, launched as Newton launches them, or (``listed_mimics``,
 ``lean_solves``) copies of them written by ``tools/vendor_newton_xpbd.py`` that run a thread a mimic follower and
@@ -47,8 +43,6 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_joint_mimics,
 )
 from wmppi.config import is_block_dim
-from wmppi.folded_jacobi import FoldedIterations
-from wmppi.world_blocks import WorldBlockIterations, world_layout_problem
 from wmppi.kernels.xpbd import (
     accumulate_weighted_contact_impulse_and_clear,
     apply_body_deltas_and_clear,
@@ -56,8 +50,11 @@ from wmppi.kernels.xpbd import (
 )
 from wmppi.kernels.xpbd_lean import solve_lean_body_joints, solve_lean_listed_mimics
 from wmppi.kernels.xpbd_listed_mimics import solve_listed_joint_mimics
+from wmppi.simulation_config import XPBDConfig
 
 __all__ = ["FusedXPBD", "check_block_dim"]
+
+_DEFAULTS = XPBDConfig()  # the one place of the options' defaults (a task's simulation.xpbd)
 
 
 def check_block_dim(value, where: str):
@@ -71,86 +68,54 @@ class FusedXPBD(SolverXPBD):
     """``newton.solvers.SolverXPBD`` with three fewer graph nodes per solver iteration (or, with ``jacobi``, a
     Jacobi variant whose solves run side by side).
 
+    Every option is a keyword argument, kept by this solver alone (two solvers in one process may differ); the
+    defaults are :class:`wmppi.simulation_config.XPBDConfig`'s, and the simulator passes a task's
+    ``simulation.xpbd`` values explicitly.
+
     Args:
         model: The Newton model, as for ``SolverXPBD``.
         joint_forces: False promises that ``control.joint_f`` stays zero (no effort-controlled joint): the step
             then skips the copy of ``body_f`` and the joint-force launch, two nodes per step, as Newton's
             arithmetic with zero joint forces adds nothing.
         jacobi: each solver iteration solves the contacts and the joints (with their mimics) from the same poses
-            and applies both deltas in one launch: a Jacobi step between the two blocks where Newton's is
+            and applies their summed deltas in one launch: a Jacobi step between the two blocks where Newton's is
             Gauss-Seidel (contacts, apply, joints, apply). Different arithmetic, and a different solver: on a
             CUDA device the three solves run as parallel branches of a captured graph (separate delta buffers,
             so the result does not depend on their order): two dependent nodes per iteration instead of four or
             five (three where contact forces are observed: their accumulation follows the contact solve). The
             application is in place, so no iteration count needs a copy at the end. For a planner's model; a
             scene without contacts or joints steps as without it, and so does a step that falls back to Newton's
-            (gradients). ``concurrent_mimics`` plays no part in it.
-        block_dim: this solver's ``block_dim`` (below), in place of the class default (None: the class default).
-            pick's rollouts take 160 (``simulation.block_dim``).
-        **options: ``SolverXPBD``'s options (``iterations``, compliances, ...).
-
-    The bodies' kinematic flags are read once, here: with no kinematic body the step skips the launch that copies
-    their prescribed state.
-
-    Attributes:
-        concurrent_mimics: on a CUDA device, launch the mimic solve on a second stream beside the joint solve (both
-            read the same poses and add to the same deltas), so that a captured graph runs them as parallel
-            branches; the class default, read at every step. The sum of the two solves' deltas is the same up to
-            the order of their atomic additions. Ignored in Warp's deterministic mode.
-        summed_jacobi: in the Jacobi mode, apply the count-weighted contact delta plus the joints' (and the
-            mimics') as one delta, from the poses all three solves read (the default), instead of the contacts'
-            and then the joints' in turn; the class default, read at every step (as ``block_dim``).
-        folded_jacobi: in the Jacobi mode (with ``summed_jacobi``), run each solver iteration as one launch that
-            also applies the previous iteration's deltas where its solves read the bodies
-            (:class:`wmppi.folded_jacobi.FoldedIterations`): one dependent node per iteration instead of two, the
-            same poses to float rounding, more arithmetic (each read of a body repeats its application); the class
-            default, read at every step. Off: pick at K = 1024, T = 6 ran at 91 iterations/s with it on an H100,
-            102/s without (``benchmarks/RESULTS.md``).
-        world_blocks: in the Jacobi mode (with ``summed_jacobi``), run all the solver iterations of a substep in
-            one launch, a block of threads a world, its iterations' phases separated by the block's barrier
-            (:class:`wmppi.world_blocks.WorldBlockIterations`): two launches per substep instead of four or more
-            per iteration, the same arithmetic (on a GPU to the order of atomic additions). Needs every body and
-            joint in a world, each world's contiguous (a ``ValueError`` says what is not); not with
-            ``folded_jacobi``, nor in Warp's deterministic mode. The class default, read at every step. Off:
-            pick at K = 1024, T = 6 ran at 92 iterations/s with it on an H100, 103/s without (its warp runs the
-            joint, mimic and contact solves one after another; ``benchmarks/RESULTS.md``).
-        listed_mimics: launch the mimic solve one thread a follower joint
-            (:mod:`wmppi.kernels.xpbd_listed_mimics`, Newton's arithmetic), where Newton's kernel runs a thread for
-            every joint and all but the followers return; the class default, read at every step. The followers
-            are listed from ``model.joint_mimic_joint`` when the solver is built. Not for a differentiable model
-            or in Warp's deterministic mode, which step Newton's own kernel.
+            (gradients).
+        block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
+            else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more). A CPU
+            ignores it. What is fastest depends on the launches' thread counts (K and the model) and the GPU.
         lean_solves: launch the joint and the listed mimic solves of :mod:`wmppi.kernels.xpbd_lean`, Newton's
             kernels compiled without the paths of joint types the model lacks, where it lacks them: no DISTANCE
             joint and no D6 joint of two or three angular axes (the joint solve); followers and references all
             PRISMATIC or REVOLUTE (the mimic solve, with ``listed_mimics``). The same arithmetic as Newton's, in
-            less machine code: on sm_90 the joint solve's 106 KiB in 63 KiB without its local-memory spills, the
-            listed mimic solve's 479 KiB and 255 registers in 37 KiB and 80 (``benchmarks/kernel_resources.py``).
-            The class default, read at every step; what the model allows is read when the solver is built. Not
-            for a differentiable model or in Warp's deterministic mode, which step Newton's own kernels.
-        block_dim: threads per block of the solver iteration's launches on a CUDA device (None: Warp's, 256;
-            else a multiple of 32 from 32 to 1024; each value compiles Newton's XPBD kernels once more); the class
-            default, read at every step (a captured graph keeps the value it was captured with), unless the solver
-            was built with its own. 64 made pick's iteration 12% slower on an H200; at K = 1024 (14336 joint threads)
-            160 made it 1.11x faster on an H100, 96 1.7x slower (``benchmarks/RESULTS.md``).
+            less machine code (``benchmarks/kernel_resources.py``).
+        listed_mimics: launch the mimic solve one thread a follower joint (:mod:`wmppi.kernels.xpbd_listed_mimics`,
+            or its lean build, Newton's arithmetic), where Newton's kernel runs a thread for every joint and all
+            but the followers return. The followers are listed from ``model.joint_mimic_joint`` here.
+        **options: ``SolverXPBD``'s options (``iterations``, compliances, ...).
+
+    The listed and lean solves are not for a differentiable model or Warp's deterministic mode, which step
+    Newton's own kernels. What the model allows (its joint types, followers and kinematic flags) is read once,
+    here: a step may be captured. ``lean_solves``, ``listed_mimics`` and ``block_dim`` stay attributes of this
+    solver, read at each step (a captured graph keeps the values it was captured with).
     """
 
-    concurrent_mimics: bool = False
-    summed_jacobi: bool = True
-    folded_jacobi: bool = False
-    world_blocks: bool = False
-    listed_mimics: bool = True
-    lean_solves: bool = True
-    block_dim: int | None = None
-
-    def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = False, block_dim: int | None = None,
-                 **options):
+    def __init__(self, model, *, joint_forces: bool = True, jacobi: bool = _DEFAULTS.jacobi,
+                 block_dim: int | None = _DEFAULTS.block_dim, lean_solves: bool = _DEFAULTS.lean_solves,
+                 listed_mimics: bool = _DEFAULTS.listed_mimics, **options):
         super().__init__(model, **options)
         m = model
+        check_block_dim(block_dim, "FusedXPBD(block_dim)")
         self.joint_forces = bool(joint_forces)
         self.jacobi = bool(jacobi)
-        if block_dim is not None:  # this solver's own, in place of the class default
-            check_block_dim(block_dim, "FusedXPBD(block_dim)")
-            self.block_dim = block_dim
+        self.block_dim = block_dim
+        self.lean_solves = bool(lean_solves)
+        self.listed_mimics = bool(listed_mimics)
         self._kinematic = m.body_count > 0 and bool(
             (m.body_flags.numpy() & int(newton.BodyFlags.KINEMATIC)).any())
         self.fused = (m.body_count > 0 and m.particle_count == 0 and m.spring_count == 0 and m.edge_count == 0
@@ -164,16 +129,10 @@ class FusedXPBD(SolverXPBD):
                 self._body_f = (wp.zeros(m.body_count, dtype=wp.spatial_vector)
                                 if m.joint_count and self.joint_forces else None)
         self._impulses = None  # (total, per iteration), sized by the contacts, only while contact forces are asked
-        self._block, self._summed = None, 1  # block_dim and summed_jacobi as the step in progress reads them
-        self._folder = None  # the folded iterations' buffers, once used
-        self._blocks = None  # the world-block iterations' buffers, once used
-        # a CUDA stream for the mimic solve beside the joint solve (a parallel branch of a captured graph); not in
-        # Warp's deterministic mode, whose deferred atomic additions would then race on the shared deltas
-        # (Newton's module options of this solver, which it sets on its XPBD and mimic kernels alike)
+        self._block = None  # block_dim as the step in progress reads it
+        # Newton's module options of this solver (its deterministic mode), which it sets on its XPBD and mimic
+        # kernels alike
         self._deterministic = bool(self._restitution_module_options.get("deterministic"))
-        streams = self.fused and model.device.is_cuda and not model.requires_grad
-        mimic_branch = streams and not self._deterministic and self._has_joint_mimics
-        self._mimic_stream = wp.Stream(model.device) if mimic_branch else None
         # the follower joints, for the listed mimic solve, and whether the model's joints allow the lean joint and
         # mimic solves (read back here: a step may be captured)
         self._mimic_joints = None
@@ -188,21 +147,17 @@ class FusedXPBD(SolverXPBD):
                 self._mimic_joints = wp.array(followers, dtype=int, device=model.device)
                 one = (int(newton.JointType.PRISMATIC), int(newton.JointType.REVOLUTE))
                 self._lean_mimics = bool(np.isin(types[np.concatenate([followers, references[followers]])], one).all())
-        # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a stream of its
-        # own (every buffer has one writer: deterministic mode does not matter); concurrent_mimics plays no part
+        # Jacobi mode: the joints' and the mimics' deltas apart from the contacts', each solve on a CUDA stream of
+        # its own (every buffer has one writer: deterministic mode does not matter)
         self._joint_deltas = self._mimic_deltas = None
         self._jacobi_streams = (None, None)  # (joints, mimics)
         if self.fused and self.jacobi and m.joint_count:
             with wp.ScopedDevice(model.device):
                 self._joint_deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector)
                 self._mimic_deltas = wp.zeros(m.body_count, dtype=wp.spatial_vector) if self._has_joint_mimics else None
-            if streams:
+            if model.device.is_cuda and not model.requires_grad:
                 self._jacobi_streams = (wp.Stream(model.device),
                                         wp.Stream(model.device) if self._has_joint_mimics else None)
-        # why this solver cannot run a block a world (world_blocks), or None: read back from the device here, as
-        # a step may be captured into a graph, where no read back is allowed
-        self._world_layout = (world_layout_problem(m) if self.fused and self.jacobi
-                              else "the solver does not step in its fused Jacobi mode")
 
     def _launch_block_dim(self):
         """The threads per block of the iteration's launches: ``block_dim`` on a CUDA device, Warp's default on
@@ -213,40 +168,6 @@ class FusedXPBD(SolverXPBD):
         """
         check_block_dim(self.block_dim, "FusedXPBD.block_dim")
         return self.block_dim if self.model.device.is_cuda else None
-
-    def _fold(self) -> bool:
-        """Whether a Jacobi step folds the applications (``folded_jacobi``).
-
-        Raises:
-            ValueError: ``folded_jacobi`` is set with ``summed_jacobi`` off (only the summed application folds).
-        """
-        if not self.folded_jacobi:
-            return False
-        if not self.summed_jacobi:
-            raise ValueError("FusedXPBD.folded_jacobi needs FusedXPBD.summed_jacobi: only the summed application "
-                             "folds into the next iteration")
-        return True
-
-    def _world_blocks(self) -> bool:
-        """Whether a Jacobi step runs a substep's iterations a block a world (``world_blocks``).
-
-        Raises:
-            ValueError: ``world_blocks`` is set with ``summed_jacobi`` off (the blocks run the summed
-                application), with ``folded_jacobi`` on (two ways to run the same iterations: choose one) or in
-                Warp's deterministic mode (whose deferred atomic additions a block cannot read back).
-        """
-        if not self.world_blocks:
-            return False
-        if not self.summed_jacobi:
-            raise ValueError("FusedXPBD.world_blocks needs FusedXPBD.summed_jacobi: the blocks run the summed "
-                             "application")
-        if self.folded_jacobi:
-            raise ValueError("FusedXPBD.world_blocks and FusedXPBD.folded_jacobi are both set: they are two ways "
-                             "to run the same iterations; choose one")
-        if self._deterministic:
-            raise ValueError("FusedXPBD.world_blocks does not run in Warp's deterministic mode: its blocks read the "
-                             "sums of their atomic additions in the same launch")
-        return True
 
     def _contact_impulses(self, contacts):
         n = contacts.rigid_contact_max
@@ -275,13 +196,13 @@ class FusedXPBD(SolverXPBD):
                 self.body_inv_inertia_effective, self._deltas, inv_weight]
 
     def _apply_jacobi_and_clear(self, state_out, dt, inv_weight):
-        """The Jacobi mode's application of the contact and the joint deltas together, in place in ``state_out``
+        """The Jacobi mode's application of the contact and the joint deltas, summed, in place in ``state_out``
         (each body's thread reads its own pose before it writes it; every solve has finished): no ping-pong, so
         an odd number of iterations ends in ``state_out`` too."""
         q, qd = state_out.body_q, state_out.body_qd
         wp.launch(apply_contact_and_joint_deltas_and_clear, dim=self.model.body_count, block_dim=self._block,
                   inputs=[*self._application_inputs(q, qd, inv_weight), self._joint_deltas, self._mimic_deltas,
-                          self._summed, dt],
+                          dt],
                   outputs=[q, qd], device=self.model.device)
         return q, qd
 
@@ -346,7 +267,7 @@ class FusedXPBD(SolverXPBD):
         """Advance by ``dt`` [s]; see ``SolverXPBD.step``.
 
         ``join``: a CUDA stream still writing ``contacts`` and reading ``state_in``'s poses (the collision of this
-        substep, see ``Simulator.concurrent_collision``); the step waits for it after the bodies are integrated,
+        substep, see ``simulation.concurrent_collision``); the step waits for it after the bodies are integrated,
         before the first contact solve and the first delta application (which writes ``state_in.body_q``), and
         Newton's own step waits for it before it starts.
         """
@@ -362,7 +283,7 @@ class FusedXPBD(SolverXPBD):
         self._require_unreduced_contacts(contacts)
         self._particle_delta_counter = 0
         self._body_delta_counter = 0
-        self._block, self._summed = self._launch_block_dim(), int(self.summed_jacobi)  # once per step
+        self._block = self._launch_block_dim()  # once per step
         model = self.model
         d = model.device
         contact_f = (observables.contact_f if observables is not None
@@ -394,19 +315,9 @@ class FusedXPBD(SolverXPBD):
             wp.get_stream(d).wait_stream(join)
         body_q, body_qd = state_out.body_q, state_out.body_qd
         jacobi = self._joint_deltas is not None and contacts is not None
-        blocks = jacobi and self._world_blocks()
-        folded = jacobi and not blocks and self._fold()
         sides = [side for side in self._jacobi_streams if side is not None] if jacobi else []
         main = wp.get_stream(d) if sides else None
-        if folded:
-            if self._folder is None:
-                self._folder = FoldedIterations(self)
-            self._folder.run(state_out, control, contacts, contact_impulse, dt)
-        if blocks:
-            if self._blocks is None:
-                self._blocks = WorldBlockIterations(self)
-            self._blocks.run(state_out, control, contacts, contact_impulse, dt)
-        for _ in range(0 if folded or blocks else self.iterations):
+        for _ in range(self.iterations):
             if jacobi:  # contacts, joints and mimics from the same poses, on three streams where there are streams
                 for side in sides:  # fork
                     side.wait_stream(main)
@@ -422,14 +333,9 @@ class FusedXPBD(SolverXPBD):
                 self._solve_contacts(body_q, body_qd, contacts, inv_weight, contact_impulse_iter, contact_impulse, dt)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, inv_weight)
             if model.joint_count:
-                side = self._mimic_stream if self.concurrent_mimics else None  # None without mimics
-                if side is not None:  # fork: the mimic solve reads what the joint solve reads, on a second stream
-                    side.wait_stream(wp.get_stream(d))
                 self._solve_joints(body_q, body_qd, control, self._deltas, dt, None)
                 if self._has_joint_mimics:  # into the same deltas, before they are applied (as Newton)
-                    self._solve_mimics(body_q, self._deltas, dt, side)
-                if side is not None:  # join: the deltas are applied once both solves have added theirs
-                    wp.get_stream(d).wait_stream(side)
+                    self._solve_mimics(body_q, self._deltas, dt, None)
                 body_q, body_qd = self._apply_and_clear(state_in, state_out, dt, None)
 
         self._contact_impulse = contact_impulse

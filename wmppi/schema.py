@@ -65,7 +65,10 @@ def from_mapping(cls, data: Any, source: str, path: str = ""):
     if not isinstance(data, Mapping):
         raise ConfigError(f"{source}: field '{where}': must be a mapping, got {type(data).__name__}")
     fields = {f.name: f for f in dataclasses.fields(cls) if f.init}
+    moved = getattr(cls, "MOVED_FIELDS", {})  # old name -> where the field is now, relative to ``path``
     for key in data:
+        if key in moved:
+            raise ConfigError(f"{source}: field '{_join(path, key)}': moved to {_join(path, moved[key])}")
         if key not in fields:
             raise ConfigError(f"{source}: field '{_join(path, key)}': unknown key (known: {', '.join(fields)})")
     hints = typing.get_type_hints(cls)

@@ -62,18 +62,9 @@ class Simulator:
         device: the Warp device.
         requires_grad: build a differentiable model.
 
-    Attributes:
-        concurrent_collision: on a CUDA device, find each substep's contacts on a second stream while the solver
-            integrates the bodies (gravity compensation, joint forces and integration read nothing the collision
-            writes), so that a captured graph runs them as parallel branches; the fused XPBD step waits for the
-            contacts before its first contact solve, other solvers before their step (then only the gravity
-            compensation runs beside the collision). With ``collide: step`` only the first substep collides. The
-            class default (on), read at every step; the states are the same up to the order of atomic additions
-            (tests/test_fused_xpbd.py, passed on an H200). On an H100 it made pick's iteration at K = 1024,
-            T = 6 1.9% faster (7.061 against 7.196 ms, benchmarks/RESULTS.md); a CPU has no streams.
+    The options come from ``task.simulation`` (its ``concurrent_collision`` and, for XPBD, its ``xpbd`` block),
+    so two simulators of differently configured tasks in one process each keep their own.
     """
-
-    concurrent_collision: bool = True
 
     def __init__(self, task: TaskConfig, world_count: int, *, pose: str | None = None, device=None,
                  requires_grad: bool = False):
@@ -88,6 +79,7 @@ class Simulator:
         self.dt = sim.dt
         self.substeps = sim.substeps if sim.rollout_substeps is None else sim.rollout_substeps
         self.solver_name = sim.solver
+        self.concurrent_collision = sim.concurrent_collision
         self.maximal_coordinates = sim.solver in _MAXIMAL
         with wp.ScopedDevice(self.device):
             world = self._build_world()
@@ -326,24 +318,26 @@ class Simulator:
 
     def _make_solver(self):
         name = self.solver_name
-        cls = getattr(newton.solvers, _SOLVERS[name])
-        if name == "xpbd" and self.task.simulation.fused_xpbd:
-            cls = FusedXPBD
-        options = dict(self.task.simulation.solver_options)
-        # an XPBD setting: a config derived with another solver (bench_planner --solvers) keeps it unused
-        if name == "xpbd" and self.task.simulation.rollout_iterations is not None:
-            options["iterations"] = self.task.simulation.rollout_iterations
+        sim = self.task.simulation
+        xpbd = sim.xpbd_config()  # None for another solver
+        cls = FusedXPBD if xpbd is not None and xpbd.fused else getattr(newton.solvers, _SOLVERS[name])
+        options = dict(sim.solver_options)
+        if xpbd is not None and xpbd.rollout_iterations is not None:
+            options["iterations"] = xpbd.rollout_iterations
         if name == "mujoco":
             options.setdefault("use_mujoco_contacts", False)
-        if cls is FusedXPBD:  # joint_f is written only for effort-controlled joints
-            for key, why in (("joint_forces", "from the controls' modes (true where a control is effort-driven)"),
-                             ("jacobi", "from simulation.jacobi_xpbd"), ("block_dim", "from simulation.block_dim")):
+        if cls is FusedXPBD:
+            set_here = {"joint_forces": "from the controls' modes (true where a control is effort-driven)",
+                        **{key: f"from simulation.xpbd.{key}" for key in
+                           ("jacobi", "block_dim", "lean_solves", "listed_mimics")}}
+            for key, why in set_here.items():
                 if key in options:
                     raise ConfigError(f"{self.task.source}: field 'simulation.solver_options.{key}': set by the "
                                       f"simulator {why}")
-            options["joint_forces"] = any(c.mode == "effort" for c in self.task.robot.controls)
-            options["jacobi"] = self.task.simulation.jacobi_xpbd
-            options["block_dim"] = self.task.simulation.block_dim
+            # joint_f is written only for effort-controlled joints
+            options.update(joint_forces=any(c.mode == "effort" for c in self.task.robot.controls),
+                           jacobi=xpbd.jacobi, block_dim=xpbd.block_dim, lean_solves=xpbd.lean_solves,
+                           listed_mimics=xpbd.listed_mimics)
         try:
             return cls(self.model, **options)
         except TypeError as e:

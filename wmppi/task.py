@@ -8,13 +8,13 @@ from pathlib import Path
 from typing import Any
 
 from wmppi.actors import ObjectConfig, RobotConfig
-from wmppi.config import ConfigError, MPPIConfig, is_block_dim
+from wmppi.config import ConfigError, MPPIConfig
 from wmppi.schema import check, from_mapping, load_yaml
+from wmppi.simulation_config import SOLVERS, SimulationConfig, XPBDConfig
 
-__all__ = ["SimulationConfig", "PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task", "task_path",
-           "SOLVERS", "TASKS_DIR", "ROBOTS_DIR", "wrap_angle"]
+__all__ = ["SimulationConfig", "XPBDConfig", "PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task",
+           "task_path", "SOLVERS", "TASKS_DIR", "ROBOTS_DIR", "wrap_angle"]
 
-SOLVERS = ("semi_implicit", "xpbd", "featherstone", "mujoco")
 TASKS_DIR = Path(__file__).resolve().parent.parent / "tasks"
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"
 try:  # installed: the task and robot folders are the packages wmppi.tasks and wmppi.robots
@@ -25,112 +25,6 @@ try:  # installed: the task and robot folders are the packages wmppi.tasks and w
     ROBOTS_DIR = Path(_robots.__file__).resolve().parent
 except ImportError:  # pragma: no cover - a source checkout without installation
     pass
-
-
-@dataclasses.dataclass(frozen=True, kw_only=True)
-class SimulationConfig:
-    """The simulator of the rollouts and of the simulated world.
-
-    Attributes:
-        solver: one of :data:`SOLVERS`.
-        dt: the control period [s]; one control step of the horizon.
-        substeps: solver steps per control period.
-        solver_options: keyword arguments of the Newton solver's constructor.
-        contact_ke: penalty contact stiffness [N/m] (SemiImplicit, Featherstone).
-        contact_kd: penalty contact damping [N s/m].
-        contact_kf: penalty friction stiffness [N s/m].
-        contact_gap: distance at which contacts are generated [m].
-        ground_friction: friction coefficient of the ground plane.
-        collide: when the rollouts find contacts: ``"substep"`` (before every solver step) or ``"step"`` (once
-            per control period; the substeps reuse the contacts, whose points move with their bodies).
-        contacts_per_world: the rollouts' contact buffer, ``K * contacts_per_world`` rows shared by all worlds
-            (None: Newton's estimate from the shape pairs). Every contact kernel runs over the whole buffer, so a
-            tight size saves time at large K; rows beyond it are dropped (the planner warns).
-            ``collide`` and ``contacts_per_world`` trade accuracy for speed in the planner's model only: the
-            simulated world (:mod:`wmppi.world`) always finds contacts every substep, in Newton's own buffer.
-        fused_xpbd: XPBD only: step with :class:`wmppi.fused_xpbd.FusedXPBD`, Newton's arithmetic in fewer graph
-            nodes (false: Newton's ``SolverXPBD`` itself).
-        jacobi_xpbd: XPBD with ``fused_xpbd`` only, the rollouts only: each solver iteration solves the contacts
-            and the joints from the same poses and applies their deltas together (``FusedXPBD(jacobi=True)``), so
-            that a GPU runs the solves side by side. A different solver, not Newton's arithmetic: the simulated
-            world steps with Newton's Gauss-Seidel order (unless built with ``model_physics``), and so do the
-            gradient refiner's taped steps.
-        rollout_iterations: XPBD only, the planner's model only: the solver iterations of the rollouts (None:
-            ``solver_options``' ``iterations``, or Newton's default). Each iteration is a fixed cost of every
-            substep, so fewer make an iteration of the planner cheaper; the simulated world keeps
-            ``solver_options`` (unless built with ``model_physics``).
-        rollout_substeps: the planner's model only: the solver steps of a rollout's control period (None:
-            ``substeps``). Each substep pays its collision, integration and solver iterations, so fewer make an
-            iteration of the planner cheaper; the simulated world keeps ``substeps`` (unless built with
-            ``model_physics``).
-        block_dim: XPBD with ``fused_xpbd`` only: CUDA threads per block of the solver iterations' launches (None:
-            ``FusedXPBD.block_dim``, Warp's 256; else a multiple of 32 from 32 to 1024). What is fastest depends on
-            the launches' thread counts (K and the model) and the GPU, and each value compiles the solver's kernels
-            once more; a CPU ignores it. The arithmetic is the same, on a GPU to the order of atomic additions.
-        armature: added to the joint-space inertia of every URDF joint a control names [kg m^2, or kg for a
-            prismatic joint] (not the omnidirectional base's planar DOFs or a differential drive's wheels). The
-            explicit solvers (Featherstone, SemiImplicit) integrate a velocity drive's damping kd stably only while
-            kd * dt / substeps < 2 I (with the substeps of the simulator that steps: ``rollout_substeps`` in
-            the rollouts where set); armature raises I where a light distal link is driven stiffly. XPBD's drives
-            are implicit and need none.
-    """
-
-    solver: str = "semi_implicit"
-    dt: float = 0.04
-    substeps: int = 4
-    solver_options: dict[str, Any] = dataclasses.field(default_factory=dict)
-    contact_ke: float = 1.0e4
-    contact_kd: float = 100.0
-    contact_kf: float = 1000.0
-    contact_gap: float = 0.02
-    ground_friction: float = 0.5
-    collide: str = "substep"
-    contacts_per_world: int | None = None
-    fused_xpbd: bool = True
-    jacobi_xpbd: bool = False
-    rollout_iterations: int | None = None
-    rollout_substeps: int | None = None
-    block_dim: int | None = None
-    armature: float = 0.0
-
-    def with_solver(self, solver: str, solver_options: dict[str, Any]) -> SimulationConfig:
-        """This configuration with another ``solver`` and its ``solver_options``; the XPBD-only fields
-        (``jacobi_xpbd``, ``rollout_iterations``, ``block_dim``) are kept only for XPBD."""
-        xpbd = solver == "xpbd"
-        return dataclasses.replace(self, solver=solver, solver_options=solver_options,
-                                   jacobi_xpbd=self.jacobi_xpbd and xpbd,
-                                   rollout_iterations=self.rollout_iterations if xpbd else None,
-                                   block_dim=self.block_dim if xpbd else None)
-
-    def validate(self, source, path):
-        check(self.solver in SOLVERS, source, f"{path}.solver", f"must be one of {SOLVERS}, got {self.solver!r}")
-        check(self.dt > 0.0, source, f"{path}.dt", f"must be > 0 [s], got {self.dt}")
-        check(self.substeps >= 1, source, f"{path}.substeps", f"must be >= 1, got {self.substeps}")
-        for name in ("contact_ke", "contact_kd", "contact_kf", "contact_gap", "ground_friction", "armature"):
-            check(getattr(self, name) >= 0.0, source, f"{path}.{name}", f"must be >= 0, got {getattr(self, name)}")
-        check(self.collide in ("substep", "step"), source, f"{path}.collide",
-              f"must be 'substep' or 'step', got {self.collide!r}")
-        check(self.contacts_per_world is None or self.contacts_per_world >= 1, source, f"{path}.contacts_per_world",
-              f"must be >= 1, got {self.contacts_per_world}")
-        for name in ("fused_xpbd", "jacobi_xpbd"):
-            check(isinstance(getattr(self, name), bool), source, f"{path}.{name}",
-                  f"must be true or false, got {getattr(self, name)!r}")
-        check(not self.jacobi_xpbd or (self.solver == "xpbd" and self.fused_xpbd), source, f"{path}.jacobi_xpbd",
-              f"needs solver 'xpbd' with fused_xpbd true, got solver {self.solver!r}, fused_xpbd {self.fused_xpbd}")
-        if self.rollout_iterations is not None:
-            check(isinstance(self.rollout_iterations, int) and not isinstance(self.rollout_iterations, bool)
-                  and self.rollout_iterations >= 1, source, f"{path}.rollout_iterations",
-                  f"must be an integer >= 1, got {self.rollout_iterations!r}")
-            check(self.solver == "xpbd", source, f"{path}.rollout_iterations",
-                  f"needs solver 'xpbd', got {self.solver!r}")
-        if self.rollout_substeps is not None:
-            check(type(self.rollout_substeps) is int and self.rollout_substeps >= 1, source,
-                  f"{path}.rollout_substeps", f"must be an integer >= 1, got {self.rollout_substeps!r}")
-        if self.block_dim is not None:
-            check(is_block_dim(self.block_dim), source, f"{path}.block_dim", f"must be a multiple of 32 from 32 to 1024 [threads], got {self.block_dim!r}")
-            check(self.solver == "xpbd" and self.fused_xpbd, source, f"{path}.block_dim",
-                  f"needs solver 'xpbd' with fused_xpbd true, got solver {self.solver!r}, fused_xpbd "
-                  f"{self.fused_xpbd}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

@@ -49,8 +49,8 @@ class SimulatedWorld:
         device: the Warp device.
         randomize: randomize (default: the task's ``world_randomization``).
         capture: replay each control period from a captured graph.
-        model_physics: step with the rollouts' settings (``collide``, ``contacts_per_world``, ``jacobi_xpbd``,
-            ``rollout_iterations``, ``rollout_substeps``) instead of the plant's: what the planner's model predicts
+        model_physics: step with the rollouts' settings (``collide``, ``contacts_per_world``, ``rollout_substeps``,
+            ``xpbd.jacobi``, ``xpbd.rollout_iterations``) instead of the plant's: what the planner's model predicts
             (``benchmarks/pick_physics.py --order jacobi``).
     """
 
@@ -58,11 +58,12 @@ class SimulatedWorld:
                  randomize: bool | None = None, capture: bool = True, model_physics: bool = False):
         self.task = task
         # the plant: contacts every substep in Newton's own buffer, Newton's solver order; collide,
-        # contacts_per_world, jacobi_xpbd and the rollout_* counts trade accuracy for speed, which only the rollouts
+        # contacts_per_world, xpbd.jacobi and the rollout_* counts trade accuracy for speed, which only the rollouts
         # (the model) may do
-        plant = task.simulation if model_physics else dataclasses.replace(
-            task.simulation, collide="substep", contacts_per_world=None, jacobi_xpbd=False, rollout_iterations=None,
-            rollout_substeps=None)
+        sim = task.simulation
+        plant = sim if model_physics else dataclasses.replace(
+            sim, collide="substep", contacts_per_world=None, rollout_substeps=None,
+            xpbd=None if sim.xpbd is None else dataclasses.replace(sim.xpbd, jacobi=False, rollout_iterations=None))
         self.sim = Simulator(dataclasses.replace(task, simulation=plant), 1, pose=pose, device=device)
         randomize = task.world_randomization if randomize is None else randomize
         self.randomization = self.sim.randomize(10_000 + seed, enabled=randomize)
