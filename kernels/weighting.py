@@ -10,8 +10,8 @@ import warp as wp
 __all__ = ["compute_weights", "discounted_cost", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA", "STAT_MIN_COST",
            "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED"]
 
-BETA_BISECTION = 0
-BETA_MULTIPLICATIVE = 1
+BETA_BISECTION = wp.constant(0)
+BETA_MULTIPLICATIVE = wp.constant(1)
 
 # layout of the ``stats`` (float) and ``counts`` (int) diagnostics arrays
 STAT_ETA, STAT_BETA, STAT_MIN_COST, STAT_MEAN_COST = 0, 1, 2, 3
@@ -19,7 +19,7 @@ COUNT_BEST, COUNT_BAD, COUNT_ALL_BAD, COUNT_BAND_MISSED = 0, 1, 2, 3
 
 
 @wp.func
-def discounted_cost(step_costs: wp.array2d(dtype=float), terminal_costs: wp.array(dtype=float), k: int,
+def discounted_cost(step_costs: wp.array2d[float], terminal_costs: wp.array[float], k: int,
                     gamma: float) -> float:
     """``sum_t gamma^t step_costs[k, t] + terminal_costs[k]``."""
     cost = float(0.0)
@@ -32,8 +32,8 @@ def discounted_cost(step_costs: wp.array2d(dtype=float), terminal_costs: wp.arra
 
 @wp.kernel
 def compute_weights(
-    step_costs: wp.array2d(dtype=float),
-    terminal_costs: wp.array(dtype=float),
+    step_costs: wp.array2d[float],
+    terminal_costs: wp.array[float],
     gamma: float,
     rule: int,
     eta_lower: float,
@@ -42,11 +42,11 @@ def compute_weights(
     beta_min: float,
     beta_max: float,
     bisection_steps: int,
-    beta_state: wp.array(dtype=float),
-    costs: wp.array(dtype=float),
-    weights: wp.array(dtype=float),
-    stats: wp.array(dtype=float),
-    counts: wp.array(dtype=int),
+    beta_state: wp.array[float],
+    costs: wp.array[float],
+    weights: wp.array[float],
+    stats: wp.array[float],
+    counts: wp.array[int],
 ):
     """``C_k = sum_t gamma^t step_costs[k, t] + terminal_costs[k]``; ``w_k = exp(-(C_k - min C) / beta) / eta``.
 
@@ -114,7 +114,7 @@ def compute_weights(
     eta = wp.tile_sum(wp.tile(local_eta))[0]
 
     in_band = eta >= eta_lower and eta <= eta_upper
-    if rule == 0 and not in_band:
+    if rule == BETA_BISECTION and not in_band:
         lo = wp.log(beta_min)
         hi = wp.log(beta_max)
         for _step in range(bisection_steps):
@@ -141,7 +141,7 @@ def compute_weights(
         k += stride
 
     next_beta = beta
-    if rule == 1:
+    if rule == BETA_MULTIPLICATIVE:
         if eta > eta_upper:
             next_beta = beta * (1.0 - beta_step)
         elif eta < eta_lower:

@@ -6,22 +6,24 @@ per-world block of size ``n`` is ``w * n + i``.
 
 import warp as wp
 
-__all__ = ["broadcast_joint_state", "apply_controls", "record_position", "compensate_gravity", "CONTROL_VELOCITY", "CONTROL_EFFORT", "CONTROL_POSITION"]
+__all__ = ["broadcast_joint_state", "apply_controls", "record_position", "compensate_gravity", "CONTROL_VELOCITY",
+           "CONTROL_EFFORT", "CONTROL_POSITION"]
 
-CONTROL_VELOCITY = 0
-CONTROL_EFFORT = 1
-CONTROL_POSITION = 2
+# what an actuator row of ``apply_controls`` writes (``rows_mode``)
+CONTROL_VELOCITY = wp.constant(0)  # the DOF's velocity target
+CONTROL_EFFORT = wp.constant(1)  # the DOF's joint force
+CONTROL_POSITION = wp.constant(2)  # the coordinate's position target
 
 
 @wp.kernel
 def broadcast_joint_state(
-    observed_q: wp.array(dtype=float),
-    observed_qd: wp.array(dtype=float),
-    coord_offsets: wp.array2d(dtype=float),
+    observed_q: wp.array[float],
+    observed_qd: wp.array[float],
+    coord_offsets: wp.array2d[float],
     coords_per_world: int,
     dofs_per_world: int,
-    joint_q: wp.array(dtype=float),
-    joint_qd: wp.array(dtype=float),
+    joint_q: wp.array[float],
+    joint_qd: wp.array[float],
 ):
     """``joint_q[w, i] = observed_q[i] + coord_offsets[w, i]`` and ``joint_qd[w, i] = observed_qd[i]``.
 
@@ -37,17 +39,17 @@ def broadcast_joint_state(
 
 @wp.kernel
 def apply_controls(
-    controls: wp.array3d(dtype=float),
+    controls: wp.array3d[float],
     step: int,
-    rows_dof: wp.array(dtype=int),
-    rows_mode: wp.array(dtype=int),
-    rows_map: wp.array2d(dtype=float),
+    rows_dof: wp.array[int],
+    rows_mode: wp.array[int],
+    rows_map: wp.array2d[float],
     dofs_per_world: int,
     coords_per_world: int,
-    rows_coord: wp.array(dtype=int),
-    target_qd: wp.array(dtype=float),
-    joint_f: wp.array(dtype=float),
-    target_q: wp.array(dtype=float),
+    rows_coord: wp.array[int],
+    target_qd: wp.array[float],
+    joint_f: wp.array[float],
+    target_q: wp.array[float],
 ):
     """Actuator row ``r`` of world ``w`` gets ``sum_c rows_map[r, c] * controls[w, step, c]``.
 
@@ -60,21 +62,21 @@ def apply_controls(
     for c in range(controls.shape[2]):
         value += rows_map[r, c] * controls[w, step, c]
     mode = rows_mode[r]
-    if mode == 0:
+    if mode == CONTROL_VELOCITY:
         target_qd[w * dofs_per_world + rows_dof[r]] = value
-    elif mode == 1:
+    elif mode == CONTROL_EFFORT:
         joint_f[w * dofs_per_world + rows_dof[r]] = value
-    else:
+    else:  # CONTROL_POSITION
         target_q[w * coords_per_world + rows_coord[r]] = value
 
 
 @wp.kernel
 def record_position(
-    body_q: wp.array(dtype=wp.transform),
+    body_q: wp.array[wp.transform],
     bodies_per_world: int,
     body: int,
     step: int,
-    trace: wp.array2d(dtype=wp.vec3),
+    trace: wp.array2d[wp.vec3],
 ):
     """``trace[w, step]`` = position of ``body`` in world ``w`` [m]."""
     w = wp.tid()
@@ -83,11 +85,11 @@ def record_position(
 
 @wp.kernel
 def compensate_gravity(
-    bodies: wp.array(dtype=int),
+    bodies: wp.array[int],
     bodies_per_world: int,
-    body_mass: wp.array(dtype=float),
+    body_mass: wp.array[float],
     gravity: wp.vec3,
-    body_f: wp.array(dtype=wp.spatial_vector),
+    body_f: wp.array[wp.spatial_vector],
 ):
     """``body_f = (-m g, 0)`` on the listed bodies of every world: their weight cancelled. Launch over (K, bodies).
 
