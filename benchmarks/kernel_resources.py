@@ -10,7 +10,7 @@ bytes (local memory, which a thread reads and writes through the L1 cache), the 
 ``.text.<kernel>`` section, in KiB) and how many warps of such threads
 one streaming multiprocessor's registers hold (sm_80, sm_90: 65536 registers in 4 partitions, allocated 256 a
 warp, at most 64 warps; a multiprocessor also holds at most 32 blocks, so at most 32 warps of one-warp blocks).
-No GPU is needed: the cubins are those ``prebuild_cuda_cache.py`` or a GPU visit's ``savecache`` wrote.
+No GPU is needed: the cubins are those ``prebuild_cuda_cache.py`` or a GPU machine's ``savecache`` wrote.
 """
 
 from __future__ import annotations

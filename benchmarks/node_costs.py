@@ -1,4 +1,4 @@
-"""What one graph node of each kernel costs inside a captured graph, launched in a dependent chain (issue 6).
+"""What one graph node of each kernel costs inside a captured graph, launched in a dependent chain.
 
     python benchmarks/node_costs.py --device cuda:0 --task pick --samples 1024 --variants t6:mppi.horizon=6
     python benchmarks/node_costs.py --device cuda:0 --task pick --match solve_ apply_ --chain 200

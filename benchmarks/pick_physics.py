@@ -1,4 +1,4 @@
-"""Can pick's world hold and carry the cube at all? Two planner-free checks in one simulated world (issue 4).
+"""Can pick's world hold and carry the cube at all? Two planner-free checks in one simulated world.
 
 ``grip``: the cube is placed between the pads in the air and the fingers are commanded shut; the hand is held
 still for 2 s, lifted for 1 s (panda_joint2 -0.4 rad/s, panda_joint4 +0.4 rad/s) and carried for 1 s by the

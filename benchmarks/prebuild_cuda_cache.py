@@ -3,7 +3,7 @@
     python benchmarks/prebuild_cuda_cache.py [--tasks pick push_box] [--arch 90] [--out .gpu/cache/warpcache.tgz]
 
 A GPU machine that starts with an empty kernel cache compiles every module the planner touches before its first
-figure (more than 300 s for pick on an H200, eighth session). Warp can compile CUDA modules with NVRTC where no
+figure (more than 300 s for pick on an H200). Warp can compile CUDA modules with NVRTC where no
 driver is loaded. This script plans one step of each task on the CPU and steps its simulated world once (which
 loads the modules they use), then compiles each loaded module ahead of time for ``--arch`` (90: H100 and H200)
 into Warp's kernel cache, and packs those modules' CUDA artifacts (sources, metadata and cubins, not the CPU

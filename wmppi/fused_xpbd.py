@@ -33,8 +33,6 @@ from __future__ import annotations
 import newton
 import numpy as np
 import warp as wp
-from newton.solvers import SolverXPBD
-
 from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched with Newton's inputs
     apply_joint_forces,
     convert_contact_impulse_to_force,
@@ -42,6 +40,8 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
     solve_body_joints,
     solve_joint_mimics,
 )
+from newton.solvers import SolverXPBD
+
 from wmppi.config import is_block_dim
 from wmppi.kernels.xpbd import (
     accumulate_weighted_contact_impulse_and_clear,
