@@ -9,10 +9,10 @@ import warp as wp
 __all__ = ["broadcast_joint_state", "apply_controls", "record_position", "compensate_gravity", "CONTROL_VELOCITY",
            "CONTROL_EFFORT", "CONTROL_POSITION"]
 
-# the ``rows_mode`` of apply_controls (a control's ``mode``)
-CONTROL_VELOCITY = wp.constant(0)
-CONTROL_EFFORT = wp.constant(1)
-CONTROL_POSITION = wp.constant(2)
+# what an actuator row of ``apply_controls`` writes (``rows_mode``)
+CONTROL_VELOCITY = wp.constant(0)  # the DOF's velocity target
+CONTROL_EFFORT = wp.constant(1)  # the DOF's joint force
+CONTROL_POSITION = wp.constant(2)  # the coordinate's position target
 
 
 @wp.kernel
