@@ -151,7 +151,7 @@ def with_simulation(task, fields, variant="default"):
     """The task with its ``simulation`` section's fields replaced (``solver_options.KEY`` sets one option,
     ``xpbd.KEY`` one XPBD option)."""
     from wmppi.config import ConfigError
-    from wmppi.task import SimulationConfig, XPBDConfig
+    from wmppi.simulation_config import SimulationConfig, XPBDConfig
 
     known = {f.name for f in dataclasses.fields(SimulationConfig)} - {"xpbd"}
     xpbd_known = {f.name for f in dataclasses.fields(XPBDConfig)}

@@ -34,7 +34,8 @@ import warp as wp
 from wmppi.actors import ControlConfig
 from wmppi.episode import yaw_of
 from wmppi.robot import RobotDescription
-from wmppi.task import XPBDConfig, load_task
+from wmppi.simulation_config import XPBDConfig
+from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))

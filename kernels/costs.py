@@ -68,7 +68,7 @@ def planar_length(d: wp.vec3, planar: int) -> float:
 @wp.func
 def push_alignment(p_object: wp.vec3, p_robot: wp.vec3, goal: wp.vec3, fade_radius: float) -> float:
     """``(cos(theta) + 1) * min(1, (r / fade_radius)^2)``, theta the x-y angle between object->robot and
-    object->goal (the seed's eq. 1), r the object's x-y distance to the goal [m].
+    object->goal (eq. 1 of the paper), r the object's x-y distance to the goal [m].
 
     Zero when the robot is right behind the object, on the far side from the goal. The direction to the goal
     turns ever faster as the object nears it (the term's slope grows like 1/r); ``fade_radius`` > 0 fades the

@@ -17,11 +17,11 @@ simulation:
   contact_gap: 0.01
   ground_friction: 0.5
   contacts_per_world: 48       # measured at most 23.1 (mean over 128 worlds, carrying the cube) and 23 in the world
-  rollout_substeps: 2          # the rollouts only: 2 substeps of 20 iterations; the world keeps 4 of 12 (notes)
+  rollout_substeps: 2          # the rollouts only: 2 substeps of 20 iterations; the world keeps 4 of 12 (docs/tasks.md)
   xpbd:
-    jacobi: true               # the rollouts only: 1.6x the iterations per second on an H200 (deltas in turn)
+    jacobi: true               # the rollouts only: the three solves side by side (docs/performance.md)
     rollout_iterations: 20
-    block_dim: 160             # CUDA threads per block of the solver's launches: fastest at K = 1024 (notes)
+    block_dim: 160             # CUDA threads per block of the solver's launches (docs/performance.md)
 robots:
   - name: robot
     urdf: mobile_manipulator.urdf

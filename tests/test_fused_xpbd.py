@@ -11,7 +11,8 @@ import warp as wp
 
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.simulator import Simulator
-from wmppi.task import XPBDConfig, load_task
+from wmppi.simulation_config import XPBDConfig
+from wmppi.task import load_task
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from profile_iteration import count_launches  # noqa: E402  (the node count the benchmark publishes)

@@ -14,7 +14,8 @@ from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels.xpbd import apply_contact_and_joint_deltas_and_clear
 from wmppi.planner import Planner
 from wmppi.simulator import Simulator
-from wmppi.task import TASKS_DIR, XPBDConfig, load_task
+from wmppi.simulation_config import XPBDConfig
+from wmppi.task import TASKS_DIR, load_task
 from wmppi.world import SimulatedWorld
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))

@@ -9,7 +9,8 @@ import warp as wp
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.planner import Planner
 from wmppi.simulator import Simulator
-from wmppi.task import XPBDConfig, load_task
+from wmppi.simulation_config import XPBDConfig
+from wmppi.task import load_task
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))

@@ -14,7 +14,7 @@ FLOAT32_MAX = 3.4028234663852886e38
 
 NOISE_KINDS = ("halton_shifted", "halton_fixed", "gaussian")
 """``halton_shifted``: Halton-spline noise with a new random Cranley-Patterson shift every iteration
-(default); ``halton_fixed``: the same Halton-spline noise set every iteration, as the seed paper's code;
+(default); ``halton_fixed``: the same Halton-spline noise set every iteration, as the paper's code;
 ``gaussian``: independent normal noise per step, no spline."""
 
 BETA_RULES = ("bisection", "multiplicative")

@@ -1,7 +1,7 @@
 """Newton's XPBD step with fewer graph nodes: the same arithmetic, the accumulators cleared where they are read.
 
 A rollout on the GPU is bound by the number of graph nodes, not by arithmetic (``benchmarks/profile_iteration.py``
-measured 4 to 6 us per node on an H100, whatever the node does). Newton 1.8's ``SolverXPBD.step`` spends seven
+measures the cost of a node, whatever it does: ``benchmarks/RESULTS.md``). Newton 1.8's ``SolverXPBD.step`` spends seven
 nodes on every solver iteration of a rigid-body scene: a memset of the body deltas, a memset of the contact
 counts, the contact solve, the delta application, a second memset of the deltas, the joint solve and a second
 application. It also allocates and zeroes the deltas, the contact counts and a copy of the body forces on every

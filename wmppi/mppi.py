@@ -1,4 +1,4 @@
-"""MPPI on the device: Algorithm 1 of the seed paper, every step a hand-written Warp kernel.
+"""MPPI on the device: Algorithm 1 of the paper (Pezzato et al.), every step a hand-written Warp kernel.
 
 One iteration, all on the device and free of host synchronisation (so it can be captured in one graph):
 

@@ -1,4 +1,4 @@
-"""The planner: configuration, simulator, objective and MPPI composed (the seed's MPPIisaacPlanner)."""
+"""The planner: configuration, simulator, objective and MPPI composed."""
 
 from __future__ import annotations
 
