@@ -61,15 +61,16 @@ def bench_case(device, K, T, nu, *, repeats, with_torch, with_numpy):
     stages = {
         "sample": lambda: (
             wp.launch(sampling.sample_halton_knots, dim=m.knots.shape,
-                      inputs=[c.seed, m.iteration, 1, m.primes, c.reserved_slots, 0, m.shift, m.knots], device=device),
+                      inputs=[c.seed, m.iteration, 1, m.primes, m.permutations, c.reserved_slots, 0, m.shift,
+                              m.knots], device=device),
             wp.launch(sampling.sample_spline, dim=(K, T, nu),
                       inputs=[m.plan, m.sigma, m.basis, m.knots, m.u_min, m.u_max, c.mean_slot, c.zero_slot, 0,
                               m.controls], device=device)),
         "rollout": lambda: rollout.rollout(m.controls, m.step_costs, m.terminal_costs),
         "weights": lambda: wp.launch_tiled(
             weighting.compute_weights, dim=[1],
-            inputs=[m.step_costs, m.terminal_costs, c.gamma, 0, c.eta_lower, c.eta_upper, c.beta_step, c.beta_min,
-                    c.beta_max, c.bisection_steps, m.beta_state, m.costs, m.weights, m.stats, m.counts],
+            inputs=[m.step_costs, m.terminal_costs, c.gamma, 0, c.eta_lower, c.eta_upper, c.beta_step,
+                    c.beta_step_increase, c.beta_min, c.beta_max, c.bisection_steps, m.beta_state, m.costs, m.weights, m.stats, m.counts],
             block_dim=m._block, device=device),
         "update+shift": lambda: (
             wp.launch_tiled(update.weighted_mean, dim=[T * nu],

@@ -2,7 +2,9 @@
 
 Conventions: controls are ``(K, T, nu)`` arrays, the plan is ``(T, nu)``; the Halton dimension of knot ``j``
 of control ``i`` is ``d = j * nu + i``; non-reserved sample ``k`` takes Halton point index
-``k - reserved + 1`` (index 0 would be the origin). Sample indices are global: a shard that holds samples
+``k - reserved + 1`` (index 0 would be the origin); each digit of dimension ``d`` passes through the digit table
+``permutations[d]`` (the identity for the textbook sequence, a random permutation for the scrambled one).
+Sample indices are global: a shard that holds samples
 ``first_sample, first_sample + 1, ...`` of a larger set passes ``first_sample`` and draws exactly the noise the
 whole set would give those samples.
 """
@@ -11,6 +13,7 @@ import warp as wp
 
 __all__ = [
     "radical_inverse",
+    "scrambled_radical_inverse",
     "inverse_normal",
     "clamp_control",
     "sample_halton_knots",
@@ -32,6 +35,20 @@ def radical_inverse(index: int, base: int) -> float:
     i = index
     while i > 0:
         result += factor * float(i % base)
+        i = i // base
+        factor *= inv_base
+    return result
+
+
+@wp.func
+def scrambled_radical_inverse(index: int, base: int, permutations: wp.array2d(dtype=int), d: int) -> float:
+    """The radical inverse of ``index`` in ``base`` with every digit mapped by ``permutations[d]``."""
+    result = float(0.0)
+    inv_base = 1.0 / float(base)
+    factor = inv_base
+    i = index
+    while i > 0:
+        result += factor * float(permutations[d, i % base])
         i = i // base
         factor *= inv_base
     return result
@@ -63,12 +80,15 @@ def sample_halton_knots(
     iteration: wp.array(dtype=int),
     shifted: int,
     primes: wp.array(dtype=int),
+    permutations: wp.array2d(dtype=int),
     reserved: int,
     first_sample: int,
     shift: wp.array(dtype=float),
     knots: wp.array2d(dtype=float),
 ):
     """Standard normal knot noise ``knots[k, d] = z(frac(halton(k - reserved + 1, primes[d]) + shift[d]))``.
+
+    ``halton`` maps each digit through ``permutations[d]`` (see :func:`wmppi.halton.digit_permutations`).
 
     The Cranley-Patterson shift ``shift[d]`` is uniform in [0, 1), new for every iteration (written by the
     threads of row 0), or zero when ``shifted == 0``. Rows of reserved slots are left untouched.
@@ -82,7 +102,7 @@ def sample_halton_knots(
     g = k + first_sample
     if g < reserved:
         return
-    u = radical_inverse(g - reserved + 1, primes[d]) + offset
+    u = scrambled_radical_inverse(g - reserved + 1, primes[d], permutations, d) + offset
     knots[k, d] = inverse_normal(u - wp.floor(u))
 
 

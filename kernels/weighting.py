@@ -39,6 +39,7 @@ def compute_weights(
     eta_lower: float,
     eta_upper: float,
     beta_step: float,
+    beta_step_up: float,
     beta_min: float,
     beta_max: float,
     bisection_steps: int,
@@ -53,7 +54,8 @@ def compute_weights(
     ``beta_state[0]`` is the beta of the previous iteration. With ``rule == BETA_BISECTION`` it is kept when
     eta already lies in ``[eta_lower, eta_upper]``, else replaced by a bisection on log beta over
     ``[beta_min, beta_max]`` that stops as soon as eta lands in the band. With ``BETA_MULTIPLICATIVE`` this
-    iteration's weights use ``beta_state[0]``, and the next beta is one step ``(1 -+ beta_step)`` towards the band.
+    iteration's weights use ``beta_state[0]``, and the next beta is one step towards the band: ``beta * (1 - beta_step)``
+    when eta is above it, ``beta * (1 + beta_step_up)`` when below.
     Writes ``costs`` (+inf for non-finite samples), ``weights``, ``stats`` (eta, beta used, min cost, mean cost
     of the finite samples) and ``counts`` (best sample, non-finite samples, all-bad flag, band-missed flag).
     """
@@ -145,7 +147,7 @@ def compute_weights(
         if eta > eta_upper:
             next_beta = beta * (1.0 - beta_step)
         elif eta < eta_lower:
-            next_beta = beta * (1.0 + beta_step)
+            next_beta = beta * (1.0 + beta_step_up)
         next_beta = wp.clamp(next_beta, beta_min, beta_max)
     if lane == 0:
         beta_state[0] = next_beta

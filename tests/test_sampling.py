@@ -5,7 +5,7 @@ import pytest
 import warp as wp
 
 from wmppi import reference as ref
-from wmppi.halton import first_primes
+from wmppi.halton import digit_permutations, first_primes
 from wmppi.kernels import sampling
 from wmppi.spline import knot_times, spline_basis
 
@@ -20,6 +20,11 @@ def _radical_inverse(indices: wp.array(dtype=int), bases: wp.array(dtype=int), o
 def _inverse_normal(u: wp.array(dtype=float), out: wp.array(dtype=float)):
     i = wp.tid()
     out[i] = sampling.inverse_normal(u[i])
+
+
+def _identity(primes, device):
+    """The digit tables of the textbook (unscrambled) sequence."""
+    return wp.array(digit_permutations(primes, seed=0, scramble=False), device=device)
 
 
 def test_primes():
@@ -86,7 +91,8 @@ def _halton_samples(device, K, T, nu, n_knots, degree, mean_slot, zero_slot, rng
     knots = wp.zeros((K, n_knots * nu), dtype=float, device=device)
     shift_out = wp.zeros(n_knots * nu, dtype=float, device=device)
     wp.launch(sampling.sample_halton_knots, dim=knots.shape,
-              inputs=[0, wp.zeros(1, dtype=int, device=device), 0, wp.array(primes, device=device), reserved, 0,
+              inputs=[0, wp.zeros(1, dtype=int, device=device), 0, wp.array(primes, device=device),
+                      _identity(primes, device), reserved, 0,
                       shift_out, knots], device=device)
     unshifted = ref.halton_points(np.maximum(np.arange(K) - reserved + 1, 0), primes)
     z = knots.numpy()[reserved:]
@@ -126,19 +132,20 @@ def test_clamp_semantics(device):
 def test_shift_is_uniform_changes_per_iteration_and_is_applied(device):
     D, K = 4000, 3
     primes = wp.array(first_primes(D), device=device)
+    ident = _identity(first_primes(D), device)
     shift = wp.zeros(D, dtype=float, device=device)
     knots = wp.zeros((K, D), dtype=float, device=device)
     it = wp.zeros(1, dtype=int, device=device)
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, 0, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, ident, 1, 0, shift, knots], device=device)
     a = shift.numpy().copy()
     assert 0.0 <= a.min() and a.max() < 1.0 and abs(a.mean() - 0.5) < 0.02
     h = ref.halton_points([1, 2], first_primes(D))
     np.testing.assert_allclose(knots.numpy()[1:], ref.normal_quantile(np.mod(h + a, 1.0)), rtol=1e-3, atol=1e-3)
     assert np.all(knots.numpy()[0] == 0.0)  # the reserved row is untouched
     it.fill_(1)
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, 1, 0, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, ident, 1, 0, shift, knots], device=device)
     assert not np.allclose(a, shift.numpy())
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 0, primes, 1, 0, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 0, primes, ident, 1, 0, shift, knots], device=device)
     assert np.all(shift.numpy() == 0.0)
 
 

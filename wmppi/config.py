@@ -44,6 +44,9 @@ class MPPIConfig:
         u_min: per control dimension lower limit [control units].
         u_max: per control dimension upper limit [control units].
         noise: one of :data:`NOISE_KINDS`.
+        halton_scramble: pass every digit of the Halton sequence through a random permutation per dimension, drawn
+            once from ``seed`` (Halton noise only); the textbook sequence's high dimensions correlate (bases 149
+            and 151 at 0.865 over 500 points), the scrambled ones do not (benchmarks/bench_halton.py).
         n_knots: number of spline knots over the horizon (Halton noise only), 2 <= n_knots <= T.
         spline_degree: degree of the interpolating spline through the knots, 1 to 3.
         gamma: discount factor of the running cost, in (0, 1].
@@ -51,7 +54,11 @@ class MPPIConfig:
         beta_rule: one of :data:`BETA_RULES`.
         eta_lower: lower end of the band for the normaliser eta, >= 1.
         eta_upper: upper end of the band for eta, > eta_lower.
-        beta_step: relative change of beta per iteration of the multiplicative rule, in (0, 1).
+        beta_step: relative change of beta per iteration of the multiplicative rule, in (0, 1): beta becomes
+            ``beta * (1 - beta_step)`` when eta is above the band, and (unless ``beta_step_up`` is set)
+            ``beta * (1 + beta_step)`` when eta is below it.
+        beta_step_up: relative increase of beta when eta is below the band, > 0; None: ``beta_step`` (a
+            symmetric step). mppi-isaac's planner uses ``beta_step: 0.1`` with ``beta_step_up: 0.2``.
         beta_min: lower bound of beta for both rules [cost units].
         beta_max: upper bound of beta for both rules [cost units].
         bisection_steps: number of bisection steps on log beta of the exact solve.
@@ -70,6 +77,7 @@ class MPPIConfig:
     u_min: tuple[float, ...] = (-1.0, -1.0)
     u_max: tuple[float, ...] = (1.0, 1.0)
     noise: str = "halton_shifted"
+    halton_scramble: bool = False
     n_knots: int = 4
     spline_degree: int = 2
     gamma: float = 1.0
@@ -78,6 +86,7 @@ class MPPIConfig:
     eta_lower: float = 5.0
     eta_upper: float = 10.0
     beta_step: float = 0.1
+    beta_step_up: float | None = None
     beta_min: float = 1.0e-6
     beta_max: float = 1.0e6
     bisection_steps: int = 60
@@ -106,6 +115,11 @@ class MPPIConfig:
         return self.noise != "gaussian"
 
     @property
+    def beta_step_increase(self) -> float:
+        """The relative increase of beta of the multiplicative rule: ``beta_step_up``, or ``beta_step``."""
+        return self.beta_step if self.beta_step_up is None else float(self.beta_step_up)
+
+    @property
     def reserved_slots(self) -> int:
         """Number of sample slots reserved for the mean and the zero action."""
         return int(self.sample_mean) + int(self.sample_zero)
@@ -129,12 +143,14 @@ class MPPIConfig:
         for name in ("samples", "horizon", "nu", "n_knots", "spline_degree", "bisection_steps", "seed"):
             if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
                 fail(name, f"must be an integer, got {getattr(self, name)!r}")
-        for name in ("sample_mean", "sample_zero", "covariance_update"):
+        for name in ("sample_mean", "sample_zero", "covariance_update", "halton_scramble"):
             if not isinstance(getattr(self, name), bool):
                 fail(name, f"must be true or false, got {getattr(self, name)!r}")
         for name in ("gamma", "beta", "eta_lower", "eta_upper", "beta_step", "beta_min", "beta_max",
-                     "covariance_rate", "sigma_min"):
+                     "covariance_rate", "sigma_min", "beta_step_up"):
             value = getattr(self, name)
+            if name == "beta_step_up" and value is None:
+                continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or abs(value) > FLOAT32_MAX:
                 fail(name, f"must be a finite float32 number, got {value!r}")
@@ -157,6 +173,8 @@ class MPPIConfig:
                 fail("u_min", f"u_min[{i}]={lo} is greater than u_max[{i}]={hi}")
         if self.noise not in NOISE_KINDS:
             fail("noise", f"must be one of {NOISE_KINDS}, got {self.noise!r}")
+        if self.halton_scramble and not self.uses_spline:
+            fail("halton_scramble", f"scrambles the Halton noise, got noise {self.noise!r}")
         if self.uses_spline:
             if self.n_knots < 2:
                 fail("n_knots", f"must be >= 2, got {self.n_knots}")
@@ -184,6 +202,10 @@ class MPPIConfig:
             fail("beta", f"must be in [beta_min, beta_max]=[{self.beta_min}, {self.beta_max}], got {self.beta}")
         if not 0.0 < self.beta_step < 1.0:
             fail("beta_step", f"must be in (0, 1), got {self.beta_step}")
+        if self.beta_step_up is not None and not self.beta_step_up > 0.0:
+            fail("beta_step_up", f"must be > 0 (or null for beta_step), got {self.beta_step_up}")
+        if self.beta_step_up is not None and self.beta_rule != "multiplicative":
+            fail("beta_step_up", f"is a step of the multiplicative rule, got beta_rule {self.beta_rule!r}")
         if self.bisection_steps < 1:
             fail("bisection_steps", f"must be >= 1, got {self.bisection_steps}")
         if not 0.0 < self.covariance_rate <= 1.0:
@@ -193,9 +215,12 @@ class MPPIConfig:
         if self.reserved_slots >= self.samples:
             fail("samples", f"must be > the {self.reserved_slots} reserved slots (sample_mean, sample_zero), "
                             f"got {self.samples}")
-        if self.eta_lower >= self.samples and self.samples > 1:
-            fail("eta_lower", f"must be < samples={self.samples} (eta is at most the number of samples), "
-                              f"got {self.eta_lower}")
+        if self.eta_lower > 1.0 and self.eta_lower >= self.samples:
+            # eta = sum_k exp(-(C_k - min C) / beta) lies in [1, samples), and is 1 for a single sample
+            reach = "eta is always 1 with one sample: set eta_lower: 1" if self.samples == 1 else \
+                f"eta lies in [1, {self.samples}): lower eta_lower below {self.samples}"
+            fail("eta_lower", f"the band [{self.eta_lower}, {self.eta_upper}] cannot be reached with "
+                              f"samples={self.samples}; {reach} or raise samples")
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any], *, source: str = "MPPIConfig") -> MPPIConfig:

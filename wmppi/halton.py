@@ -1,10 +1,12 @@
-"""Host-side set-up of Halton sampling: the prime bases, computed once."""
+"""Host-side set-up of Halton sampling: the prime bases and the digit permutations, computed once."""
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["first_primes"]
+__all__ = ["first_primes", "digit_permutations"]
+
+_SCRAMBLE_STREAM = 0x48414C54  # keeps the permutations' random stream apart from other uses of the seed
 
 
 def first_primes(count: int) -> np.ndarray:
@@ -19,3 +21,21 @@ def first_primes(count: int) -> np.ndarray:
         if sieve[p]:
             sieve[p * p :: p] = False
     return np.flatnonzero(sieve)[:count].astype(np.int32)
+
+
+def digit_permutations(bases, *, seed: int, scramble: bool) -> np.ndarray:
+    """``(len(bases), max(bases))`` digit tables: row ``d`` maps a digit of base ``bases[d]`` to its image.
+
+    With ``scramble`` each row is a random permutation of ``1 .. b-1`` (digit 0 stays 0, so the expansion of
+    an index stays finite), drawn once from ``seed``: the scrambled Halton sequence of Faure and Lemieux,
+    whose high dimensions no longer correlate. Without it each row is the identity (the textbook sequence).
+    Entries past ``b - 1`` are unused and hold 0.
+    """
+    bases = np.asarray(bases, dtype=np.int64).reshape(-1)
+    width = int(bases.max()) if bases.size else 1
+    table = np.zeros((bases.size, width), dtype=np.int32)
+    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, (int(seed) >> 32) & 0xFFFFFFFF, _SCRAMBLE_STREAM])
+    for d, b in enumerate(bases):
+        rest = np.arange(1, b, dtype=np.int32)
+        table[d, 1:b] = rng.permutation(rest) if scramble else rest
+    return table

@@ -20,7 +20,7 @@ import numpy as np
 import warp as wp
 
 from wmppi.config import MPPIConfig, finite32
-from wmppi.halton import first_primes
+from wmppi.halton import digit_permutations, first_primes
 from wmppi.kernels import sampling, update, weighting
 from wmppi.rollout import Rollout
 from wmppi.spline import spline_basis
@@ -116,6 +116,8 @@ class MPPI:
             self.shift = wp.zeros(dims, dtype=float)
             self.knots = wp.zeros((K, dims) if c.uses_spline else (1, 1), dtype=float)
             self.primes = wp.array(first_primes(dims))
+            self.permutations = wp.array(digit_permutations(self.primes.numpy(), seed=c.seed,
+                                                            scramble=c.halton_scramble))
             basis = spline_basis(T, c.n_knots, c.spline_degree) if c.uses_spline else np.ones((T, 1))
             self.basis = wp.array(basis.astype(np.float32))
         self._block = REDUCTION_BLOCK if self.device.is_cuda else 1
@@ -168,7 +170,8 @@ class MPPI:
         rule = weighting.BETA_BISECTION if c.beta_rule == "bisection" else weighting.BETA_MULTIPLICATIVE
         wp.launch_tiled(weighting.compute_weights, dim=[1],
                         inputs=[self.step_costs, self.terminal_costs, c.gamma, rule, c.eta_lower, c.eta_upper,
-                                c.beta_step, c.beta_min, c.beta_max, c.bisection_steps, self.beta_state,
+                                c.beta_step, c.beta_step_increase, c.beta_min, c.beta_max, c.bisection_steps,
+                                self.beta_state,
                                 self.costs, self.weights, self.stats, self.counts],
                         block_dim=self._block, device=d)
         cov = int(c.covariance_update)
@@ -247,14 +250,15 @@ class MPPI:
 def launch_sampling(c: MPPIConfig, arrays, device) -> None:
     """Launch the sampling of ``arrays.controls`` (``c.samples`` or a shard of them) around ``arrays.plan``.
 
-    ``arrays`` holds ``plan, sigma, u_min, u_max, iteration, shift, knots, primes, basis, controls`` and
+    ``arrays`` holds ``plan, sigma, u_min, u_max, iteration, shift, knots, primes, permutations, basis, controls`` and
     ``first_sample``, the global index of its sample 0 (the reserved slots are global indices).
     """
     a = arrays
     K, T, nu = a.controls.shape
     if c.uses_spline:
         wp.launch(sampling.sample_halton_knots, dim=a.knots.shape,
-                  inputs=[c.seed, a.iteration, int(c.noise == "halton_shifted"), a.primes, c.reserved_slots,
+                  inputs=[c.seed, a.iteration, int(c.noise == "halton_shifted"), a.primes, a.permutations,
+                          c.reserved_slots,
                           a.first_sample, a.shift, a.knots], device=device)
         wp.launch(sampling.sample_spline, dim=(K, T, nu),
                   inputs=[a.plan, a.sigma, a.basis, a.knots, a.u_min, a.u_max, c.mean_slot, c.zero_slot,

@@ -16,6 +16,7 @@ import numpy as np
 __all__ = [
     "radical_inverse",
     "halton_points",
+    "scrambled_digits",
     "normal_quantile",
     "spline_matrix",
     "sample_controls",
@@ -47,8 +48,12 @@ def radical_inverse(index: int, base: int) -> float:
     return sum(d * base ** -(n + 1) for n, d in enumerate(digits))
 
 
-def halton_points(indices, bases) -> np.ndarray:
-    """``len(indices) x len(bases)`` Halton points: :func:`radical_inverse` per entry, vectorised over indices."""
+def halton_points(indices, bases, permutations=None) -> np.ndarray:
+    """``len(indices) x len(bases)`` Halton points: :func:`radical_inverse` per entry, vectorised over indices.
+
+    ``permutations[d]`` (optional) maps each digit of dimension ``d`` (the scrambled sequence; digit 0 must map
+    to 0 so that the expansion stays finite).
+    """
     indices = np.asarray(indices, dtype=np.int64)
     out = np.zeros((len(indices), len(bases)))
     for column, base in enumerate(bases):
@@ -56,9 +61,18 @@ def halton_points(indices, bases) -> np.ndarray:
         scale = 1.0 / float(base)
         while np.any(rest > 0):
             rest, digit = np.divmod(rest, int(base))
+            if permutations is not None:
+                digit = np.asarray(permutations[column])[digit]
             out[:, column] += digit * scale
             scale /= float(base)
     return out
+
+
+def scrambled_digits(bases, seed: int) -> list[np.ndarray]:
+    """Per base ``b`` a random permutation of the digits ``1 .. b-1`` (0 kept), drawn from ``seed``: the
+    construction of :func:`wmppi.halton.digit_permutations`, written out plainly."""
+    rng = np.random.default_rng([int(seed) & 0xFFFFFFFF, (int(seed) >> 32) & 0xFFFFFFFF, 0x48414C54])
+    return [np.concatenate([[0], rng.permutation(np.arange(1, int(b)))]) for b in bases]
 
 
 def normal_quantile(u, eps: float = 1.0e-7) -> np.ndarray:
@@ -81,11 +95,11 @@ def spline_matrix(horizon: int, n_knots: int, degree: int) -> np.ndarray:
 
 
 def sample_controls(plan, sigma, u_min, u_max, *, samples, noise=None, shift=None, n_knots=None, degree=None,
-                    primes=None, mean_slot=0, zero_slot=-1) -> np.ndarray:
+                    primes=None, permutations=None, mean_slot=0, zero_slot=-1) -> np.ndarray:
     """``(K, T, nu)`` samples ``clamp(plan + E_k)``.
 
     Either ``noise`` (``(K, T, nu)`` standard normals, the Gaussian kind) or the Halton spline
-    (``shift``, ``n_knots``, ``degree``, ``primes``) gives ``E_k``; reserved slots hold the clamped
+    (``shift``, ``n_knots``, ``degree``, ``primes``, optional digit ``permutations``) gives ``E_k``; reserved slots hold the clamped
     mean and the clamped zero action; non-reserved sample k takes Halton index ``k - reserved + 1``.
     """
     plan = np.asarray(plan, dtype=np.float64)
@@ -95,7 +109,8 @@ def sample_controls(plan, sigma, u_min, u_max, *, samples, noise=None, shift=Non
     if noise is None:
         basis = spline_matrix(horizon, n_knots, degree)
         indices = np.arange(samples) - reserved + 1
-        u = halton_points(np.maximum(indices, 0), primes[: n_knots * nu]) + np.asarray(shift, dtype=np.float64)
+        u = halton_points(np.maximum(indices, 0), primes[: n_knots * nu], permutations) + \
+            np.asarray(shift, dtype=np.float64)
         u = u - np.floor(u)
         z = normal_quantile(u).reshape(samples, n_knots, nu)
         noise = np.einsum("tj,kji->kti", basis, z)
@@ -161,12 +176,13 @@ def solve_beta(costs, beta_prev, eta_lower, eta_upper, beta_min, beta_max, steps
                        steps)[0]
 
 
-def multiplicative_beta(eta, beta, eta_lower, eta_upper, step, beta_min, beta_max) -> float:
-    """The paper's rule: the next beta, one relative ``step`` towards the band."""
+def multiplicative_beta(eta, beta, eta_lower, eta_upper, step, beta_min, beta_max, step_up=None) -> float:
+    """The paper's rule: the next beta, one relative step towards the band (``step`` down, ``step_up`` up,
+    ``step`` both ways when ``step_up`` is None)."""
     if eta > eta_upper:
         beta = beta * (1.0 - step)
     elif eta < eta_lower:
-        beta = beta * (1.0 + step)
+        beta = beta * (1.0 + (step if step_up is None else step_up))
     return min(max(beta, beta_min), beta_max)
 
 
@@ -280,10 +296,11 @@ class ReferenceMPPI:
 
         c = self.config
         sigma = np.asarray(c.noise_sigma if sigma is None else sigma, dtype=np.float64)
+        primes = first_primes(c.n_knots * c.nu)
         controls = sample_controls(plan, sigma, c.u_min, c.u_max, samples=c.samples, noise=noise,
                                    shift=shift_values, n_knots=c.n_knots, degree=c.spline_degree,
-                                   primes=first_primes(c.n_knots * c.nu), mean_slot=c.mean_slot,
-                                   zero_slot=c.zero_slot)
+                                   primes=primes, permutations=scrambled_digits(primes, c.seed)
+                                   if c.halton_scramble else None, mean_slot=c.mean_slot, zero_slot=c.zero_slot)
         step_costs, terminal = self.rollout(controls)
         costs = discounted_costs(step_costs, terminal, c.gamma)
         costs[~np.isfinite(costs)] = np.inf
@@ -296,7 +313,8 @@ class ReferenceMPPI:
         w, eta = weights_fixed_beta(costs, beta)
         next_beta = beta
         if c.beta_rule == "multiplicative":
-            next_beta = multiplicative_beta(eta, beta, c.eta_lower, c.eta_upper, c.beta_step, c.beta_min, c.beta_max)
+            next_beta = multiplicative_beta(eta, beta, c.eta_lower, c.eta_upper, c.beta_step, c.beta_min, c.beta_max,
+                                            c.beta_step_up)
         plan_star = weighted_mean(controls, w)
         next_sigma = sigma
         if c.covariance_update:

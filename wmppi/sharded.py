@@ -21,7 +21,7 @@ import numpy as np
 import warp as wp
 
 from wmppi.config import MPPIConfig
-from wmppi.halton import first_primes
+from wmppi.halton import digit_permutations, first_primes
 from wmppi.kernels import shard as sk
 from wmppi.mppi import REDUCTION_BLOCK, MPPIDiagnostics, launch_sampling
 from wmppi.reference import bisect_beta
@@ -61,6 +61,8 @@ class _Shard:
             self.shift = wp.zeros(dims, dtype=float)
             self.knots = wp.zeros((size, dims) if c.uses_spline else (1, 1), dtype=float)
             self.primes = wp.array(first_primes(dims))
+            self.permutations = wp.array(digit_permutations(self.primes.numpy(), seed=c.seed,
+                                                            scramble=c.halton_scramble))
             basis = spline_basis(T, c.n_knots, c.spline_degree) if c.uses_spline else np.ones((T, 1))
             self.basis = wp.array(basis.astype(np.float32))
             self.partial = wp.zeros(4, dtype=float)
@@ -173,7 +175,7 @@ class ShardedMPPI:
                 if eta > c.eta_upper:
                     next_beta = beta * (1.0 - c.beta_step)
                 elif eta < c.eta_lower:
-                    next_beta = beta * (1.0 + c.beta_step)
+                    next_beta = beta * (1.0 + c.beta_step_increase)
                 next_beta = min(max(next_beta, c.beta_min), c.beta_max)
             self.beta = next_beta
             diag = dict(eta=eta, beta=beta, min_cost=min_cost, mean_cost=float(partials[:, 1].sum() / good),
