@@ -36,6 +36,17 @@ def _parser() -> argparse.ArgumentParser:
 _EVAL_NAMES = {"runs": "--runs", "samples": "--samples", "max_time": "--max-time", "poses": "--pose"}
 
 
+def _check_seed(task, seed: int, runs: int) -> None:
+    """``--seed``: every episode's seed (``seed`` to ``seed + runs - 1``) must be a valid MPPI seed."""
+    from wmppi.config import ConfigError
+
+    for s in (seed, seed + max(runs, 1) - 1):
+        try:
+            task.mppi_config(seed=s)
+        except ConfigError as e:
+            raise ConfigError(f"--seed: must be from 0 to 2**31 - 1 (with --runs), got {seed}") from e
+
+
 def _eval(args) -> int:
     import warp as wp
 
@@ -46,6 +57,7 @@ def _eval(args) -> int:
     try:
         task = load_task(args.task)
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
+        _check_seed(task, args.seed, args.runs)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
         device = wp.get_device(args.device)
     except (ConfigError, ValueError, RuntimeError) as e:
@@ -89,10 +101,13 @@ def main(argv=None) -> int:
     from wmppi.episode import run_episode, within_tolerance
     from wmppi.task import load_task
 
+    from wmppi.evaluation import check_arguments
+
     try:
         task = load_task(args.task)
-        if args.samples is not None and args.samples < 2:
-            raise ConfigError(f"--samples: must be >= 2, got {args.samples}")
+        # the same checks as eval's: --samples >= 2, --max-time finite, > 0 and past the hold time, a known --pose
+        check_arguments(task, None if args.pose is None else [args.pose], 1, args.samples, args.max_time, _EVAL_NAMES)
+        _check_seed(task, args.seed, 1)
         device = wp.get_device(args.device)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"wmppi: {e}", file=sys.stderr)

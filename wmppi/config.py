@@ -9,6 +9,9 @@ from typing import Any
 
 __all__ = ["MPPIConfig", "ConfigError", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32", "is_block_dim"]
 
+INT32_MAX = 2**31 - 1
+"""Integers are passed to the device as int32."""
+
 FLOAT32_MAX = 3.4028234663852886e38
 """Values are stored in float32 on the device: larger magnitudes would become infinite there."""
 
@@ -67,7 +70,8 @@ class MPPIConfig:
         covariance_update: adapt noise_sigma from the weighted spread of the samples.
         covariance_rate: blend of the new standard deviation per iteration, in (0, 1].
         sigma_min: floor of the adapted standard deviation [control units].
-        seed: seed of the noise.
+        seed: seed of the noise, from 0 to 2**31 - 1 (a device int32; the worlds' randomization seeds NumPy with
+            it, which takes no negative seed).
     """
 
     samples: int = 256
@@ -154,6 +158,8 @@ class MPPIConfig:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or abs(value) > FLOAT32_MAX:
                 fail(name, f"must be a finite float32 number, got {value!r}")
+        if not 0 <= self.seed <= INT32_MAX:
+            fail("seed", f"must be from 0 to {INT32_MAX}, got {self.seed}")
         if self.samples < 1:
             fail("samples", f"must be >= 1, got {self.samples}")
         if self.horizon < 1:
