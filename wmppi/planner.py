@@ -10,6 +10,7 @@ import warp as wp
 
 from wmppi.mppi import MPPI, MPPIDiagnostics
 from wmppi.objective import Objective
+from wmppi.observation import checked_state, quaternion_slots
 from wmppi.sim_rollout import task_rollout
 from wmppi.simulator import WorldState
 from wmppi.task import TaskConfig
@@ -66,8 +67,19 @@ class Planner:
         self._contacts_full = False
         # the rollouts' contact count, copied to pinned host memory after each iteration (no extra sync)
         self._contact_count = wp.zeros(1, dtype=int, device="cpu", pinned=self.device.is_cuda)
+        self._quaternions = self._quaternion_slots()
         if capture:
             self.mppi.capture()
+
+    def _quaternion_slots(self) -> list[tuple[int, str]]:
+        """Where one world's ``joint_q`` holds quaternions (free and ball joints of world 0)."""
+        import newton
+
+        m = self.sim.model
+        first = np.flatnonzero(m.joint_world.numpy() == 0)
+        return quaternion_slots(m.joint_type.numpy()[first], m.joint_q_start.numpy()[first],
+                                [m.joint_label[j] for j in first],
+                                free=int(newton.JointType.FREE), ball=int(newton.JointType.BALL))
 
     def set_goal(self, position, yaw: float = 0.0) -> None:
         """Move the goal (no recapture): position ``(x, y, z)`` [m], yaw [rad]."""
@@ -82,9 +94,17 @@ class Planner:
     def compute_action(self, world_state: WorldState) -> np.ndarray:
         """One planning iteration from the observed state; returns ``u0*`` (``(nu,)``, within the limits).
 
+        A quaternion of the state (a free object's or base's orientation, xyzw) of a length near 1 is normalised,
+        with a ``RuntimeWarning`` when it is off by more than float32 rounding.
+
         Raises:
-            ValueError: the observed state has the wrong size or holds NaN or infinite values.
+            ValueError: ``world_state`` is not a :class:`~wmppi.simulator.WorldState` (None, an array, a tuple, a
+                dict), has the wrong size, holds anything but numbers, NaN or infinite values, or a quaternion
+                that is zero or far from unit length; the message names the argument and the entry.
         """
+        q, qd = checked_state(world_state, coords=self.sim.coords_per_world, dofs=self.sim.dofs_per_world,
+                              quaternions=self._quaternions)
+        world_state = WorldState(q, qd)
         self.sim.set_world_state(world_state)
         if self.refiner is not None:
             self.refiner.set_world_state(world_state)
