@@ -171,6 +171,14 @@ class RobotConfig:
                       "the omnidirectional base is velocity-controlled")
         check(self.base_gain > 0.0, source, f"{path}.base_gain", f"must be > 0, got {self.base_gain}")
         check(self.friction >= 0.0, source, f"{path}.friction", f"must be >= 0, got {self.friction}")
+        check(self.yaw_gain_scale >= 0.0, source, f"{path}.yaw_gain_scale", f"must be >= 0, got {self.yaw_gain_scale}")
+        for link, mu in self.link_friction.items():
+            check(mu >= 0.0, source, f"{path}.link_friction.{link}", f"must be >= 0, got {mu}")
+        _check_color(self.color, source, path)
+
+
+def _check_color(color, source, path):
+    check(all(0.0 <= c <= 1.0 for c in color), source, f"{path}.color", f"must be RGB in [0, 1], got {list(color)}")
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -213,6 +221,7 @@ class ObjectConfig:
         check(self.rolling_friction is None or self.rolling_friction >= 0.0, source, f"{path}.rolling_friction",
               f"must be >= 0 [m], got {self.rolling_friction}")
         check(not (self.fixed and self.goal_marker), source, f"{path}.goal_marker", "cannot also be fixed")
+        _check_color(self.color, source, path)
 
     @property
     def half_extents(self) -> tuple[float, float, float]:

@@ -274,11 +274,26 @@ class TaskConfig:
         for pose_name, pose in self.poses.items():
             for actor in pose.actors:
                 check(actor in names, source, f"poses.{pose_name}.actors.{actor}", f"unknown actor (actors: {names})")
+            check(pose.goal_height >= 0.0, source, f"poses.{pose_name}.goal_height",
+                  f"must be >= 0 [m], got {pose.goal_height}")
             for actor, h in pose.heights.items():
                 check(actor in names, source, f"poses.{pose_name}.heights.{actor}", f"unknown actor (actors: {names})")
                 check(h >= 0.0, source, f"poses.{pose_name}.heights.{actor}", f"must be >= 0 [m], got {h}")
+        check(len(self.objective) > 0, source, "objective",
+              "must list at least one cost term (with none, every sample costs the same and the planner only "
+              "drifts)")
+        check(any(t.weight != 0.0 for t in self.objective + self.terminal), source, "objective",
+              "every term has weight 0: the cost is zero for every sample")
+        term_types = _term_types()
         for section, terms in (("objective", self.objective), ("terminal", self.terminal)):
             for i, term in enumerate(terms):
+                check(term.type in term_types, source, f"{section}[{i}].type",
+                      f"unknown term {term.type!r}{_did_you_mean(term.type, term_types)} "
+                      f"(terms: {', '.join(term_types)})")
+                check(term.margin >= 0.0, source, f"{section}[{i}].margin", f"must be >= 0, got {term.margin}")
+                check(term.radius >= 0.0, source, f"{section}[{i}].radius", f"must be >= 0 [m], got {term.radius}")
+                check(term.yaw_symmetry >= 1, source, f"{section}[{i}].yaw_symmetry",
+                      f"must be >= 1, got {term.yaw_symmetry}")
                 for field in ("actor", "target"):
                     value = getattr(term, field)
                     check(value is None or value.split("/")[0] in names, source, f"{section}[{i}].{field}",
@@ -341,6 +356,21 @@ class TaskConfig:
                           f"(looked in {self.folder} and {ROBOTS_DIR})")
 
 
+def _term_types() -> tuple[str, ...]:
+    """The objective's term names (:data:`wmppi.objective.TERMS`), imported on use: the objective module loads
+    Warp kernels, which reading a task file does not need otherwise."""
+    from wmppi.objective import TERMS
+
+    return tuple(TERMS)
+
+
+def _did_you_mean(name: str, known) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
 def task_path(name_or_path: str | Path) -> Path:
     """A task file: a path to a YAML file, or the name of a shipped task (``push_box``)."""
     p = Path(name_or_path)
@@ -359,8 +389,10 @@ def load_task(name_or_path: str | Path) -> TaskConfig:
     data = load_yaml(path)
     data = dict(data, source=str(path), folder=str(path.resolve().parent))
     task = from_mapping(TaskConfig, data, str(path))
-    for robot in task.robots:
-        task.resolve_urdf(robot.urdf)
+    from wmppi.urdf_file import check_urdf
+
+    for i, robot in enumerate(task.robots):
+        check_urdf(task.resolve_urdf(robot.urdf), str(path), f"robots[{i}].urdf")
     return task
 
 
