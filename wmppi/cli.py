@@ -30,6 +30,9 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
     ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
     ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
+    from wmppi import check
+
+    check.add_parser(sub)
     return parser
 
 
@@ -89,6 +92,10 @@ def _eval(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "check":
+        from wmppi import check
+
+        return check.run(args)
     if args.command == "eval":
         import warp as wp
 

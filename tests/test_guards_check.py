@@ -1,0 +1,117 @@
+"""``wmppi check``: a task file validated completely (names, URDF, world, terms) without planning."""
+
+import pytest
+
+from wmppi.check import check_task
+from wmppi.cli import main
+
+URDF = """<?xml version="1.0"?>
+<robot name="planar_arm">
+  <link name="base"><inertial><mass value="5"/><inertia ixx="0.05" iyy="0.05" izz="0.05" ixy="0" ixz="0" iyz="0"/>
+    </inertial><collision><geometry><box size="0.2 0.2 0.1"/></geometry></collision></link>
+  <link name="upper"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="0.002" iyy="0.015" izz="0.015" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.2 0 0"/><geometry><box size="0.4 0.05 0.05"/></geometry></collision></link>
+  <link name="fore"><inertial><origin xyz="0.15 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.001" iyy="0.004" izz="0.004" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.15 0 0"/><geometry><box size="0.3 0.04 0.04"/></geometry></collision></link>
+  <link name="tip"><inertial><mass value="0.05"/><inertia ixx="1e-4" iyy="1e-4" izz="1e-4" ixy="0" ixz="0" iyz="0"/>
+    </inertial></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="50" velocity="2"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.4 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="30" velocity="2"/></joint>
+  <joint name="tip_joint" type="fixed"><parent link="fore"/><child link="tip"/><origin xyz="0.3 0 0"/></joint>
+</robot>
+"""
+
+TASK = """
+name: reach
+simulation: {solver: xpbd, dt: 0.04, substeps: 4, solver_options: {iterations: 2}}
+robots:
+  - name: arm
+    urdf: planar_arm.urdf
+    base: fixed
+    collapse_fixed_joints: false
+    controls:
+      - {joint: shoulder, mode: velocity, lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 50.0}
+      - {joint: ELBOW, mode: velocity, lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 20.0}
+objects:
+  - {name: target, shape: sphere, size: [0.03], goal_marker: true}
+poses:
+  "1": {actors: {arm: [0, 0, 0]}, goal: [0.2, 0.45, 0.0], goal_height: 0.1}
+objective:
+  - {type: goal_distance, actor: TIP, weight: 1.0}
+  - {type: control_effort, weight: 0.01}
+mppi: {samples: 64, horizon: 10, n_knots: 4}
+success: {actor: arm/tip, position_tolerance: 0.03, max_time: 10.0}
+"""
+
+
+def _task(tmp_path, joint="elbow", tip="arm/tip", extra=""):
+    (tmp_path / "planar_arm.urdf").write_text(URDF)
+    path = tmp_path / "reach.yaml"
+    path.write_text(TASK.replace("ELBOW", joint).replace("TIP", tip) + extra)
+    return path
+
+
+def test_a_good_task_is_described_and_exits_0(tmp_path, capsys):
+    assert main(["check", str(_task(tmp_path))]) == 0
+    out = capsys.readouterr().out
+    assert "robot 'arm'" in out and "base fixed" in out and "root link 'base'" in out
+    assert "shoulder: revolute, position [-2.5, 2.5] rad, velocity 2 rad/s, effort 50 N m" in out
+    assert "fixed joints (no DOF): tip_joint" in out
+    assert "base -> tip: shoulder, elbow" in out  # the kinematic chain
+    assert "[1] elbow: velocity, [-1.5, 1.5], noise sigma 0.8, gain 20; URDF velocity limit [rad/s]: [-2, 2]" in out
+    assert "target: sphere 0.03 m, goal marker" in out
+    assert "goal_distance: weight 1, actor=arm/tip" in out and "control_effort: weight 0.01" in out
+    assert "one world built" in out
+    assert out.strip().splitlines()[-1] == f"ok: {tmp_path / 'reach.yaml'} is a valid task"
+
+
+@pytest.mark.parametrize("joint, why", [
+    ("tip_joint", "'tip_joint' is not a driven DOF (a fixed joint, which has no DOF)"),
+    ("fixed_base", "'fixed_base' is not a driven DOF (not a joint of the URDF)"),
+])
+def test_a_control_that_is_not_a_driven_dof_is_an_error(tmp_path, capsys, joint, why):
+    path = _task(tmp_path, joint=joint)
+    assert main(["check", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert f"error: {path}: field 'robots[0].controls[1].joint': {why}" in err
+    assert "driven joints: shoulder, elbow" in err and "1 error(s)" in err
+
+
+def test_a_misspelled_link_in_a_term_is_found_by_building_the_world(tmp_path):
+    report = check_task(_task(tmp_path, tip="arm/tipp"))
+    assert not report.ok and len(report.errors) == 1
+    assert "no link 'tipp' on 'arm'" in report.errors[0]
+
+
+def test_a_control_wider_than_the_urdf_limit_is_a_warning(tmp_path, capsys):
+    path = _task(tmp_path)
+    path.write_text(path.read_text().replace("lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 20.0",
+                                             "lower: -3.0, upper: 1.5, noise_sigma: 0.8, gain: 20.0"))
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert (f"warning: {path}: field 'robots[0].controls[1]': the range [-3, 1.5] of 'elbow' is wider than the "
+            f"URDF's velocity limit [rad/s] [-2, 2]") in out
+    assert "(1 warning(s))" in out
+
+
+def test_names_in_the_robot_section_are_checked_against_the_urdf(tmp_path):
+    path = _task(tmp_path)
+    path.write_text(path.read_text().replace("    collapse_fixed_joints: false\n",
+                                             "    collapse_fixed_joints: false\n    initial_joints: {elbw: 0.3}\n"
+                                             "    link_friction: {paddle: 0.1}\n"))
+    errors = check_task(path).errors
+    assert any("robots[0].initial_joints.elbw': not a driven joint" in e for e in errors)
+    assert any("robots[0].link_friction.paddle': no link 'paddle'" in e for e in errors)
+
+
+def test_file_errors_exit_1(tmp_path, capsys):
+    assert main(["check", "no_such_task"]) == 1
+    assert "unknown task 'no_such_task'" in capsys.readouterr().err
+    path = _task(tmp_path)
+    path.write_text(path.read_text().replace("goal_distance", "goal_distnace"))
+    assert main(["check", str(path)]) == 1
+    assert "objective[0].type': unknown term 'goal_distnace'" in capsys.readouterr().err

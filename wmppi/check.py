@@ -1,0 +1,244 @@
+"""``wmppi check TASK``: validate a task file completely without planning, and print what it describes.
+
+Reads the task (every field), each robot's URDF with :mod:`wmppi.robot` (joints, limits, kinematic chains), checks
+every joint and link the task names against it, then builds one world of the task and binds its objective, as a
+planner would, so that every name the simulator and the cost terms resolve is resolved. No rollout runs.
+
+Exit status: 0 when the file is good, 1 with the errors otherwise.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+__all__ = ["TaskCheck", "check_task", "add_parser", "run"]
+
+_UNITS = {"revolute": ("rad", "rad/s", "N m"), "prismatic": ("m", "m/s", "N")}
+
+
+@dataclasses.dataclass
+class TaskCheck:
+    """What :func:`check_task` found.
+
+    Attributes:
+        source: the task file.
+        errors: what makes the file unusable, each naming the field.
+        warnings: what is allowed but probably not meant.
+        lines: the description of the task (robots, controls, objects, terms), for humans.
+    """
+
+    source: str
+    errors: list[str] = dataclasses.field(default_factory=list)
+    warnings: list[str] = dataclasses.field(default_factory=list)
+    lines: list[str] = dataclasses.field(default_factory=list)
+
+    @property
+    def ok(self) -> bool:
+        """No errors."""
+        return not self.errors
+
+
+def _fmt(value: float) -> str:
+    return "inf" if math.isinf(value) else f"{value:g}"
+
+
+def _joint_types(urdf: Path) -> dict[str, str]:
+    root = ET.parse(urdf).getroot()
+    return {j.get("name"): j.get("type") for j in root.findall("joint")}
+
+
+def _leaves(urdf: Path) -> list[str]:
+    root = ET.parse(urdf).getroot()
+    parents = {j.find("parent").get("link") for j in root.findall("joint")}
+    return [link.get("name") for link in root.findall("link") if link.get("name") not in parents]
+
+
+def _control_limit(robot, types, control) -> tuple[float, float, str] | None:
+    """The URDF's bound on a control's command: ``(lower, upper, what)``, or None where it gives none."""
+    if control.joint not in robot.joint_names:
+        return None
+    i = robot.joint_names.index(control.joint)
+    kind = "prismatic" if types.get(control.joint) == "prismatic" else "revolute"
+    pos, vel, eff = _UNITS[kind]
+    if control.mode == "position":
+        lower, upper = robot.joint_limits
+        return float(lower[i]), float(upper[i]), f"position limits [{pos}]"
+    limit = float(robot.velocity_limits[i] if control.mode == "velocity" else robot.effort_limits[i])
+    if math.isinf(limit):
+        return None
+    return -limit, limit, f"{control.mode} limit [{vel if control.mode == 'velocity' else eff}]"
+
+
+def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
+    from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS
+    from wmppi.robot import RobotDescription
+
+    path = task.resolve_urdf(robot_config.urdf)
+    where = f"robots[{r}]"
+    try:
+        robot = RobotDescription.from_urdf(path)
+    except ValueError as e:
+        report.errors.append(f"{task.source}: field '{where}.urdf': {e}")
+        return
+    types = _joint_types(path)
+    out = report.lines
+    out.append(f"robot {robot_config.name!r}: {path} (URDF robot {robot.name!r}), base {robot_config.base}, "
+               f"root link {robot.root_link!r}")
+    out.append(f"  joints ({robot.dof} actuated, chain order):")
+    lower, upper = robot.joint_limits
+    for i, name in enumerate(robot.joint_names):
+        kind = "prismatic" if types.get(name) == "prismatic" else "revolute"
+        pos, vel, eff = _UNITS[kind]
+        out.append(f"    {name}: {types.get(name, kind)}, position [{_fmt(lower[i])}, {_fmt(upper[i])}] {pos}, "
+                   f"velocity {_fmt(robot.velocity_limits[i])} {vel}, effort {_fmt(robot.effort_limits[i])} {eff}")
+    fixed = sorted(n for n, t in types.items() if t == "fixed")
+    if fixed:
+        out.append(f"  fixed joints (no DOF): {', '.join(fixed)}")
+    out.append("  kinematic chains:")
+    for leaf in _leaves(path):
+        chain = robot.chain(robot.root_link, leaf)
+        out.append(f"    {robot.root_link} -> {leaf}: {', '.join(chain) if chain else '(no actuated joint)'}")
+    # every joint and link the robot's section names
+    driven = set(robot.joint_names)
+    for i, c in enumerate(robot_config.controls):
+        field = f"{where}.controls[{i}].joint"
+        if c.joint in OMNI_DOFS or (robot_config.base == "differential" and c.joint in DIFFERENTIAL_COMMANDS):
+            continue
+        if c.joint not in driven:
+            why = "a fixed joint, which has no DOF" if types.get(c.joint) == "fixed" else \
+                "not a joint of the URDF" if c.joint not in types else f"a {types[c.joint]} joint"
+            report.errors.append(f"{task.source}: field '{field}': {c.joint!r} is not a driven DOF ({why}); "
+                                 f"driven joints: {', '.join(robot.joint_names) or 'none'}"
+                                 + (f"; base DOFs: {', '.join(OMNI_DOFS)} (base: omnidirectional)"
+                                    if robot_config.base != "omnidirectional" else ""))
+    for name in robot_config.initial_joints:
+        if name not in driven:
+            report.errors.append(f"{task.source}: field '{where}.initial_joints.{name}': not a driven joint of "
+                                 f"{path.name} (driven joints: {', '.join(robot.joint_names)})")
+    if robot_config.differential is not None:
+        d = robot_config.differential
+        for field in ("left_wheel", "right_wheel"):
+            if getattr(d, field) not in driven:
+                report.errors.append(f"{task.source}: field '{where}.differential.{field}': "
+                                     f"{getattr(d, field)!r} is not a driven joint of {path.name}")
+        for caster in d.casters:
+            if caster not in robot.link_names:
+                report.errors.append(f"{task.source}: field '{where}.differential.casters': no link {caster!r} "
+                                     f"in {path.name}")
+    for link in robot_config.link_friction:
+        if link not in robot.link_names:
+            report.errors.append(f"{task.source}: field '{where}.link_friction.{link}': no link {link!r} in "
+                                 f"{path.name} (links: {', '.join(robot.link_names)})")
+    # the controls and their bounds
+    out.append(f"  controls (nu = {len(robot_config.controls)}, the order of the control vector):")
+    for i, c in enumerate(robot_config.controls):
+        line = (f"    [{i}] {c.joint}: {c.mode}, [{_fmt(c.lower)}, {_fmt(c.upper)}], noise sigma {_fmt(c.noise_sigma)}"
+                + (f", gain {_fmt(c.gain)}" if c.joint not in OMNI_DOFS else ""))
+        limit = _control_limit(robot, types, c)
+        if limit is not None:
+            lo, hi, what = limit
+            line += f"; URDF {what}: [{_fmt(lo)}, {_fmt(hi)}]"
+            if c.lower < lo - 1e-9 or c.upper > hi + 1e-9:
+                report.warnings.append(f"{task.source}: field '{where}.controls[{i}]': the range "
+                                       f"[{_fmt(c.lower)}, {_fmt(c.upper)}] of {c.joint!r} is wider than the "
+                                       f"URDF's {what} [{_fmt(lo)}, {_fmt(hi)}]")
+        out.append(line)
+
+
+def _describe_task(task, report: TaskCheck) -> None:
+    out = report.lines
+    s = task.simulation
+    out.insert(0, f"task {task.name!r}: {task.description}".rstrip(": "))
+    out.insert(1, f"simulation: solver {s.solver}, dt {s.dt:g} s, {s.substeps} substeps"
+                  + (f" ({s.rollout_substeps} in the rollouts)" if s.rollout_substeps else ""))
+    out.append(f"objects ({len(task.objects)}):")
+    for o in task.objects:
+        kind = "goal marker" if o.goal_marker else "fixed obstacle" if o.fixed else f"free, {o.mass:g} kg"
+        out.append(f"  {o.name}: {o.shape} {' x '.join(f'{v:g}' for v in o.size)} m, {kind}, friction {o.friction:g}")
+    out.append(f"poses: {', '.join(task.poses)} (default {task.default_pose})")
+    for section, terms in (("objective (running cost)", task.objective), ("terminal cost", task.terminal)):
+        out.append(f"{section}: {len(terms)} term(s)")
+        for t in terms:
+            names = [f"{f}={getattr(t, f)}" for f in ("actor", "target") if getattr(t, f) is not None]
+            if t.actors:
+                names.append(f"actors={list(t.actors)}")
+            if t.joints:
+                names.append(f"joints={list(t.joints)}")
+            out.append(f"  {t.type}: weight {t.weight:g}" + (f", {', '.join(names)}" if names else ""))
+    c = task.mppi_config()
+    out.append(f"mppi: K = {c.samples}, T = {c.horizon}, nu = {c.nu}, noise {c.noise}"
+               + (" (scrambled)" if c.halton_scramble else "") + f", beta rule {c.beta_rule}, "
+               f"eta band [{c.eta_lower:g}, {c.eta_upper:g}]")
+
+
+def check_task(name_or_path, *, device: str = "cpu") -> TaskCheck:
+    """Validate a task file completely, without planning; see the module docstring.
+
+    Args:
+        name_or_path: a shipped task's name or a task YAML file.
+        device: the Warp device the one world is built on.
+    """
+    from wmppi.config import ConfigError
+    from wmppi.task import load_task, task_path
+
+    try:
+        source = str(task_path(name_or_path))
+    except ConfigError as e:
+        return TaskCheck(str(name_or_path), errors=[str(e)])
+    report = TaskCheck(source)
+    try:
+        task = load_task(source)
+    except ConfigError as e:
+        report.errors.append(str(e))
+        return report
+    for r, robot in enumerate(task.robots):
+        _check_robot(task, r, robot, report)
+    _describe_task(task, report)
+    if report.errors:  # the simulator would stop at the first of them, less clearly
+        return report
+    import warp as wp
+
+    from wmppi.sim_rollout import task_rollout
+
+    try:  # one world, its objective bound: every name the simulator and the terms resolve
+        rollout = task_rollout(task, 1, horizon=task.mppi_config().horizon, device=device)
+        report.lines.append(f"one world built: {rollout.sim.coords_per_world} coordinates, "
+                            f"{rollout.sim.dofs_per_world} DOFs, {rollout.sim.bodies_per_world} bodies")
+    except ConfigError as e:
+        report.errors.append(str(e))
+    except Exception as e:  # noqa: BLE001 - whatever building fails with is reported, not raised
+        report.errors.append(f"{source}: building the task's world failed: {type(e).__name__}: {e}")
+    finally:
+        wp.synchronize()
+    return report
+
+
+def add_parser(sub) -> None:
+    """The ``check`` subcommand's arguments."""
+    p = sub.add_parser("check", help="validate a task file completely without planning, and describe it")
+    p.add_argument("task", help="a shipped task (push_box) or a task YAML file")
+    p.add_argument("--device", default="cpu", help="where the one world is built (default: cpu)")
+
+
+def run(args) -> int:
+    """``wmppi check``: print the description, the warnings and the errors; 0 when the file is good, else 1."""
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_WARNING
+    report = check_task(args.task, device=args.device)
+    for line in report.lines:
+        print(line)
+    for w in report.warnings:
+        print(f"warning: {w}")
+    for e in report.errors:
+        print(f"error: {e}", file=sys.stderr)
+    if report.ok:
+        print(f"ok: {report.source} is a valid task" + (f" ({len(report.warnings)} warning(s))" if report.warnings
+                                                         else ""))
+        return 0
+    print(f"wmppi check: {report.source}: {len(report.errors)} error(s)", file=sys.stderr)
+    return 1
