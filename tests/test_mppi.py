@@ -117,15 +117,17 @@ def test_closed_loop_unicycle_reaches_pose(device):
     mppi = MPPI(config, rollout, device=device)
     mppi.capture()
     state = np.zeros(3)
+    reached = None  # the step at which the pose was reached (the loop variable alone cannot tell)
     for step in range(150):  # 15 s at 10 Hz
         rollout.set_state(state)
         mppi.step()
         state = rollout.advance(state, mppi.command_numpy())
         yaw_error = abs(np.arctan2(np.sin(state[2] - goal[2]), np.cos(state[2] - goal[2])))
         if np.linalg.norm(state[:2] - goal[:2]) < 0.1 and yaw_error < 0.2:
+            reached = step
             break
-    assert np.linalg.norm(state[:2] - goal[:2]) < 0.1 and yaw_error < 0.2, state
-    assert step < 150
+    assert reached is not None, state
+    assert reached < 60, reached  # reached at step 19 on the CPU
 
 
 class _PoisonedRollout:
