@@ -70,11 +70,12 @@ def bench_case(device, K, T, nu, *, repeats, with_torch, with_numpy):
         "weights": lambda: wp.launch_tiled(
             weighting.compute_weights, dim=[1],
             inputs=[m.step_costs, m.terminal_costs, c.gamma, 0, c.eta_lower, c.eta_upper, c.beta_step,
-                    c.beta_step_increase, c.beta_min, c.beta_max, c.bisection_steps, m.beta_state, m.costs, m.weights, m.stats, m.counts],
+                    c.beta_step_increase, c.beta_min, c.beta_max, c.bisection_steps, m.beta_state, m.costs, m.weights,
+                    m.stats, m.counts, 1],
             block_dim=m._block, device=device),
         "update+shift": lambda: (
             wp.launch_tiled(update.weighted_mean, dim=[T * nu],
-                            inputs=[m.controls, m.weights, m.counts, m.plan, 0, m.plan_star, m.variance],
+                            inputs=[m.controls, m.weights, m.counts, m.plan, 0, m.plan_star, m.variance, 1],
                             block_dim=m._block, device=device),
             wp.launch(update.shift_plan, dim=(T, nu),
                       inputs=[m.plan_star, m.counts, 0, m.variance, 0.5, 0.0, m.sigma, m.plan, m.command,

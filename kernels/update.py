@@ -14,38 +14,42 @@ def weighted_mean(
     covariance: int,
     plan_star: wp.array2d(dtype=float),
     variance: wp.array2d(dtype=float),
+    lanes: int,
 ):
     """``plan_star[t, i] = sum_k weights[k] * controls[k, t, i]``, one tiled block per ``(t, i)``.
 
     With ``covariance != 0`` also ``variance[t, i] = sum_k weights[k] * (controls[k, t, i] - plan_star[t, i])^2``.
-    When every sample was bad (``counts[2] != 0``) the previous ``plan`` is kept.
+    When every sample was bad (``counts[2] != 0``) the previous ``plan`` is kept. Each thread runs ``lanes`` lanes
+    of the strided loops over the samples (see :func:`wmppi.kernels.weighting.compute_weights`).
     """
-    j, lane = wp.tid()
-    stride = wp.block_dim()
+    j, thread = wp.tid()
+    stride = wp.block_dim() * lanes
     nu = plan.shape[1]
     t = j // nu
     i = j - t * nu
     if counts[2] != 0:
-        if lane == 0:
+        if thread == 0:
             plan_star[t, i] = plan[t, i]
             variance[t, i] = 0.0
         return
     sample_count = weights.shape[0]
     acc = float(0.0)
-    k = lane
-    while k < sample_count:
-        acc += weights[k] * controls[k, t, i]
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            acc += weights[k] * controls[k, t, i]
+            k += stride
     mean = wp.tile_sum(wp.tile(acc))[0]
     spread = float(0.0)
     if covariance != 0:
-        k = lane
-        while k < sample_count:
-            d = controls[k, t, i] - mean
-            spread += weights[k] * d * d
-            k += stride
+        for v in range(lanes):
+            k = thread * lanes + v
+            while k < sample_count:
+                d = controls[k, t, i] - mean
+                spread += weights[k] * d * d
+                k += stride
         spread = wp.tile_sum(wp.tile(spread))[0]
-    if lane == 0:
+    if thread == 0:
         plan_star[t, i] = mean
         variance[t, i] = spread
 

@@ -48,6 +48,7 @@ def compute_weights(
     weights: wp.array(dtype=float),
     stats: wp.array(dtype=float),
     counts: wp.array(dtype=int),
+    lanes: int,
 ):
     """``C_k = sum_t gamma^t step_costs[k, t] + terminal_costs[k]``; ``w_k = exp(-(C_k - min C) / beta) / eta``.
 
@@ -58,45 +59,51 @@ def compute_weights(
     when eta is above it, ``beta * (1 + beta_step_up)`` when below.
     Writes ``costs`` (+inf for non-finite samples), ``weights``, ``stats`` (eta, beta used, min cost, mean cost
     of the finite samples) and ``counts`` (best sample, non-finite samples, all-bad flag, band-missed flag).
+
+    Each of the block's threads runs ``lanes`` lanes of the strided loops over the samples (stride ``block_dim *
+    lanes``): 1 on a GPU; more on the CPU, whose blocks have one thread, to run the strided path there (tests).
     """
-    _, lane = wp.tid()
-    stride = wp.block_dim()
+    _, thread = wp.tid()
+    stride = wp.block_dim() * lanes
     sample_count = costs.shape[0]
 
     local_min = float(wp.inf)
     local_sum = float(0.0)
     local_bad = int(0)
-    k = lane
-    while k < sample_count:
-        cost = discounted_cost(step_costs, terminal_costs, k, gamma)
-        if wp.isfinite(cost):
-            local_min = wp.min(local_min, cost)
-            local_sum += cost
-        else:
-            cost = wp.inf
-            local_bad += 1
-        costs[k] = cost
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            cost = discounted_cost(step_costs, terminal_costs, k, gamma)
+            if wp.isfinite(cost):
+                local_min = wp.min(local_min, cost)
+                local_sum += cost
+            else:
+                cost = wp.inf
+                local_bad += 1
+            costs[k] = cost
+            k += stride
     min_cost = wp.tile_min(wp.tile(local_min))[0]
     bad = wp.tile_sum(wp.tile(local_bad))[0]
     total = wp.tile_sum(wp.tile(local_sum))[0]
     good = sample_count - bad
 
     local_best = sample_count
-    k = lane
-    while k < sample_count:
-        if costs[k] == min_cost and local_best == sample_count:
-            local_best = k
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            if costs[k] == min_cost:
+                local_best = wp.min(local_best, k)
+            k += stride
     best = wp.tile_min(wp.tile(local_best))[0]
 
     beta = beta_state[0]
     if good == 0:
-        k = lane
-        while k < sample_count:
-            weights[k] = 0.0
-            k += stride
-        if lane == 0:
+        for v in range(lanes):
+            k = thread * lanes + v
+            while k < sample_count:
+                weights[k] = 0.0
+                k += stride
+        if thread == 0:
             stats[0] = 0.0
             stats[1] = beta
             stats[2] = wp.inf
@@ -109,10 +116,11 @@ def compute_weights(
 
     # eta at the previous beta
     local_eta = float(0.0)
-    k = lane
-    while k < sample_count:
-        local_eta += wp.exp(-(costs[k] - min_cost) / beta)
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            local_eta += wp.exp(-(costs[k] - min_cost) / beta)
+            k += stride
     eta = wp.tile_sum(wp.tile(local_eta))[0]
 
     in_band = eta >= eta_lower and eta <= eta_upper
@@ -123,10 +131,11 @@ def compute_weights(
             mid = 0.5 * (lo + hi)
             beta = wp.exp(mid)
             local_eta = float(0.0)
-            k = lane
-            while k < sample_count:
-                local_eta += wp.exp(-(costs[k] - min_cost) / beta)
-                k += stride
+            for v in range(lanes):
+                k = thread * lanes + v
+                while k < sample_count:
+                    local_eta += wp.exp(-(costs[k] - min_cost) / beta)
+                    k += stride
             eta = wp.tile_sum(wp.tile(local_eta))[0]
             if eta > eta_upper:
                 hi = mid
@@ -137,10 +146,11 @@ def compute_weights(
         in_band = eta >= eta_lower and eta <= eta_upper
 
     inv_eta = 1.0 / eta
-    k = lane
-    while k < sample_count:
-        weights[k] = wp.exp(-(costs[k] - min_cost) / beta) * inv_eta
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            weights[k] = wp.exp(-(costs[k] - min_cost) / beta) * inv_eta
+            k += stride
 
     next_beta = beta
     if rule == 1:
@@ -149,7 +159,7 @@ def compute_weights(
         elif eta < eta_lower:
             next_beta = beta * (1.0 + beta_step_up)
         next_beta = wp.clamp(next_beta, beta_min, beta_max)
-    if lane == 0:
+    if thread == 0:
         beta_state[0] = next_beta
         stats[0] = eta
         stats[1] = beta

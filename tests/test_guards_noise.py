@@ -47,7 +47,7 @@ def test_mean_cost_averages_the_good_samples_only(device, rng):
                             wp.zeros(K, dtype=float, device=device), 1.0, weighting.BETA_BISECTION, 5.0, 10.0, 0.1,
                             0.1, 1e-6, 1e6, 60, wp.array([1.0], dtype=float, device=device),
                             wp.zeros(K, dtype=float, device=device), wp.zeros(K, dtype=float, device=device), stats,
-                            counts], block_dim=REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1, device=device)
+                            counts, 1], block_dim=REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1, device=device)
     good = costs[np.isfinite(costs)]
     assert stats.numpy()[weighting.STAT_MEAN_COST] == pytest.approx(good.mean(), rel=1e-5)
     assert stats.numpy()[weighting.STAT_MIN_COST] == pytest.approx(good.min(), rel=1e-6)

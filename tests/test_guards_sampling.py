@@ -105,7 +105,7 @@ def test_multiplicative_steps_down_and_up_apart(device, rng, eta_now, factor):
                     inputs=[wp.array(costs.reshape(K, 1).astype(np.float32), device=device),
                             wp.zeros(K, dtype=float, device=device), 1.0, weighting.BETA_MULTIPLICATIVE, band[0],
                             band[1], 0.1, 0.2, 1e-6, 1e6, 60, state, outs[0], outs[1],
-                            wp.zeros(4, dtype=float, device=device), wp.zeros(4, dtype=int, device=device)],
+                            wp.zeros(4, dtype=float, device=device), wp.zeros(4, dtype=int, device=device), 1],
                     block_dim=REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1, device=device)
     assert state.numpy()[0] == pytest.approx(beta * factor, rel=1e-6)
     assert ref.multiplicative_beta(eta0, beta, band[0], band[1], 0.1, 1e-6, 1e6, 0.2) == pytest.approx(beta * factor)

@@ -9,7 +9,7 @@ from wmppi.kernels import update
 from wmppi.mppi import REDUCTION_BLOCK
 
 
-def _weighted_mean(device, controls, weights, plan, *, all_bad=0, covariance=0):
+def _weighted_mean(device, controls, weights, plan, *, all_bad=0, covariance=0, lanes=1):
     K, T, nu = controls.shape
     block = REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1
     star = wp.zeros((T, nu), dtype=float, device=device)
@@ -18,7 +18,7 @@ def _weighted_mean(device, controls, weights, plan, *, all_bad=0, covariance=0):
     wp.launch_tiled(update.weighted_mean, dim=[T * nu],
                     inputs=[wp.array(controls.astype(np.float32), device=device),
                             wp.array(weights.astype(np.float32), device=device), counts,
-                            wp.array(plan.astype(np.float32), device=device), covariance, star, var],
+                            wp.array(plan.astype(np.float32), device=device), covariance, star, var, lanes],
                     block_dim=block, device=device)
     return star.numpy().copy(), var.numpy().copy()
 

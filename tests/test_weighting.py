@@ -10,7 +10,7 @@ from wmppi.mppi import REDUCTION_BLOCK
 
 
 def _run(device, step_costs, terminal, *, gamma=0.95, rule=weighting.BETA_BISECTION, eta=(5.0, 10.0), beta=1.0,
-         beta_step=0.1, beta_step_up=None, beta_range=(1e-6, 1e6), steps=60):
+         beta_step=0.1, beta_step_up=None, beta_range=(1e-6, 1e6), steps=60, lanes=1):
     K = step_costs.shape[0]
     block = REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1
     out = dict(beta_state=wp.array(np.array([beta], dtype=np.float32), device=device),
@@ -21,7 +21,7 @@ def _run(device, step_costs, terminal, *, gamma=0.95, rule=weighting.BETA_BISECT
                             wp.array(terminal.astype(np.float32), device=device), gamma, rule, eta[0], eta[1],
                             beta_step, beta_step if beta_step_up is None else beta_step_up, beta_range[0],
                             beta_range[1], steps, out["beta_state"], out["costs"],
-                            out["weights"], out["stats"], out["counts"]], block_dim=block, device=device)
+                            out["weights"], out["stats"], out["counts"], lanes], block_dim=block, device=device)
     return {k: v.numpy().copy() for k, v in out.items()}
 
 

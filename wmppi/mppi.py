@@ -172,12 +172,12 @@ class MPPI:
                         inputs=[self.step_costs, self.terminal_costs, c.gamma, rule, c.eta_lower, c.eta_upper,
                                 c.beta_step, c.beta_step_increase, c.beta_min, c.beta_max, c.bisection_steps,
                                 self.beta_state,
-                                self.costs, self.weights, self.stats, self.counts],
+                                self.costs, self.weights, self.stats, self.counts, 1],
                         block_dim=self._block, device=d)
         cov = int(c.covariance_update)
         wp.launch_tiled(update.weighted_mean, dim=[T * nu],
                         inputs=[self.controls, self.weights, self.counts, self.plan, cov, self.plan_star,
-                                self.variance], block_dim=self._block, device=d)
+                                self.variance, 1], block_dim=self._block, device=d)
         if self.refiner is not None:
             self.refiner.refine(self)
         wp.launch(update.shift_plan, dim=(T, nu),
