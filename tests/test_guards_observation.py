@@ -105,3 +105,16 @@ def test_checked_state_directly():
     S.joint_q = [True] * 7
     with pytest.raises(ValueError, match="must hold numbers"):
         checked_state(S(), coords=7, dofs=6)
+
+
+@pytest.mark.parametrize("position, yaw", [(None, 0.0), ((1.0, 2.0), 0.0), ((1.0, "2", 0.0), 0.0),
+                                           ((0.0, float("nan"), 0.0), 0.0), ((1.0, 2.0, 0.0), float("inf")),
+                                           ((1.0, 2.0, 0.0), None), ((1.0, 2.0, 0.0), "0.5")])
+def test_set_goal_refuses_what_is_not_a_finite_goal(planner, position, yaw):
+    with pytest.raises(ValueError, match="Planner.set_goal: (position|yaw)"):
+        planner.set_goal(position, yaw)
+
+
+def test_set_goal_accepts_a_finite_goal(planner):
+    planner.set_goal(np.array([1.0, 2, 0.0]), 0.5)
+    planner.set_goal([1, 2, 0], np.float32(0.5))

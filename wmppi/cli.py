@@ -39,6 +39,19 @@ def _parser() -> argparse.ArgumentParser:
 _EVAL_NAMES = {"runs": "--runs", "samples": "--samples", "max_time": "--max-time", "poses": "--pose"}
 
 
+def _device(name):
+    """``--device``: the Warp device, or a :class:`ConfigError` that names the argument and the devices there are."""
+    import warp as wp
+
+    from wmppi.config import ConfigError
+
+    try:
+        return wp.get_device(name)
+    except (RuntimeError, ValueError) as e:
+        known = ", ".join(d.alias for d in wp.get_devices())
+        raise ConfigError(f"--device: {e} (devices here: {known})") from None
+
+
 def _check_seed(task, seed: int, runs: int) -> None:
     """``--seed``: every episode's seed (``seed`` to ``seed + runs - 1``) must be a valid MPPI seed."""
     from wmppi.config import ConfigError
@@ -62,7 +75,7 @@ def _eval(args) -> int:
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
         _check_seed(task, args.seed, args.runs)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
-        device = wp.get_device(args.device)
+        device = _device(args.device)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
@@ -115,7 +128,7 @@ def main(argv=None) -> int:
         # the same checks as eval's: --samples >= 2, --max-time finite, > 0 and past the hold time, a known --pose
         check_arguments(task, None if args.pose is None else [args.pose], 1, args.samples, args.max_time, _EVAL_NAMES)
         _check_seed(task, args.seed, 1)
-        device = wp.get_device(args.device)
+        device = _device(args.device)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"wmppi: {e}", file=sys.stderr)
         return 2

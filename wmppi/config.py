@@ -158,6 +158,9 @@ class MPPIConfig:
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or abs(value) > FLOAT32_MAX:
                 fail(name, f"must be a finite float32 number, got {value!r}")
+        for name in ("samples", "horizon", "nu", "n_knots", "bisection_steps"):
+            if getattr(self, name) > INT32_MAX:
+                fail(name, f"must be at most {INT32_MAX} (a device int32), got {getattr(self, name)}")
         if not 0 <= self.seed <= INT32_MAX:
             fail("seed", f"must be from 0 to {INT32_MAX}, got {self.seed}")
         if self.samples < 1:

@@ -89,8 +89,15 @@ def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | Non
     """Run the closed loop: observe, plan, apply ``u0*``, advance, until success or ``max_time`` [s].
 
     ``progress(sim_time, distance, yaw_error, planning_rate_hz)`` is called after every step.
+
+    Raises:
+        ValueError: ``max_time`` is not a finite time of at least one control period.
     """
     max_time = task.success.max_time if max_time is None else max_time
+    if isinstance(max_time, bool) or not isinstance(max_time, (int, float, np.integer, np.floating)) \
+            or not math.isfinite(max_time) or round(max_time / task.simulation.dt) < 1:
+        raise ValueError(f"run_episode: max_time must be a finite time of at least one control period "
+                         f"({task.simulation.dt:g} s) [s], got {max_time!r}")
     planner = planner or Planner(task, pose=pose, samples=samples, seed=seed, device=device)
     world = world or SimulatedWorld(task, pose=pose, seed=seed, device=device)
     actor = task.success.actor

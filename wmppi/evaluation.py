@@ -331,6 +331,9 @@ def check_arguments(task: TaskConfig, poses=None, runs: int = 20, samples: int |
         raise ValueError(f"{names['samples']}: must be an integer >= 2, got {samples!r}")
     if max_time is not None and not (math.isfinite(max_time) and max_time > 0.0):
         raise ValueError(f"{names['max_time']}: must be > 0 [s], got {max_time!r}")
+    if max_time is not None and round(max_time / task.simulation.dt) < 1:
+        raise ValueError(f"{names['max_time']}: must be at least one control period "
+                         f"(simulation.dt = {task.simulation.dt:g} s), got {max_time!r}")
     if max_time is not None and max_time <= task.success.hold_time:
         raise ValueError(f"{names['max_time']}: must exceed the task's success.hold_time "
                          f"({task.success.hold_time:g} s), got {max_time!r}")

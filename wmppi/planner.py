@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import warp as wp
 
+from wmppi.config import finite32
 from wmppi.mppi import MPPI, MPPIDiagnostics
 from wmppi.objective import Objective
 from wmppi.observation import checked_state, quaternion_slots
@@ -82,7 +83,22 @@ class Planner:
                                 free=int(newton.JointType.FREE), ball=int(newton.JointType.BALL))
 
     def set_goal(self, position, yaw: float = 0.0) -> None:
-        """Move the goal (no recapture): position ``(x, y, z)`` [m], yaw [rad]."""
+        """Move the goal (no recapture): position ``(x, y, z)`` [m], yaw [rad].
+
+        Raises:
+            ValueError: ``position`` is not 3 finite numbers or ``yaw`` is not a finite number.
+        """
+        try:
+            p = np.asarray(position)
+            ok = p.dtype.kind in "iuf" and p.shape == (3,)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok or not np.all(finite32(p)):
+            raise ValueError(f"Planner.set_goal: position must be 3 finite numbers (x, y, z) [m], got {position!r}")
+        if isinstance(yaw, (bool, str, bytes)) or not isinstance(yaw, (int, float, np.integer, np.floating)) \
+                or not np.isfinite(yaw):
+            raise ValueError(f"Planner.set_goal: yaw must be a finite number [rad], got {yaw!r}")
+        position, yaw = tuple(float(v) for v in p), float(yaw)
         self.objective.set_goal(position, yaw)
         if self.refiner is not None:
             self.refiner.objective.set_goal(position, yaw)
