@@ -72,3 +72,11 @@ def test_file_errors_exit_1(tmp_path, capsys):
     path.write_text(path.read_text().replace("goal_distance", "goal_distnace"))
     assert main(["check", str(path)]) == 1
     assert "objective[0].type': unknown term 'goal_distnace'" in capsys.readouterr().err
+
+
+def test_an_actor_without_a_start_pose_is_a_warning(tmp_path):
+    path = _task(tmp_path)
+    path.write_text(path.read_text().replace('{actors: {arm: [0, 0, 0]}', '{actors: {}'))
+    report = check_task(path)
+    assert report.ok
+    assert any("poses.1.actors': no start pose for 'arm': it starts at (0, 0, 0)" in w for w in report.warnings)

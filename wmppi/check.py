@@ -160,6 +160,12 @@ def _describe_task(task, report: TaskCheck) -> None:
         kind = "goal marker" if o.goal_marker else "fixed obstacle" if o.fixed else f"free, {o.mass:g} kg"
         out.append(f"  {o.name}: {o.shape} {' x '.join(f'{v:g}' for v in o.size)} m, {kind}, friction {o.friction:g}")
     out.append(f"poses: {', '.join(task.poses)} (default {task.default_pose})")
+    placed = [a.name for a in task.robots + task.objects if not getattr(a, "goal_marker", False)]
+    for name, pose in task.poses.items():
+        for actor in placed:
+            if actor not in pose.actors:
+                report.warnings.append(f"{task.source}: field 'poses.{name}.actors': no start pose for "
+                                       f"{actor!r}: it starts at (0, 0, 0)")
     for section, terms in (("objective (running cost)", task.objective), ("terminal cost", task.terminal)):
         out.append(f"{section}: {len(terms)} term(s)")
         for t in terms:
