@@ -35,7 +35,7 @@ def test_a_control_that_is_not_a_driven_dof_is_an_error(tmp_path, capsys, joint,
     assert main(["check", str(path)]) == 1
     err = capsys.readouterr().err
     assert f"error: {path}: field 'robots[0].controls[1].joint': {why}" in err
-    assert "driven joints: shoulder, elbow" in err and "1 error(s)" in err
+    assert "driven joints of the URDF: shoulder, elbow" in err and "1 error(s)" in err
 
 
 def test_a_misspelled_link_in_a_term_is_found_by_building_the_world(tmp_path):
@@ -80,3 +80,19 @@ def test_an_actor_without_a_start_pose_is_a_warning(tmp_path):
     report = check_task(path)
     assert report.ok
     assert any("poses.1.actors': no start pose for 'arm': it starts at (0, 0, 0)" in w for w in report.warnings)
+
+
+def test_a_field_a_term_does_not_read_is_a_warning(tmp_path):
+    path = _task(tmp_path)
+    path.write_text(path.read_text().replace("{type: control_effort, weight: 0.01}",
+                                             "{type: control_effort, weight: 0.01, planar: true}"))
+    report = check_task(path)
+    assert report.ok
+    assert any("objective[1].planar': a control_effort term does not read it" in w for w in report.warnings)
+
+
+def test_the_success_actor_must_be_a_body(tmp_path):
+    path = _task(tmp_path)
+    path.write_text(path.read_text().replace("success: {actor: arm/tip", "success: {actor: arm/tipp"))
+    report = check_task(path)
+    assert not report.ok and "field 'success.actor': no link 'tipp' on 'arm'" in report.errors[0]

@@ -95,3 +95,9 @@ def test_every_shipped_urdf_and_task_passes():
         check_urdf(urdf, "shipped", "urdf")
     for task in TASKS_DIR.glob("*.yaml"):
         load_task(task)
+
+
+@pytest.mark.parametrize("actor", ["box", "robot"])
+def test_forbidden_contacts_cannot_name_the_robot_or_the_success_actor(tmp_path, actor):
+    path = _write(tmp_path, lambda d: d["success"].update(forbidden_contacts=[actor]))
+    _fails(path, "success.forbidden_contacts", "is the robot or the success actor")

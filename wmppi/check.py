@@ -111,10 +111,11 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
         if c.joint not in driven:
             why = "a fixed joint, which has no DOF" if types.get(c.joint) == "fixed" else \
                 "not a joint of the URDF" if c.joint not in types else f"a {types[c.joint]} joint"
+            base = {"omnidirectional": OMNI_DOFS, "differential": DIFFERENTIAL_COMMANDS}.get(robot_config.base, ())
             report.errors.append(f"{task.source}: field '{field}': {c.joint!r} is not a driven DOF ({why}); "
-                                 f"driven joints: {', '.join(robot.joint_names) or 'none'}"
-                                 + (f"; base DOFs: {', '.join(OMNI_DOFS)} (base: omnidirectional)"
-                                    if robot_config.base != "omnidirectional" else ""))
+                                 f"driven joints of the URDF: {', '.join(robot.joint_names) or 'none'}"
+                                 + (f"; of the {robot_config.base} base: {', '.join(base)}" if base else
+                                    f"; base DOFs {', '.join(OMNI_DOFS)} need base: omnidirectional"))
     for name in robot_config.initial_joints:
         if name not in driven:
             report.errors.append(f"{task.source}: field '{where}.initial_joints.{name}': not a driven joint of "
@@ -147,6 +148,40 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
                                        f"[{_fmt(c.lower)}, {_fmt(c.upper)}] of {c.joint!r} is wider than the "
                                        f"URDF's {what} [{_fmt(lo)}, {_fmt(hi)}]")
         out.append(line)
+
+
+# the fields each term type reads besides type and weight (from wmppi.objective); a field set on a term that
+# does not read it is a warning
+_TERM_FIELDS = {
+    "body_distance": {"actor", "target", "planar", "offset"},
+    "goal_distance": {"actor", "planar", "offset"},
+    "goal_yaw": {"actor", "yaw_symmetry", "radius"},
+    "push_alignment": {"actor", "target", "radius", "offset"},
+    "roll_pitch": {"actor", "reference_rpy"},
+    "clearance": {"actor", "target", "planar", "radius", "offset"},
+    "yaw_alignment": {"actor", "target", "yaw_symmetry"},
+    "contact": {"actors", "margin"},
+    "control_effort": set(),
+    "joint_limits": {"margin"},
+    "grasp_closure": {"actor", "target", "joints", "radius"},
+}
+
+
+def _check_term_fields(task, report: TaskCheck) -> None:
+    import dataclasses as dc
+
+    from wmppi.task import TermConfig
+
+    defaults = {f.name: f.default for f in dc.fields(TermConfig) if f.name not in ("type", "weight")}
+    for section, terms in (("objective", task.objective), ("terminal", task.terminal)):
+        for i, term in enumerate(terms):
+            reads = _TERM_FIELDS.get(term.type)
+            if reads is None:
+                continue
+            for name, default in defaults.items():
+                if name not in reads and getattr(term, name) != default:
+                    report.warnings.append(f"{task.source}: field '{section}[{i}].{name}': a {term.type} term "
+                                           f"does not read it (it reads {', '.join(sorted(reads)) or 'no field'})")
 
 
 def _describe_task(task, report: TaskCheck) -> None:
@@ -204,6 +239,7 @@ def check_task(name_or_path, *, device: str = "cpu") -> TaskCheck:
     for r, robot in enumerate(task.robots):
         _check_robot(task, r, robot, report)
     _describe_task(task, report)
+    _check_term_fields(task, report)
     if report.errors:  # the simulator would stop at the first of them, less clearly
         return report
     import warp as wp
@@ -212,6 +248,9 @@ def check_task(name_or_path, *, device: str = "cpu") -> TaskCheck:
 
     try:  # one world, its objective bound: every name the simulator and the terms resolve
         rollout = task_rollout(task, 1, horizon=task.mppi_config().horizon, device=device)
+        rollout.sim.body_index(task.success.actor, "success.actor")  # what the episode follows
+        if task.success.forbidden_contacts:
+            rollout.sim.contact_group(task.success.forbidden_contacts)
         report.lines.append(f"one world built: {rollout.sim.coords_per_world} coordinates, "
                             f"{rollout.sim.dofs_per_world} DOFs, {rollout.sim.bodies_per_world} bodies")
     except ConfigError as e:

@@ -305,6 +305,8 @@ class TaskConfig:
               f"unknown actor {self.success.actor!r}")
         for a in self.success.forbidden_contacts:
             check(a in names, source, "success.forbidden_contacts", f"unknown actor {a!r}")
+            check(a not in (self.robot.name, self.success.actor.split("/")[0]), source, "success.forbidden_contacts",
+                  f"{a!r} is the robot or the success actor, whose contacts with the forbidden actors are measured")
         check(0.0 < self.discount <= 1.0, source, "discount", f"must be in (0, 1], got {self.discount}")
         for key in ("nu", "noise_sigma", "u_min", "u_max", "gamma"):
             check(key not in self.mppi, source, f"mppi.{key}",
