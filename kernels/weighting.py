@@ -55,8 +55,8 @@ def compute_weights(
     ``beta_state[0]`` is the beta of the previous iteration. With ``rule == BETA_BISECTION`` it is kept when
     eta already lies in ``[eta_lower, eta_upper]``, else replaced by a bisection on log beta over
     ``[beta_min, beta_max]`` that stops as soon as eta lands in the band. With ``BETA_MULTIPLICATIVE`` this
-    iteration's weights use ``beta_state[0]``, and the next beta is one step towards the band: ``beta * (1 - beta_step)``
-    when eta is above it, ``beta * (1 + beta_step_up)`` when below.
+    iteration's weights use ``beta_state[0]``, and the next beta is one step towards the band:
+    ``beta * (1 - beta_step)`` when eta is above it, ``beta * (1 + beta_step_up)`` when below.
     Writes ``costs`` (+inf for non-finite samples), ``weights``, ``stats`` (eta, beta used, min cost, mean cost
     of the finite samples) and ``counts`` (best sample, non-finite samples, all-bad flag, band-missed flag).
 

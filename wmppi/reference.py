@@ -99,8 +99,8 @@ def sample_controls(plan, sigma, u_min, u_max, *, samples, noise=None, shift=Non
     """``(K, T, nu)`` samples ``clamp(plan + E_k)``.
 
     Either ``noise`` (``(K, T, nu)`` standard normals, the Gaussian kind) or the Halton spline
-    (``shift``, ``n_knots``, ``degree``, ``primes``, optional digit ``permutations``) gives ``E_k``; reserved slots hold the clamped
-    mean and the clamped zero action; non-reserved sample k takes Halton index ``k - reserved + 1``.
+    (``shift``, ``n_knots``, ``degree``, ``primes``, optional digit ``permutations``) gives ``E_k``; reserved slots
+    hold the clamped mean and the clamped zero action; non-reserved sample k takes Halton index ``k - reserved + 1``.
     """
     plan = np.asarray(plan, dtype=np.float64)
     horizon, nu = plan.shape
