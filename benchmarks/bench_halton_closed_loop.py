@@ -1,7 +1,7 @@
 """Closed-loop success and time to goal with the textbook and the scrambled Halton sequence.
 
     python benchmarks/bench_halton_closed_loop.py [--tasks pick push_box] [--runs 20] [--device cuda]
-        [--samples K] [--poses 1]
+        [--samples K] [--poses 1] [--max-time SEC]
 
 Each task is evaluated twice with the same seeds (episode i of a pose uses seed i), once per sampler: the task's
 own ``mppi`` section, then the same with ``halton_scramble: true``. Prints one Markdown row per task, pose and
@@ -28,6 +28,7 @@ def main(argv=None) -> int:
     parser.add_argument("--device", default=None)
     parser.add_argument("--samples", type=int, default=None)
     parser.add_argument("--poses", nargs="+", default=None)
+    parser.add_argument("--max-time", type=float, default=None, help="[s] (default: the task's)")
     args = parser.parse_args(argv)
     wp.config.log_level = wp.LOG_WARNING
     print("| task | pose | sampler | device | K | successes | time to goal [s] | planning [ms] | commit |")
@@ -37,7 +38,7 @@ def main(argv=None) -> int:
         for label, scramble in (("textbook", False), ("scrambled", True)):
             task = dataclasses.replace(base, mppi=dict(base.mppi, halton_scramble=scramble))
             result = evaluate(task, poses=args.poses, runs=args.runs, samples=args.samples, device=args.device,
-                              progress=False)
+                              max_time=args.max_time, progress=False)
             for s in result.summaries():
                 ttg = "-" if s.time_to_goal_mean is None else f"{s.time_to_goal_mean:.2f} +- {s.time_to_goal_std:.2f}"
                 plan = "-" if s.plan_time_mean is None else f"{1e3 * s.plan_time_mean:.1f}"

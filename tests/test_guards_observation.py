@@ -49,7 +49,7 @@ def test_a_wrong_size_or_a_nan_names_the_entry(planner):
         planner.compute_action(s)
     s = _state(planner)
     s.joint_qd[4] = np.nan
-    with pytest.raises(ValueError, match=r"world_state\.joint_qd\[4\]"):
+    with pytest.raises(ValueError, match=r"world_state holds NaN or infinite values at joint_qd\[4\]"):
         planner.compute_action(s)
 
 

@@ -33,7 +33,8 @@ def quaternion_slots(joint_types, q_starts, labels, *, free: int, ball: int) -> 
     return slots
 
 
-def _numbers(value, name: str, size: int, caller: str) -> np.ndarray:
+def _numbers(value, argument: str, field: str, size: int, caller: str) -> np.ndarray:
+    name = f"{argument}.{field}"
     if isinstance(value, (str, bytes)):
         raise ValueError(f"{caller}: {name} must be an array of {size} numbers, got a string {value!r}")
     try:
@@ -49,8 +50,8 @@ def _numbers(value, name: str, size: int, caller: str) -> np.ndarray:
     array = array.astype(np.float64)
     bad = np.flatnonzero(~finite32(array))
     if bad.size:
-        raise ValueError(f"{caller}: {name} holds NaN, infinite or out-of-float32-range values at "
-                         f"{', '.join(f'{name}[{i}]' for i in bad)}")
+        raise ValueError(f"{caller}: {argument} holds NaN or infinite values at "
+                         f"{', '.join(f'{field}[{i}]' for i in bad)} (or values beyond float32's range)")
     return array
 
 
@@ -74,8 +75,8 @@ def checked_state(state, *, coords: int, dofs: int, quaternions=(), caller: str 
     if not (hasattr(state, "joint_q") and hasattr(state, "joint_qd")) or isinstance(state, (dict, tuple, list)):
         raise ValueError(f"{caller}: {argument} must be a WorldState (joint_q, joint_qd), got "
                          f"{'None' if state is None else type(state).__name__}")
-    q = _numbers(state.joint_q, f"{argument}.joint_q", coords, caller)
-    qd = _numbers(state.joint_qd, f"{argument}.joint_qd", dofs, caller)
+    q = _numbers(state.joint_q, argument, "joint_q", coords, caller)
+    qd = _numbers(state.joint_qd, argument, "joint_qd", dofs, caller)
     for start, label in quaternions:
         quat = q[start:start + 4]
         norm = float(np.linalg.norm(quat))
