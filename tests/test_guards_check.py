@@ -96,3 +96,10 @@ def test_the_success_actor_must_be_a_body(tmp_path):
     path.write_text(path.read_text().replace("success: {actor: arm/tip", "success: {actor: arm/tipp"))
     report = check_task(path)
     assert not report.ok and "field 'success.actor': no link 'tipp' on 'arm'" in report.errors[0]
+
+
+def test_every_term_type_has_its_fields_listed():
+    from wmppi.check import _TERM_FIELDS
+    from wmppi.objective import TERMS
+
+    assert set(_TERM_FIELDS) == set(TERMS)
