@@ -46,6 +46,7 @@ def compute_weights(
     eta_lower: float,
     eta_upper: float,
     beta_step: float,
+    beta_step_up: float,
     beta_min: float,
     beta_max: float,
     bisection_steps: int,
@@ -54,70 +55,79 @@ def compute_weights(
     weights: wp.array[float],
     stats: wp.array[float],
     counts: wp.array[int],
+    lanes: int,
 ):
     """``C_k = sum_t gamma^t step_costs[k, t] + terminal_costs[k]``; ``w_k = exp(-(C_k - min C) / beta) / eta``.
 
     ``beta_state[0]`` is the beta of the previous iteration. With ``rule == BETA_BISECTION`` it is kept when
     eta already lies in ``[eta_lower, eta_upper]``, else replaced by a bisection on log beta over
     ``[beta_min, beta_max]`` that stops as soon as eta lands in the band. With ``BETA_MULTIPLICATIVE`` this
-    iteration's weights use ``beta_state[0]``, and the next beta is one step ``(1 -+ beta_step)`` towards the band.
+    iteration's weights use ``beta_state[0]``, and the next beta is one step towards the band:
+    ``beta * (1 - beta_step)`` when eta is above it, ``beta * (1 + beta_step_up)`` when below.
     Writes ``costs`` (+inf for non-finite samples), ``weights``, ``stats`` (eta, beta used, min cost, mean cost
     of the finite samples) and ``counts`` (best sample, non-finite samples, all-bad flag, band-missed flag).
+
+    Each of the block's threads runs ``lanes`` lanes of the strided loops over the samples (stride ``block_dim *
+    lanes``): 1 on a GPU; more on the CPU, whose blocks have one thread, to run the strided path there (tests).
     """
-    _, lane = wp.tid()
-    stride = wp.block_dim()
+    _, thread = wp.tid()
+    stride = wp.block_dim() * lanes
     sample_count = costs.shape[0]
 
     local_min = float(wp.inf)
     local_sum = float(0.0)
     local_bad = int(0)
-    k = lane
-    while k < sample_count:
-        cost = discounted_cost(step_costs, terminal_costs, k, gamma)
-        if wp.isfinite(cost):
-            local_min = wp.min(local_min, cost)
-            local_sum += cost
-        else:
-            cost = wp.inf
-            local_bad += 1
-        costs[k] = cost
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            cost = discounted_cost(step_costs, terminal_costs, k, gamma)
+            if wp.isfinite(cost):
+                local_min = wp.min(local_min, cost)
+                local_sum += cost
+            else:
+                cost = wp.inf
+                local_bad += 1
+            costs[k] = cost
+            k += stride
     min_cost = wp.tile_min(wp.tile(local_min))[0]
     bad = wp.tile_sum(wp.tile(local_bad))[0]
     total = wp.tile_sum(wp.tile(local_sum))[0]
     good = sample_count - bad
 
     local_best = sample_count
-    k = lane
-    while k < sample_count:
-        if costs[k] == min_cost and local_best == sample_count:
-            local_best = k
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            if costs[k] == min_cost:
+                local_best = wp.min(local_best, k)
+            k += stride
     best = wp.tile_min(wp.tile(local_best))[0]
 
     beta = beta_state[0]
     if good == 0:
-        k = lane
-        while k < sample_count:
-            weights[k] = 0.0
-            k += stride
-        if lane == 0:
-            stats[STAT_ETA] = 0.0
-            stats[STAT_BETA] = beta
-            stats[STAT_MIN_COST] = wp.inf
-            stats[STAT_MEAN_COST] = wp.inf
-            counts[COUNT_BEST] = -1
-            counts[COUNT_BAD] = bad
-            counts[COUNT_ALL_BAD] = 1
-            counts[COUNT_BAND_MISSED] = 1
+        for v in range(lanes):
+            k = thread * lanes + v
+            while k < sample_count:
+                weights[k] = 0.0
+                k += stride
+        if thread == 0:
+            stats[0] = 0.0
+            stats[1] = beta
+            stats[2] = wp.inf
+            stats[3] = wp.inf
+            counts[0] = -1
+            counts[1] = bad
+            counts[2] = 1
+            counts[3] = 1
         return
 
     # eta at the previous beta
     local_eta = float(0.0)
-    k = lane
-    while k < sample_count:
-        local_eta += wp.exp(-(costs[k] - min_cost) / beta)
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            local_eta += wp.exp(-(costs[k] - min_cost) / beta)
+            k += stride
     eta = wp.tile_sum(wp.tile(local_eta))[0]
 
     in_band = eta >= eta_lower and eta <= eta_upper
@@ -128,10 +138,11 @@ def compute_weights(
             mid = 0.5 * (lo + hi)
             beta = wp.exp(mid)
             local_eta = float(0.0)
-            k = lane
-            while k < sample_count:
-                local_eta += wp.exp(-(costs[k] - min_cost) / beta)
-                k += stride
+            for v in range(lanes):
+                k = thread * lanes + v
+                while k < sample_count:
+                    local_eta += wp.exp(-(costs[k] - min_cost) / beta)
+                    k += stride
             eta = wp.tile_sum(wp.tile(local_eta))[0]
             if eta > eta_upper:
                 hi = mid
@@ -142,19 +153,20 @@ def compute_weights(
         in_band = eta >= eta_lower and eta <= eta_upper
 
     inv_eta = 1.0 / eta
-    k = lane
-    while k < sample_count:
-        weights[k] = wp.exp(-(costs[k] - min_cost) / beta) * inv_eta
-        k += stride
+    for v in range(lanes):
+        k = thread * lanes + v
+        while k < sample_count:
+            weights[k] = wp.exp(-(costs[k] - min_cost) / beta) * inv_eta
+            k += stride
 
     next_beta = beta
     if rule == BETA_MULTIPLICATIVE:
         if eta > eta_upper:
             next_beta = beta * (1.0 - beta_step)
         elif eta < eta_lower:
-            next_beta = beta * (1.0 + beta_step)
+            next_beta = beta * (1.0 + beta_step_up)
         next_beta = wp.clamp(next_beta, beta_min, beta_max)
-    if lane == 0:
+    if thread == 0:
         beta_state[0] = next_beta
         stats[STAT_ETA] = eta
         stats[STAT_BETA] = beta

@@ -30,10 +30,37 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
     ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
     ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
+    from wmppi import check
+
+    check.add_parser(sub)
     return parser
 
 
 _EVAL_NAMES = {"runs": "--runs", "samples": "--samples", "max_time": "--max-time", "poses": "--pose"}
+
+
+def _device(name):
+    """``--device``: the Warp device, or a :class:`ConfigError` that names the argument and the devices there are."""
+    import warp as wp
+
+    from wmppi.config import ConfigError
+
+    try:
+        return wp.get_device(name)
+    except (RuntimeError, ValueError) as e:
+        known = ", ".join(d.alias for d in wp.get_devices())
+        raise ConfigError(f"--device: {e} (devices here: {known})") from None
+
+
+def _check_seed(task, seed: int, runs: int) -> None:
+    """``--seed``: every episode's seed (``seed`` to ``seed + runs - 1``) must be a valid MPPI seed."""
+    from wmppi.config import ConfigError
+
+    for s in (seed, seed + max(runs, 1) - 1):
+        try:
+            task.mppi_config(seed=s)
+        except ConfigError as e:
+            raise ConfigError(f"--seed: must be from 0 to 2**31 - 1 (with --runs), got {seed}") from e
 
 
 def _eval(args) -> int:
@@ -48,8 +75,9 @@ def _eval(args) -> int:
     try:
         task = load_task(args.task)
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
+        _check_seed(task, args.seed, args.runs)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
-        device = wp.get_device(args.device)
+        device = _device(args.device)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
@@ -79,6 +107,10 @@ def _eval(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "check":
+        from wmppi import check
+
+        return check.run(args)
     if args.command == "eval":
         import warp as wp
 
@@ -91,11 +123,14 @@ def main(argv=None) -> int:
     from wmppi.episode import run_episode, within_tolerance
     from wmppi.task import load_task
 
+    from wmppi.evaluation import check_arguments
+
     try:
         task = load_task(args.task)
-        if args.samples is not None and args.samples < 2:
-            raise ConfigError(f"--samples: must be >= 2, got {args.samples}")
-        device = wp.get_device(args.device)
+        # the same checks as eval's: --samples >= 2, --max-time finite, > 0 and past the hold time, a known --pose
+        check_arguments(task, None if args.pose is None else [args.pose], 1, args.samples, args.max_time, _EVAL_NAMES)
+        _check_seed(task, args.seed, 1)
+        device = _device(args.device)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"wmppi: {e}", file=sys.stderr)
         return 2

@@ -8,8 +8,10 @@ import warnings
 import numpy as np
 import warp as wp
 
+from wmppi.config import finite32
 from wmppi.mppi import MPPI, MPPIDiagnostics
 from wmppi.objective import Objective
+from wmppi.observation import checked_state, quaternion_slots
 from wmppi.sim_rollout import task_rollout
 from wmppi.simulator import WorldState
 from wmppi.task import TaskConfig
@@ -66,11 +68,37 @@ class Planner:
         self._contacts_full = False
         # the rollouts' contact count, copied to pinned host memory after each iteration (no extra sync)
         self._contact_count = wp.zeros(1, dtype=int, device="cpu", pinned=self.device.is_cuda)
+        self._quaternions = self._quaternion_slots()
         if capture:
             self.mppi.capture()
 
+    def _quaternion_slots(self) -> list[tuple[int, str]]:
+        """Where one world's ``joint_q`` holds quaternions (free and ball joints of world 0)."""
+        import newton
+
+        m = self.sim.model
+        first = np.flatnonzero(m.joint_world.numpy() == 0)
+        return quaternion_slots(m.joint_type.numpy()[first], m.joint_q_start.numpy()[first],
+                                [m.joint_label[j] for j in first],
+                                free=int(newton.JointType.FREE), ball=int(newton.JointType.BALL))
+
     def set_goal(self, position, yaw: float = 0.0) -> None:
-        """Move the goal (no recapture): position ``(x, y, z)`` [m], yaw [rad]."""
+        """Move the goal (no recapture): position ``(x, y, z)`` [m], yaw [rad].
+
+        Raises:
+            ValueError: ``position`` is not 3 finite numbers or ``yaw`` is not a finite number.
+        """
+        try:
+            p = np.asarray(position)
+            ok = p.dtype.kind in "iuf" and p.shape == (3,)
+        except (TypeError, ValueError):
+            ok = False
+        if not ok or not np.all(finite32(p)):
+            raise ValueError(f"Planner.set_goal: position must be 3 finite numbers (x, y, z) [m], got {position!r}")
+        if isinstance(yaw, (bool, str, bytes)) or not isinstance(yaw, (int, float, np.integer, np.floating)) \
+                or not np.isfinite(yaw):
+            raise ValueError(f"Planner.set_goal: yaw must be a finite number [rad], got {yaw!r}")
+        position, yaw = tuple(float(v) for v in p), float(yaw)
         self.objective.set_goal(position, yaw)
         if self.refiner is not None:
             self.refiner.objective.set_goal(position, yaw)
@@ -82,9 +110,17 @@ class Planner:
     def compute_action(self, world_state: WorldState) -> np.ndarray:
         """One planning iteration from the observed state; returns ``u0*`` (``(nu,)``, within the limits).
 
+        A quaternion of the state (a free object's or base's orientation, xyzw) of a length near 1 is normalised,
+        with a ``RuntimeWarning`` when it is off by more than float32 rounding.
+
         Raises:
-            ValueError: the observed state has the wrong size or holds NaN or infinite values.
+            ValueError: ``world_state`` is not a :class:`~wmppi.simulator.WorldState` (None, an array, a tuple, a
+                dict), has the wrong size, holds anything but numbers, NaN or infinite values, or a quaternion
+                that is zero or far from unit length; the message names the argument and the entry.
         """
+        q, qd = checked_state(world_state, coords=self.sim.coords_per_world, dofs=self.sim.dofs_per_world,
+                              quaternions=self._quaternions)
+        world_state = WorldState(q, qd)
         self.sim.set_world_state(world_state)
         if self.refiner is not None:
             self.refiner.set_world_state(world_state)
