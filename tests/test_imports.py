@@ -29,10 +29,12 @@ def test_no_newton_is_imported(code):
 
 
 def test_loading_a_task_imports_no_algorithm_module():
-    # the package's own import brings the Newton-free MPPI core (wmppi.MPPI); nothing that builds worlds
+    # the package's own import brings the Newton-free MPPI core (wmppi.MPPI), and the task's validation the
+    # objective's term specs (wmppi.objective, which loads Newton only where a term is bound); nothing that builds
+    # worlds
     modules = _loaded_modules('from wmppi.task import load_task; load_task("push_box")')
     assert "wmppi.task" in modules and "wmppi.refine_config" in modules
-    algorithms = {"wmppi.refine", "wmppi.simulator", "wmppi.objective", "wmppi.planner", "wmppi.sim_rollout",
+    algorithms = {"wmppi.refine", "wmppi.simulator", "wmppi.planner", "wmppi.sim_rollout",
                   "wmppi.fused_xpbd", "wmppi.world"}
     assert not algorithms & modules, sorted(algorithms & modules)
 

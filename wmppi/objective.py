@@ -17,7 +17,6 @@ import dataclasses
 from collections.abc import Callable
 from typing import Any
 
-import newton
 import numpy as np
 import warp as wp
 
@@ -86,6 +85,8 @@ def _joint_limit_coords(sim, term: TermConfig, where: str) -> dict:
     types = m.joint_type.numpy()[: m.joint_count // sim.world_count]
     q_start = m.joint_q_start.numpy()
     qd_start = m.joint_qd_start.numpy()
+    import newton  # on use: the term specs load with a task file, which needs no Newton
+
     coords, lo, hi = [], [], []
     # the margin is an angle: revolute limits are shrunk by it on the host, prismatic ones (fingers a few cm
     # long) are kept as they are
@@ -306,6 +307,8 @@ class WeightedSumObjective(Objective):
                       inputs=[sim.state.body_q, sim.bodies_per_world, *table, self.goal_position, self.goal_yaw,
                               column, costs], device=sim.device)
         if self._needs_ik[section]:  # once for every joint term of the section
+            import newton
+
             s = sim.state
             newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
         for term in terms:
