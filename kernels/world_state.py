@@ -6,7 +6,7 @@ per-world block of size ``n`` is ``w * n + i``.
 
 import warp as wp
 
-__all__ = ["broadcast_joint_state", "apply_controls", "record_position", "compensate_gravity", "CONTROL_VELOCITY", "CONTROL_EFFORT", "CONTROL_POSITION"]
+__all__ = ["broadcast_joint_state", "apply_controls", "compensate_gravity", "CONTROL_VELOCITY", "CONTROL_EFFORT", "CONTROL_POSITION"]
 
 CONTROL_VELOCITY = 0
 CONTROL_EFFORT = 1
@@ -66,19 +66,6 @@ def apply_controls(
         joint_f[w * dofs_per_world + rows_dof[r]] = value
     else:
         target_q[w * coords_per_world + rows_coord[r]] = value
-
-
-@wp.kernel
-def record_position(
-    body_q: wp.array(dtype=wp.transform),
-    bodies_per_world: int,
-    body: int,
-    step: int,
-    trace: wp.array2d(dtype=wp.vec3),
-):
-    """``trace[w, step]`` = position of ``body`` in world ``w`` [m]."""
-    w = wp.tid()
-    trace[w, step] = wp.transform_get_translation(body_q[w * bodies_per_world + body])
 
 
 @wp.kernel

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import warnings
+from collections.abc import Sequence
 
 import numpy as np
 import warp as wp
@@ -13,6 +14,7 @@ from wmppi.objective import Objective
 from wmppi.sim_rollout import task_rollout
 from wmppi.simulator import WorldState
 from wmppi.task import TaskConfig
+from wmppi.traces import RolloutTraces, TraceFrame, default_trace_bodies
 
 __all__ = ["Planner"]
 
@@ -34,6 +36,9 @@ class Planner:
         objective: a custom objective (default: the task's weighted sum).
         capture: capture the iteration in a graph.
         trace_body: record the path of this body in every rollout (see :meth:`best_trace`).
+        traces: keep N rollouts' traces for a viewer each iteration (see :meth:`trace_frame`; 0: none), of
+            ``trace_bodies`` (default: :func:`~wmppi.traces.default_trace_bodies`, the object and the robot).
+        trace_bodies: the bodies (actors or ``robot/link``) that ``traces`` follows.
         refine: gradient-refinement options overriding the task's ``refine`` section
             (:class:`~wmppi.refine.RefineConfig` fields, e.g. ``{"steps": 2}``); ``steps: 0`` is plain MPPI.
         mppi_overrides: further :class:`~wmppi.config.MPPIConfig` fields.
@@ -41,7 +46,10 @@ class Planner:
 
     def __init__(self, task: TaskConfig, *, pose: str | None = None, samples: int | None = None, seed: int = 0,
                  device=None, randomize: bool = True, objective: Objective | None = None, capture: bool = True,
-                 trace_body: str | None = None, refine: dict | None = None, **mppi_overrides):
+                 trace_body: str | None = None, traces: int = 0, trace_bodies: Sequence[str] | None = None,
+                 refine: dict | None = None, **mppi_overrides):
+        if not isinstance(traces, int) or isinstance(traces, bool) or traces < 0:
+            raise ValueError(f"Planner: traces must be an integer >= 0, got {traces!r}")
         overrides = dict(mppi_overrides, seed=seed)
         if samples is not None:
             overrides["samples"] = samples
@@ -52,7 +60,9 @@ class Planner:
         refine_objective = copy.deepcopy(objective) if objective is not None else None
         self.rollout = task_rollout(task, self.config.samples, horizon=self.config.horizon, pose=pose,
                                     device=self.device, objective=objective,
-                                    randomize_seed=seed if randomize else None, trace_body=trace_body)
+                                    randomize_seed=seed if randomize else None, trace_body=trace_body,
+                                    trace_bodies=(trace_bodies if trace_bodies is not None else
+                                                  default_trace_bodies(task)) if traces else ())
         self.sim = self.rollout.sim
         self.objective = self.rollout.objective
         self.refine_config = task.refine_config(**(refine or {}))
@@ -63,6 +73,9 @@ class Planner:
             self.refiner = TapeRefiner(task, self.refine_config, horizon=self.config.horizon, gamma=self.config.gamma,
                                        pose=pose, device=self.device, objective=refine_objective)
         self.mppi = MPPI(self.config, self.rollout, device=self.device, refiner=self.refiner)
+        self.traces = None
+        if traces:
+            self.traces = RolloutTraces(self.mppi, self.rollout.traces, self.rollout.trace_bodies, count=traces)
         self._contacts_full = False
         # the rollouts' contact count, copied to pinned host memory after each iteration (no extra sync)
         self._contact_count = wp.zeros(1, dtype=int, device="cpu", pinned=self.device.is_cuda)
@@ -89,6 +102,8 @@ class Planner:
         if self.refiner is not None:
             self.refiner.set_world_state(world_state)
         self.mppi.step()
+        if self.traces is not None:
+            self.traces.enqueue()  # lands with the command's sync
         if not self._contacts_full:
             wp.copy(self._contact_count, self.sim.contacts.rigid_contact_count)  # lands with the command's sync
         command = self.mppi.command_numpy()
@@ -112,6 +127,10 @@ class Planner:
     def diagnostics(self) -> MPPIDiagnostics:
         """eta, beta, costs and flags of the last iteration."""
         return self.mppi.diagnostics()
+
+    def trace_frame(self) -> TraceFrame | None:
+        """The last iteration's traces (host copies made asynchronously; None when ``traces`` is 0)."""
+        return None if self.traces is None else self.traces.read()
 
     def best_trace(self) -> np.ndarray | None:
         """``(T, 3)`` path of the traced body in the lowest-cost rollout of the last iteration [m]."""
