@@ -20,6 +20,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     run.add_argument("--seed", type=int, default=0, help="seed of the noise and of the randomization")
     run.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
+    from wmppi.watch import add_run_arguments
+
+    add_run_arguments(run)  # --viewer, --record, --traces, --port
     ev = sub.add_parser("eval", help="run N randomized episodes per pose and write results.json, table.md, TASK.png")
     ev.add_argument("task", help="a shipped task (push_box) or a task YAML file")
     ev.add_argument("--pose", nargs="+", action="extend", default=None, metavar="N",
@@ -30,6 +33,9 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
     ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
     ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
+    from wmppi.replay import add_parser as add_replay_parser
+
+    add_replay_parser(sub)
     return parser
 
 
@@ -82,17 +88,23 @@ def main(argv=None) -> int:
 
         wp.config.log_level = wp.LOG_WARNING  # Warp 1.19: no banner, no module-load lines (config.quiet is gone)
         return _eval(args)
+    if args.command == "replay":
+        from wmppi.replay import run as replay
+
+        return replay(args)
     import warp as wp
 
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.config import ConfigError
     from wmppi.episode import run_episode, within_tolerance
     from wmppi.task import load_task
+    from wmppi.watch import check_run_arguments
 
     try:
         task = load_task(args.task)
         if args.samples is not None and args.samples < 2:
             raise ConfigError(f"--samples: must be >= 2, got {args.samples}")
+        check_run_arguments(args)
         device = wp.get_device(args.device)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"wmppi: {e}", file=sys.stderr)
@@ -111,9 +123,13 @@ def main(argv=None) -> int:
             print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
 
     try:
-        r = run_episode(task, pose=args.pose, samples=args.samples, seed=args.seed, device=device,
-                        max_time=args.max_time, progress=progress)
-    except ConfigError as e:
+        from wmppi.watch import watched_run
+
+        with watched_run(args, task, device) as (planner, world, on_step):
+            r = run_episode(task, pose=args.pose, samples=args.samples, seed=args.seed, device=device,
+                            max_time=args.max_time, progress=progress, planner=planner, world=world,
+                            on_step=on_step)
+    except (ConfigError, ImportError, RuntimeError) as e:  # ImportError: a missing extra, named
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2
     if tty:

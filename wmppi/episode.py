@@ -85,10 +85,12 @@ class EpisodeResult:
 def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | None = None, seed: int = 0,
                 device=None, max_time: float | None = None, planner: Planner | None = None,
                 world: SimulatedWorld | None = None,
-                progress: Callable[[float, float, float, float], None] | None = None) -> EpisodeResult:
+                progress: Callable[[float, float, float, float], None] | None = None,
+                on_step: Callable[[SimulatedWorld, Planner, float], None] | None = None) -> EpisodeResult:
     """Run the closed loop: observe, plan, apply ``u0*``, advance, until success or ``max_time`` [s].
 
-    ``progress(sim_time, distance, yaw_error, planning_rate_hz)`` is called after every step.
+    ``progress(sim_time, distance, yaw_error, planning_rate_hz)`` is called after every step, and
+    ``on_step(world, planner, plan_time)`` (plan_time [s]) after every advance, e.g. a :class:`wmppi.recorder.Recorder`'s.
     """
     max_time = task.success.max_time if max_time is None else max_time
     planner = planner or Planner(task, pose=pose, samples=samples, seed=seed, device=device)
@@ -105,6 +107,8 @@ def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | Non
         plan_times.append(time.perf_counter() - t0)
         world.apply(command)
         world.advance()
+        if on_step is not None:
+            on_step(world, planner, plan_times[-1])
         pose_now = world.pose_of(actor)
         path.append(pose_now[:3])
         d = planner.diagnostics()
