@@ -106,7 +106,7 @@ def main(argv=None) -> int:
             raise ConfigError(f"--samples: must be >= 2, got {args.samples}")
         check_run_arguments(args)
         device = wp.get_device(args.device)
-    except (ConfigError, ValueError, RuntimeError) as e:
+    except (ConfigError, ValueError, RuntimeError, ImportError) as e:  # ImportError: a missing extra, named
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
     tty = sys.stdout.isatty()

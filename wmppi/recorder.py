@@ -172,9 +172,9 @@ class Recorder:
             if name == "best" and f.best_index < 0:
                 v.log_lines(f"traces/{name}", None, None, None, hidden=True)
                 continue
-            paths = np.array(paths, dtype=np.float32)
-            paths[..., 2] += self.trace_lift
-            starts, ends, c = _segments(paths, np.asarray(cols, dtype=np.float32))
+            starts, ends, c = _segments(np.asarray(paths, dtype=np.float32), np.asarray(cols, dtype=np.float32))
+            starts[:, 2] += self.trace_lift
+            ends[:, 2] += self.trace_lift
             v.log_lines(f"traces/{name}", wp.array(starts, dtype=wp.vec3, device=d),
                         wp.array(ends, dtype=wp.vec3, device=d), wp.array(c, dtype=wp.vec3, device=d))
 

@@ -95,7 +95,8 @@ def read_recording(path: str | Path) -> dict:
         payload = _viser_payload(path)
         out["duration"] = float(payload["durationSeconds"])
         names = [m.get("name", "") for _, m in payload["messages"] if m.get("type") == "LineSegmentsMessage"]
-        out["lines"] = {n.rsplit("/", 1)[-1]: None for n in names if n.startswith("/traces/")}
+        # a batch whose size changes is re-sent as a new node (NAME__line_I)
+        out["lines"] = {n.rsplit("/", 1)[-1].split("__")[0]: None for n in names if n.startswith("/traces/")}
     elif ext in (".json", ".bin"):
         from newton.viewer import ViewerFile
 

@@ -11,15 +11,14 @@ import socket
 import sys
 from pathlib import Path
 
-__all__ = ["LIVE_KINDS", "RECORD_FORMATS", "ViewerExtraMissing", "has_display", "open_live_viewer",
-           "open_recording_viewer", "require"]
+__all__ = ["LIVE_KINDS", "RECORD_FORMATS", "ViewerExtraMissing", "check_available", "has_display",
+           "open_live_viewer", "open_recording_viewer", "require"]
 
 LIVE_KINDS = ("gl", "viser", "rerun", "usd")
 """``--viewer`` choices."""
 
 RECORD_FORMATS = {
     ".mp4": "video rendered off-screen (ViewerGL, imageio-ffmpeg)",
-    ".gif": "animation rendered off-screen (ViewerGL, imageio)",
     ".png": "the last frame rendered off-screen (ViewerGL)",
     ".rrd": "Rerun recording (ViewerRerun)",
     ".usd": "time-sampled USD (ViewerUSD)",
@@ -59,6 +58,40 @@ def require(what: str, needs: str) -> None:
                                      f"missing): pip install 'wmppi[viewer]'") from None
 
 
+_NEEDS_LIVE = {"gl": ("gl",), "viser": ("viser",), "rerun": ("rerun",), "usd": ("usd",)}
+_NEEDS_RECORD = {".mp4": ("gl", "video"), ".png": ("gl", "image"), ".rrd": ("rerun",),
+                 ".usd": ("usd",), ".usda": ("usd",), ".viser": ("viser",), ".json": (), ".bin": ("bin",)}
+
+
+def check_available(*, viewer: str | None = None, record: str | Path | None = None) -> None:
+    """Fail early, before anything is built, where ``--viewer`` or ``--record`` cannot work here.
+
+    Raises:
+        ViewerExtraMissing: a library of the ``viewer`` extra is missing (named).
+        RuntimeError: ``--viewer gl`` without a display (says what to do instead).
+        ValueError: an unknown viewer or format.
+    """
+    if viewer is not None:
+        if viewer not in _NEEDS_LIVE:
+            raise ValueError(f"--viewer: unknown viewer {viewer!r} (choose from {', '.join(LIVE_KINDS)})")
+        if viewer == "gl" and not has_display():
+            raise RuntimeError(NO_DISPLAY)
+        for needs in _NEEDS_LIVE[viewer]:
+            require(f"--viewer {viewer}", needs)
+    if record is not None:
+        ext = Path(record).suffix.lower()
+        if ext not in _NEEDS_RECORD:
+            raise ValueError(f"--record {record}: unknown format {ext or '(no extension)'!r} (choose from "
+                             f"{', '.join(RECORD_FORMATS)})")
+        for needs in _NEEDS_RECORD[ext]:
+            require(f"--record {Path(record).name}", needs)
+
+
+NO_DISPLAY = ("--viewer gl: no display here (DISPLAY and WAYLAND_DISPLAY are unset); record the run off-screen "
+              "instead with --record run.mp4 (or run.png for its last frame), or watch it in a browser with "
+              "--viewer viser (or rerun)")
+
+
 def has_display() -> bool:
     """Whether a window can be opened (an X11 or Wayland display on Linux; assumed elsewhere)."""
     if not sys.platform.startswith("linux"):
@@ -92,30 +125,22 @@ def open_live_viewer(kind: str, *, width: int = 1280, height: int = 720, host: s
         RuntimeError: ``gl`` where there is no display.
         ValueError: an unknown kind.
     """
-    what = f"--viewer {kind}"
+    check_available(viewer=kind)
     if kind == "gl":
-        if not has_display():
-            raise RuntimeError("--viewer gl: no display here (DISPLAY and WAYLAND_DISPLAY are unset); record the run "
-                               "off-screen instead with --record run.mp4 (or .png, .gif), or watch it in a browser "
-                               "with --viewer viser (or rerun)")
-        require(what, "gl")
         return _gl(width=width, height=height, headless=False)
     if kind == "viser":
-        require(what, "viser")
         from newton.viewer import ViewerViser
 
         return ViewerViser(host=host, port=port, verbose=True)
     if kind == "rerun":
-        require(what, "rerun")
         from newton.viewer import ViewerRerun
 
         return ViewerRerun(app_id="wmppi")
     if kind == "usd":
-        require(what, "usd")
         from newton.viewer import ViewerUSD
 
         return ViewerUSD(output_path=str(usd_path), fps=fps, num_frames=None)
-    raise ValueError(f"--viewer: unknown viewer {kind!r} (choose from {', '.join(LIVE_KINDS)})")
+    raise AssertionError(kind)
 
 
 def open_recording_viewer(path: str | Path, *, width: int = 640, height: int = 480, fps: int = 25):
@@ -130,36 +155,31 @@ def open_recording_viewer(path: str | Path, *, width: int = 640, height: int = 4
     """
     path = Path(path)
     ext = path.suffix.lower()
-    what = f"--record {path.name}"
-    if ext not in RECORD_FORMATS:
-        raise ValueError(f"--record {path}: unknown format {ext or '(no extension)'!r} (choose from "
-                         f"{', '.join(RECORD_FORMATS)})")
-    if ext in (".mp4", ".gif", ".png"):
-        require(what, "gl")
-        require(what, "video" if ext == ".mp4" else "image")
+    check_available(record=path)
+    if ext in (".mp4", ".png"):
         return _gl(width=width, height=height, headless=True), "frames"
     if ext == ".rrd":
-        require(what, "rerun")
-        import rerun as rr
+        from newton._src.viewer import viewer_rerun
         from newton.viewer import ViewerRerun
 
-        # an address that is never reached keeps the viewer from serving or spawning anything; rr.save then makes
-        # the file the recording's only sink (the constructor's sink would otherwise be replaced)
-        viewer = ViewerRerun(app_id="wmppi", keep_historical_data=True, address=f"rerun+http://127.0.0.1:{_free_port('127.0.0.1')}/proxy")
-        rr.save(str(path), default_blueprint=viewer._get_blueprint())
+        # Newton 1.8's ViewerRerun always serves, spawns or connects somewhere, and a served or connected sink
+        # replaces the file sink (the .rrd kept only static data); as in a notebook, it does neither
+        notebook = viewer_rerun.is_jupyter_notebook
+        viewer_rerun.is_jupyter_notebook = lambda: True
+        try:
+            viewer = ViewerRerun(app_id="wmppi", keep_historical_data=True, record_to_rrd=str(path))
+        finally:
+            viewer_rerun.is_jupyter_notebook = notebook
         return viewer, "rerun"
     if ext in (".usd", ".usda"):
-        require(what, "usd")
         from newton.viewer import ViewerUSD
 
         return ViewerUSD(output_path=str(path), fps=fps, num_frames=None), "usd"
     if ext == ".viser":
-        require(what, "viser")
         from newton.viewer import ViewerViser
 
         return ViewerViser(host="127.0.0.1", port=_free_port("127.0.0.1"), verbose=False,
                            record_to_viser=str(path)), "viser"
-    require(what, "bin" if ext == ".bin" else "file")
     from newton.viewer import ViewerFile
 
     return ViewerFile(str(path)), "file"

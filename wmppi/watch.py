@@ -8,7 +8,7 @@ from pathlib import Path
 
 from wmppi.config import ConfigError
 from wmppi.recorder import Recorder, scene_camera
-from wmppi.viewers import LIVE_KINDS, RECORD_FORMATS
+from wmppi.viewers import LIVE_KINDS, RECORD_FORMATS, check_available
 
 __all__ = ["EpisodeRecorder", "add_run_arguments", "check_run_arguments", "episode_recorder", "watched_run"]
 
@@ -25,7 +25,8 @@ def add_run_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def check_run_arguments(args) -> None:
-    """Reject bad ``--viewer``/``--record``/``--traces`` before anything is built (:class:`ConfigError`)."""
+    """Reject bad ``--viewer``/``--record``/``--traces`` before anything is built (:class:`ConfigError`; a missing
+    extra: :class:`~wmppi.viewers.ViewerExtraMissing`; ``--viewer gl`` without a display: RuntimeError)."""
     if args.viewer is not None and args.record is not None:
         raise ConfigError("--viewer and --record: give one of them")
     if args.traces < 0:
@@ -33,6 +34,7 @@ def check_run_arguments(args) -> None:
     if args.record is not None and Path(args.record).suffix.lower() not in RECORD_FORMATS:
         raise ConfigError(f"--record {args.record}: unknown format {Path(args.record).suffix or '(no extension)'!r} "
                           f"(choose from {', '.join(RECORD_FORMATS)})")
+    check_available(viewer=args.viewer, record=args.record)
 
 
 class EpisodeRecorder:
