@@ -30,7 +30,7 @@ RECORD_FORMATS = {
 """``--record`` formats by extension."""
 
 _MODULES = {  # what each viewer needs: (module, PyPI package)
-    "gl": [("pyglet", "pyglet"), ("OpenGL", "pyopengl")],
+    "gl": [("pyglet", "pyglet")],
     "video": [("imageio", "imageio"), ("imageio_ffmpeg", "imageio-ffmpeg")],
     "image": [("imageio", "imageio")],
     "rerun": [("rerun", "rerun-sdk")],
