@@ -53,3 +53,19 @@ def test_recording_is_written_and_read_back(ext, tmp_path):
             assert got["lines"]["rollouts"][i] == expected
             assert got["lines"]["best"][i] == len(_segments(traces["best"][i], np.zeros((2, 3)))[0])
         assert max(got["lines"]["rollouts"]) > 0
+
+
+def test_eval_records_one_file_per_episode(tmp_path):
+    from wmppi.cli import main
+
+    rec = tmp_path / "rec"
+    argv = ["eval", "push_box", "--pose", "1", "--runs", "2", "--samples", "8", "--max-time", "0.12", "--device",
+            "cpu", "--out", str(tmp_path / "out"), "--record", str(rec), "--record-format", "json", "--traces", "3",
+            "--record-failures"]
+    assert main(argv) == 0
+    names = sorted(p.name for p in rec.iterdir())
+    assert names == ["push_box_pose-1_seed-0.json", "push_box_pose-1_seed-0.json.traces.npz",
+                     "push_box_pose-1_seed-1.json", "push_box_pose-1_seed-1.json.traces.npz"]  # both failed: kept
+    for seed in (0, 1):
+        got = read_recording(rec / f"push_box_pose-1_seed-{seed}.json")
+        assert got["frames"] == 3 and got["traces"]["paths"].shape[:3] == (3, 2, 3)

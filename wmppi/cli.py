@@ -33,6 +33,9 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
     ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
     ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
+    from wmppi.watch import add_eval_arguments
+
+    add_eval_arguments(ev)  # --record DIR, --record-failures, --record-format, --traces
     from wmppi.replay import add_parser as add_replay_parser
 
     add_replay_parser(sub)
@@ -48,13 +51,15 @@ def _eval(args) -> int:
     from wmppi.config import ConfigError
     from wmppi.evaluation import check_arguments, evaluate, markdown_table, write_results
     from wmppi.task import load_task
+    from wmppi.watch import eval_runner
 
     try:
         task = load_task(args.task)
+        runner = eval_runner(args)
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
         device = wp.get_device(args.device)
-    except (ConfigError, ValueError, RuntimeError) as e:
+    except (ConfigError, ValueError, RuntimeError, ImportError) as e:  # ImportError: a missing extra, named
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out is not None else Path("out") / "eval" / task.name
@@ -68,7 +73,7 @@ def _eval(args) -> int:
           flush=True)
     try:
         result = evaluate(task, poses=args.pose, runs=args.runs, samples=args.samples, seed=args.seed,
-                          device=device, max_time=args.max_time, progress=True)
+                          device=device, max_time=args.max_time, progress=True, episode_runner=runner)
         paths = write_results(result, out)
     except (ConfigError, ValueError) as e:
         print(f"\nwmppi: {e}", file=sys.stderr)

@@ -351,7 +351,7 @@ def check_arguments(task: TaskConfig, poses=None, runs: int = 20, samples: int |
 
 def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, samples: int | None = None,
              seed: int = 0, device=None, max_time: float | None = None,
-             progress: bool | TextIO = True) -> EvaluationResult:
+             progress: bool | TextIO = True, episode_runner=None) -> EvaluationResult:
     """Run ``runs`` closed-loop episodes per pose, episode ``i`` with seed ``seed + i``.
 
     Args:
@@ -363,6 +363,8 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
         device: Warp device (default: Warp's default device).
         max_time: simulated time limit of an episode [s] (default: the task's ``success.max_time``).
         progress: a progress bar on stderr (True), none (False), or a stream to write it to.
+        episode_runner: called instead of :func:`~wmppi.episode.run_episode`, with its arguments (e.g. one that
+            records the episode: :func:`wmppi.watch.recording_runner`).
 
     Returns:
         The :class:`EvaluationResult` with every episode.
@@ -393,8 +395,8 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
                 s = int(seed) + i
                 if bar is not None:
                     bar.start(f"pose {pose} run {i + 1}/{runs} seed {s}")
-                r = run_episode(task, pose=pose, samples=k, seed=s, device=dev, max_time=limit,
-                                progress=bar.update if bar is not None else None)
+                r = (episode_runner or run_episode)(task, pose=pose, samples=k, seed=s, device=dev, max_time=limit,
+                                                    progress=bar.update if bar is not None else None)
                 record = EpisodeRecord.from_result(pose, s, r)
                 episodes.append(record)
                 if bar is not None:

@@ -10,7 +10,8 @@ from wmppi.config import ConfigError
 from wmppi.recorder import Recorder, scene_camera
 from wmppi.viewers import LIVE_KINDS, RECORD_FORMATS, check_available
 
-__all__ = ["EpisodeRecorder", "add_run_arguments", "check_run_arguments", "episode_recorder", "watched_run"]
+__all__ = ["EpisodeRecorder", "add_eval_arguments", "add_run_arguments", "check_run_arguments", "episode_recorder",
+           "eval_runner", "recording_runner", "watched_run"]
 
 
 def add_run_arguments(parser: argparse.ArgumentParser) -> None:
@@ -91,3 +92,56 @@ def watched_run(args, task, device):
         path = hook.close()
         if path is not None:
             print(f"\nwrote {path} ({hook.recorder.frames} frames)", flush=True)
+
+
+def add_eval_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--record DIR``, ``--record-failures``, ``--record-format``, ``--traces`` of ``wmppi eval``."""
+    parser.add_argument("--record", default=None, metavar="DIR",
+                        help="write one recording per episode to DIR (TASK_pose-P_seed-S.EXT)")
+    parser.add_argument("--record-failures", action="store_true", help="with --record: keep only failed episodes")
+    parser.add_argument("--record-format", default="mp4", choices=[e.lstrip(".") for e in RECORD_FORMATS],
+                        help="format of the recordings (default: mp4)")
+    parser.add_argument("--traces", type=int, default=32, metavar="N",
+                        help="with --record: rollouts drawn after each planning step (default: 32 of K)")
+
+
+def recording_runner(folder: str | Path, *, failures_only: bool = False, ext: str = "mp4", traces: int = 32):
+    """An ``episode_runner`` for :func:`wmppi.evaluation.evaluate` that records each episode to
+    ``folder/TASK_pose-P_seed-S.EXT`` (its traces beside it); ``failures_only`` deletes the successes' files."""
+    from wmppi.episode import run_episode
+    from wmppi.planner import Planner
+    from wmppi.recorder import traces_path
+    from wmppi.world import SimulatedWorld
+
+    folder = Path(folder)
+    check_available(record=f"x.{ext}")
+    folder.mkdir(parents=True, exist_ok=True)
+
+    def run(task, *, pose, samples, seed, device, max_time, progress):
+        planner = Planner(task, pose=pose, samples=samples, seed=seed, device=device, traces=traces)
+        world = SimulatedWorld(task, pose=pose, seed=seed, device=device)
+        path = folder / f"{task.name}_pose-{pose}_seed-{seed}.{ext}"
+        hook = episode_recorder(task, world, record=path, pose=pose)
+        try:
+            result = run_episode(task, pose=pose, samples=samples, seed=seed, device=device, max_time=max_time,
+                                 progress=progress, planner=planner, world=world, on_step=hook)
+        finally:
+            hook.close()
+        if failures_only and result.success:
+            for p in (path, traces_path(path)):
+                p.unlink(missing_ok=True)
+        return result
+
+    return run
+
+
+def eval_runner(args):
+    """The ``episode_runner`` that ``wmppi eval``'s ``--record`` options ask for (None without ``--record``)."""
+    if args.traces < 0:
+        raise ConfigError(f"--traces: must be >= 0, got {args.traces}")
+    if args.record is None:
+        if args.record_failures:
+            raise ConfigError("--record-failures: needs --record DIR")
+        return None
+    return recording_runner(args.record, failures_only=args.record_failures, ext=args.record_format,
+                            traces=args.traces)
