@@ -37,7 +37,7 @@ def scene(tmp_path_factory):
 
 def frame(rec, world):
     rec.record(world.sim.state, time=world.time)
-    return rec._last_frame.astype(np.float64)
+    return rec.last_frame().astype(np.float64)
 
 
 def test_frame_is_not_blank_and_changes(scene):

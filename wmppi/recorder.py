@@ -105,7 +105,8 @@ class Recorder:
         self.viewer = viewer
         self.frames = 0
         self._writer = None
-        self._last_frame = None
+        self._frame = None
+        self._width, self._height = int(width), int(height)
         self._traces: list[tuple[float, TraceFrame]] = []
         self._scalars: dict[str, list[float]] = {}
         viewer.set_model(model)
@@ -157,11 +158,17 @@ class Recorder:
                 self._scalars.setdefault(name, []).append(float(value))
         v.end_frame()
         self.frames += 1
-        if self.kind == "frames":
-            frame = v.get_frame().numpy()
-            if self._writer is not None:
-                self._writer.append_data(frame)
-            self._last_frame = frame
+        if self._writer is not None:  # a still (.png) reads only the last frame, at close
+            self._writer.append_data(self._read_frame())
+
+    def _read_frame(self) -> np.ndarray:
+        if self._frame is None:
+            self._frame = wp.empty((self._height, self._width, 3), dtype=wp.uint8, device=self.viewer.device)
+        return self.viewer.get_frame(output=self._frame).numpy()
+
+    def last_frame(self) -> np.ndarray | None:
+        """``(H, W, 3)`` RGB copy of the last off-screen frame (``.mp4``, ``.png``; None for other formats)."""
+        return self._read_frame().copy() if self.kind == "frames" and self.frames else None
 
     def _log_traces(self, f: TraceFrame) -> None:
         v, d = self.viewer, "cpu"
@@ -183,10 +190,10 @@ class Recorder:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
-        if self.kind == "frames" and self.path.suffix.lower() == ".png" and self._last_frame is not None:
+        if self.kind == "frames" and self.path.suffix.lower() == ".png" and self.frames:
             import imageio
 
-            imageio.imwrite(str(self.path), self._last_frame)
+            imageio.imwrite(str(self.path), self._read_frame())
         if self.kind == "rerun":
             import rerun as rr
 
