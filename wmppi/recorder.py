@@ -106,6 +106,8 @@ class Recorder:
         self.frames = 0
         self._writer = None
         self._frame = None
+        self._still = self.kind == "frames" and self.path.suffix.lower() == ".png"
+        self._unrendered = False
         self._width, self._height = int(width), int(height)
         self._traces: list[tuple[float, TraceFrame]] = []
         self._scalars: dict[str, list[float]] = {}
@@ -156,12 +158,18 @@ class Recorder:
             v.log_scalar(f"planner/{name}", float(value))
             if self.path is not None:
                 self._scalars.setdefault(name, []).append(float(value))
-        v.end_frame()
         self.frames += 1
+        if self._still:
+            self._unrendered = True  # a still renders only its last frame (at close or last_frame())
+            return
+        v.end_frame()
         if self._writer is not None:  # a still (.png) reads only the last frame, at close
             self._writer.append_data(self._read_frame())
 
     def _read_frame(self) -> np.ndarray:
+        if self._unrendered:
+            self.viewer.end_frame()
+            self._unrendered = False
         if self._frame is None:
             self._frame = wp.empty((self._height, self._width, 3), dtype=wp.uint8, device=self.viewer.device)
         return self.viewer.get_frame(output=self._frame).numpy()

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
+import time
 from pathlib import Path
 
 from wmppi.config import ConfigError
@@ -88,10 +90,25 @@ def watched_run(args, task, device):
     hook = episode_recorder(task, world, viewer=args.viewer, record=args.record, pose=args.pose, port=args.port)
     try:
         yield planner, world, hook
+        if args.viewer in ("gl", "viser", "rerun") and sys.stdin.isatty():
+            _keep_open(hook.recorder, world)
     finally:
         path = hook.close()
         if path is not None:
             print(f"\nwrote {path} ({hook.recorder.frames} frames)", flush=True)
+
+
+def _keep_open(recorder, world) -> None:
+    """After the episode, keep a live viewer showing its last frame until its window is closed or Ctrl+C."""
+    print("\nthe episode is over; the viewer stays open (close its window or press Ctrl+C)", flush=True)
+    try:
+        while recorder.is_running:
+            if recorder.kind == "live" and type(recorder.viewer).__name__ == "ViewerGL":
+                recorder.record(world.sim.state, time=world.time)  # keeps the window responsive
+            else:
+                time.sleep(0.1)
+    except KeyboardInterrupt:
+        pass
 
 
 def add_eval_arguments(parser: argparse.ArgumentParser) -> None:
