@@ -3,12 +3,12 @@
     python benchmarks/bench_viewer.py [--device cpu] [--tasks push_box pick] [--samples 128] [--steps 20]
                                       [--rounds 3] [--traces 32] [--record mp4]
 
-Per task, three closed loops run side by side on their own worlds, interleaved round by round (so a shared CPU's
+Per task, three closed loops run side by side on their own worlds, interleaved step by step (so a shared CPU's
 load falls on all three alike): ``off`` (a planner without traces), ``traces`` (a planner keeping ``--traces``
 rollouts, read back with ``trace_frame()`` each step) and ``record`` (the same, drawn each step into a recording
 of ``--record``'s format). Planning time is ``compute_action`` plus the trace read; the recording's own time per
-frame (drawing, off-screen rendering, encoding) is timed apart. Prints a Markdown table: the median over rounds of
-the iterations/s, the ratio to ``off`` and the recording's ms per frame.
+frame (drawing, off-screen rendering, encoding) is timed apart. Prints a Markdown table: the median over rounds
+(``--steps`` steps each) of the iterations/s, the ratio to ``off`` and the recording's ms per frame.
 """
 
 from __future__ import annotations
@@ -55,25 +55,25 @@ def main() -> None:
             world = SimulatedWorld(task, device=device)
             hook = episode_recorder(task, world, record=out / f"{name}.{args.record}") if mode == "record" else None
             loops[mode] = (planner, world, hook)
-        rates = {m: [] for m in loops}
+        times = {m: [] for m in loops}
         record_ms = []
-        for _ in range(args.rounds):
-            for mode, (planner, world, hook) in loops.items():
-                plan = 0.0
-                for _ in range(args.steps):
-                    t0 = time.perf_counter()
-                    u = planner.compute_action(world.observe())
-                    if mode != "off":
-                        planner.trace_frame()
-                    dt = time.perf_counter() - t0
-                    plan += dt
-                    world.apply(u)
-                    world.advance()
-                    if hook is not None:
-                        t1 = time.perf_counter()
-                        hook(world, planner, dt)
-                        record_ms.append(1e3 * (time.perf_counter() - t1))
-                rates[mode].append(args.steps / plan)
+        for _ in range(args.rounds * args.steps):
+            for mode, (planner, world, hook) in loops.items():  # one step of each in turn: the same load on all
+                t0 = time.perf_counter()
+                u = planner.compute_action(world.observe())
+                if mode != "off":
+                    planner.trace_frame()
+                dt = time.perf_counter() - t0
+                times[mode].append(dt)
+                world.apply(u)
+                world.advance()
+                if hook is not None:
+                    t1 = time.perf_counter()
+                    hook(world, planner, dt)
+                    record_ms.append(1e3 * (time.perf_counter() - t1))
+        # per round: steps over the summed planning time; the median over rounds
+        rates = {m: [args.steps / sum(t[r * args.steps:(r + 1) * args.steps]) for r in range(args.rounds)]
+                 for m, t in times.items()}
         off = statistics.median(rates["off"])
         for mode in loops:
             r = statistics.median(rates[mode])

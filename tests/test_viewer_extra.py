@@ -12,8 +12,9 @@ def test_import_wmppi_loads_no_viewer_library():
     """Beyond what ``import newton`` loads itself (it tries rerun and pxr)."""
     import subprocess
 
-    code = ("import sys, newton; before = set(sys.modules); import wmppi, wmppi.planner, wmppi.recorder, wmppi.watch, "
-            "wmppi.replay, wmppi.cli; libs = {'pyglet', 'imageio', 'imageio_ffmpeg', 'rerun', 'pxr', 'viser', 'OpenGL'}; "
+    code = ("import sys, newton; before = set(sys.modules); "
+            "import wmppi, wmppi.planner, wmppi.recorder, wmppi.watch, wmppi.replay, wmppi.cli; "
+            "libs = {'pyglet', 'imageio', 'imageio_ffmpeg', 'rerun', 'pxr', 'viser', 'OpenGL'}; "
             "print(sorted(libs & (set(sys.modules) - before)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"

@@ -90,7 +90,8 @@ def run_episode(task: TaskConfig, *, pose: str | None = None, samples: int | Non
     """Run the closed loop: observe, plan, apply ``u0*``, advance, until success or ``max_time`` [s].
 
     ``progress(sim_time, distance, yaw_error, planning_rate_hz)`` is called after every step, and
-    ``on_step(world, planner, plan_time)`` (plan_time [s]) after every advance, e.g. a :class:`wmppi.recorder.Recorder`'s.
+    ``on_step(world, planner, plan_time)`` (plan_time [s]) after every advance (e.g.
+    :class:`wmppi.watch.EpisodeRecorder`, which records the step).
     """
     max_time = task.success.max_time if max_time is None else max_time
     planner = planner or Planner(task, pose=pose, samples=samples, seed=seed, device=device)

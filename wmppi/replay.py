@@ -37,8 +37,9 @@ def _viser_payload(path: Path) -> dict:
 
 def read_recording(path: str | Path) -> dict:
     """What a recording holds: ``frames`` (its own count: video frames, time samples of the USD's trace lines,
-    Rerun rows of the trace lines, Newton's frames; None for Viser, which keeps its ``duration`` [s]), ``lines`` (``{name: segments per frame}`` where the format
-    keeps lines) and ``traces`` (:func:`~wmppi.recorder.load_traces`, or None).
+    Rerun rows of the trace lines, Newton's frames; None for Viser, which keeps its ``duration`` [s]), ``lines``
+    (``{name: segments per frame}`` where the format keeps lines) and ``traces``
+    (:func:`~wmppi.recorder.load_traces`, or None).
 
     Raises:
         ValueError: an unknown format.
@@ -148,9 +149,10 @@ def run(args) -> int:
           + (f", {info['duration']:.2f} s" if "duration" in info else ""))
     t = info["traces"]
     if t is not None:
-        B, N, T = t["paths"].shape[1:4]
+        N, T = t["paths"].shape[2:4]
+        best = int(np.argmin(t["costs"].min(axis=1)))
         print(f"traces: {len(t['time'])} planning steps, {N} rollouts x {T} steps of {', '.join(t['bodies'])}; "
-              f"lowest cost {float(np.min(t['costs'])):.3f} at t = {float(t['time'][np.argmin(t['costs'].min(axis=1))]):.2f} s")
+              f"lowest cost {float(np.min(t['costs'])):.3f} at t = {float(t['time'][best]):.2f} s")
     if ext == ".viser":
         print(f"wrote {viser_html(path)}: open it in a browser to play the recording")
     elif ext == ".rrd":
