@@ -33,6 +33,7 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--traces", type=int, default=32)
     ap.add_argument("--record", default="mp4", help="recording format (an extension of wmppi run --record)")
+    ap.add_argument("--modes", nargs="+", default=["off", "traces", "record"], choices=["off", "traces", "record"])
     args = ap.parse_args()
     wp.config.log_level = wp.LOG_WARNING
 
@@ -50,7 +51,7 @@ def main() -> None:
     for name in args.tasks:
         task = load_task(name)
         loops = {}
-        for mode in ("off", "traces", "record"):
+        for mode in dict.fromkeys(["off", *args.modes]):
             planner = Planner(task, samples=args.samples, device=device, traces=0 if mode == "off" else args.traces)
             world = SimulatedWorld(task, device=device)
             hook = episode_recorder(task, world, record=out / f"{name}.{args.record}") if mode == "record" else None
@@ -79,9 +80,10 @@ def main() -> None:
             r = statistics.median(rates[mode])
             rec = f"{statistics.median(record_ms):.1f}" if mode == "record" else "-"
             print(f"| {name} | {mode} | {r:.1f} | {r / off:.3f} | {rec} |", flush=True)
-        loops["record"][2].close()
-        print(f"<!-- {name}: rounds off {np.round(rates['off'], 1).tolist()}, traces "
-              f"{np.round(rates['traces'], 1).tolist()}, record {np.round(rates['record'], 1).tolist()} -->")
+        if "record" in loops:
+            loops["record"][2].close()
+        print(f"<!-- {name}: iterations/s per round: "
+              + "; ".join(f"{m} {np.round(r, 1).tolist()}" for m, r in rates.items()) + " -->")
 
 
 if __name__ == "__main__":

@@ -179,7 +179,8 @@ class Recorder:
         return self._read_frame().copy() if self.kind == "frames" and self.frames else None
 
     def _log_traces(self, f: TraceFrame) -> None:
-        v, d = self.viewer, "cpu"
+        v = self.viewer
+        d = getattr(v, "device", None) or "cpu"  # where the viewer wants its arrays
         colors = np.broadcast_to(cost_colors(f.costs)[None], f.paths.shape[:2] + (3,))
         for name, paths, cols in (("rollouts", f.paths, colors),
                                   ("best", f.best, np.broadcast_to(np.float32(BEST_COLOR), f.best.shape[:1] + (3,))),
