@@ -15,11 +15,12 @@ def test_default_trace_bodies_are_the_object_and_the_reaching_body():
 
 
 @pytest.mark.parametrize("capture", [True, False])
-def test_trace_frame_holds_the_chosen_and_the_lowest_cost_rollouts(capture):
+def test_trace_frame_holds_the_chosen_and_the_lowest_cost_rollouts(capture, device):
+    """On a GPU through pinned host memory, read after the command's synchronisation."""
     task = load_task("push_box")
     K, N = 12, 5
-    planner = Planner(task, samples=K, device="cpu", traces=N, capture=capture)
-    world = SimulatedWorld(task, device="cpu")
+    planner = Planner(task, samples=K, device=device, traces=N, capture=capture)
+    world = SimulatedWorld(task, device=device)
     assert planner.trace_frame() is None
     T = planner.config.horizon
     for _ in range(3):
