@@ -24,6 +24,23 @@ import numpy as np
 import warp as wp
 
 
+def trace_work_ms(planner, reps: int = 50) -> float:
+    """ms per iteration of what traces add: the rollout's T position records, the gathers, the host copy, the read."""
+    from wmppi.kernels import traces as trace_kernels
+
+    r = planner.rollout
+    sim = r.sim
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        for t in range(r.traces.shape[2]):
+            wp.launch(trace_kernels.record_positions, dim=r.traces.shape[:2],
+                      inputs=[sim.state.body_q, sim.bodies_per_world, r._trace_index, t, r.traces], device=sim.device)
+        planner.traces.enqueue()
+        wp.synchronize_device(sim.device)
+        planner.trace_frame()
+    return 1e3 * (time.perf_counter() - t0) / reps
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--device", default="cpu")
@@ -80,6 +97,9 @@ def main() -> None:
             r = statistics.median(rates[mode])
             rec = f"{statistics.median(record_ms):.1f}" if mode == "record" else "-"
             print(f"| {name} | {mode} | {r:.1f} | {r / off:.3f} | {rec} |", flush=True)
+        if "traces" in loops:  # the traces' own work, timed alone: what the load's noise hides in the rates
+            print(f"<!-- {name}: trace work {trace_work_ms(loops['traces'][0]):.3f} ms per iteration, an iteration "
+                  f"off {1e3 / off:.1f} ms -->")
         if "record" in loops:
             loops["record"][2].close()
         print(f"<!-- {name}: iterations/s per round: "
