@@ -92,6 +92,9 @@ class Recorder:
 
     def __init__(self, target: str | Path | None, model, *, fps: int = 25, width: int = 640, height: int = 480,
                  camera=None, viewer=None, trace_lift: float = 0.0):
+        if int(fps) < 1 or int(width) < 16 or int(height) < 16:
+            raise ValueError(f"Recorder: fps must be >= 1 and width, height >= 16 [pixels], got {fps}, {width}, "
+                             f"{height}")
         self.trace_lift = float(trace_lift)
         self.path = None if target is None else Path(target)
         self.fps = int(fps)
@@ -115,10 +118,11 @@ class Recorder:
         renderer = getattr(viewer, "renderer", None)
         if hasattr(renderer, "line_width"):
             renderer.line_width = 2.5  # [pixels]
-        if camera is not None and hasattr(viewer, "camera"):
+        cam = getattr(viewer, "camera", None)
+        if camera is not None and hasattr(cam, "look_at"):  # ViewerGL's camera; the others keep their own
             position, look = camera
-            viewer.camera.pos = type(viewer.camera.pos)(*(float(x) for x in position))
-            viewer.camera.look_at(type(viewer.camera.pos)(*(float(x) for x in look)))
+            cam.pos = type(cam.pos)(*(float(x) for x in position))
+            cam.look_at(type(cam.pos)(*(float(x) for x in look)))
         if self.kind == "frames" and self.path.suffix.lower() == ".mp4":
             import imageio
 
