@@ -20,6 +20,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     run.add_argument("--seed", type=int, default=0, help="seed of the noise and of the randomization")
     run.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
+    from wmppi.watch import add_run_arguments
+
+    add_run_arguments(run)  # --viewer, --record, --traces, --port
     ev = sub.add_parser("eval", help="run N randomized episodes per pose and write results.json, table.md, TASK.png")
     ev.add_argument("task", help="a shipped task (push_box) or a task YAML file")
     ev.add_argument("--pose", nargs="+", action="extend", default=None, metavar="N",
@@ -33,6 +36,12 @@ def _parser() -> argparse.ArgumentParser:
     from wmppi import check
 
     check.add_parser(sub)
+    from wmppi.watch import add_eval_arguments
+
+    add_eval_arguments(ev)  # --record DIR, --record-failures, --record-format, --traces
+    from wmppi.replay import add_parser as add_replay_parser
+
+    add_replay_parser(sub)
     return parser
 
 
@@ -71,14 +80,16 @@ def _eval(args) -> int:
     from wmppi.progress import ProgressBar
     from wmppi.report import markdown_table, write_results
     from wmppi.task import load_task
+    from wmppi.watch import eval_runner
 
     try:
         task = load_task(args.task)
+        runner = eval_runner(args)
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
         _check_seed(task, args.seed, args.runs)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
         device = _device(args.device)
-    except (ConfigError, ValueError, RuntimeError) as e:
+    except (ConfigError, ValueError, RuntimeError, ImportError) as e:  # ImportError: a missing extra, named
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
     out = Path(args.out) if args.out is not None else Path("out") / "eval" / task.name
@@ -92,7 +103,8 @@ def _eval(args) -> int:
           flush=True)
     try:
         result = evaluate(task, poses=args.pose, runs=args.runs, samples=args.samples, seed=args.seed,
-                          device=device, max_time=args.max_time, progress=ProgressBar(len(poses) * args.runs))
+                          device=device, max_time=args.max_time, progress=ProgressBar(len(poses) * args.runs),
+                          episode_runner=runner)
         paths = write_results(result, out)
     except (ConfigError, ValueError) as e:
         print(f"\nwmppi: {e}", file=sys.stderr)
@@ -116,12 +128,17 @@ def main(argv=None) -> int:
 
         wp.config.log_level = wp.LOG_WARNING  # Warp 1.19: no banner, no module-load lines (config.quiet is gone)
         return _eval(args)
+    if args.command == "replay":
+        from wmppi.replay import run as replay
+
+        return replay(args)
     import warp as wp
 
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.config import ConfigError
     from wmppi.episode import run_episode, within_tolerance
     from wmppi.task import load_task
+    from wmppi.watch import check_run_arguments
 
     from wmppi.evaluation import check_arguments
 
@@ -130,8 +147,9 @@ def main(argv=None) -> int:
         # the same checks as eval's: --samples >= 2, --max-time finite, > 0 and past the hold time, a known --pose
         check_arguments(task, None if args.pose is None else [args.pose], 1, args.samples, args.max_time, _EVAL_NAMES)
         _check_seed(task, args.seed, 1)
+        check_run_arguments(args)
         device = _device(args.device)
-    except (ConfigError, ValueError, RuntimeError) as e:
+    except (ConfigError, ValueError, RuntimeError, ImportError) as e:  # ImportError: a missing extra, named
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
     tty = sys.stdout.isatty()
@@ -148,9 +166,13 @@ def main(argv=None) -> int:
             print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
 
     try:
-        r = run_episode(task, pose=args.pose, samples=args.samples, seed=args.seed, device=device,
-                        max_time=args.max_time, progress=progress)
-    except ConfigError as e:
+        from wmppi.watch import watched_run
+
+        with watched_run(args, task, device) as (planner, world, on_step):
+            r = run_episode(task, pose=args.pose, samples=args.samples, seed=args.seed, device=device,
+                            max_time=args.max_time, progress=progress, planner=planner, world=world,
+                            on_step=on_step)
+    except (ConfigError, ImportError, RuntimeError) as e:  # ImportError: a missing extra, named
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2
     if tty:

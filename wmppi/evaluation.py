@@ -284,7 +284,7 @@ def check_arguments(task: TaskConfig, poses=None, runs: int = 20, samples: int |
 
 def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, samples: int | None = None,
              seed: int = 0, device=None, max_time: float | None = None,
-             progress: EvaluationProgress | None = None) -> EvaluationResult:
+             progress: EvaluationProgress | None = None, episode_runner=None) -> EvaluationResult:
     """Run ``runs`` closed-loop episodes per pose, episode ``i`` with seed ``seed + i``.
 
     Args:
@@ -297,6 +297,8 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
         max_time: simulated time limit of an episode [s] (default: the task's ``success.max_time``).
         progress: told of each episode's start, state and end (e.g. a :class:`wmppi.progress.ProgressBar`);
             None: nothing is reported.
+        episode_runner: called instead of :func:`~wmppi.episode.run_episode`, with its arguments (e.g. one that
+            records the episode: :func:`wmppi.watch.recording_runner`).
 
     Returns:
         The :class:`EvaluationResult` with every episode.
@@ -328,8 +330,8 @@ def evaluate(task: TaskConfig | str | Path, *, poses=None, runs: int = 20, sampl
                 s = int(seed) + i
                 if progress is not None:
                     progress.start(f"pose {pose} run {i + 1}/{runs} seed {s}")
-                r = run_episode(task, pose=pose, samples=k, seed=s, device=dev, max_time=limit,
-                                progress=progress.update if progress is not None else None)
+                r = (episode_runner or run_episode)(task, pose=pose, samples=k, seed=s, device=dev, max_time=limit,
+                                                    progress=progress.update if progress is not None else None)
                 record = EpisodeRecord.from_result(pose, s, r)
                 episodes.append(record)
                 if progress is not None:
