@@ -30,6 +30,9 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
     ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
     ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
+    from wmppi.bridge.commands import add_parsers  # light: Zenoh and rosbags load when serve or sim-robot runs
+
+    add_parsers(sub)
     return parser
 
 
@@ -77,6 +80,11 @@ def _eval(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if getattr(args, "handler", None) is not None:  # serve, sim-robot
+        import warp as wp
+
+        wp.config.log_level = wp.LOG_WARNING
+        return args.handler(args)
     if args.command == "eval":
         import warp as wp
 
