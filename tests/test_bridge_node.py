@@ -220,3 +220,32 @@ def test_reconnects_when_the_robot_goes_away_and_comes_back(rig):
             if s is not None:
                 s.close()
     assert not node.stale
+
+
+def test_zenoh_world_observes_applies_and_advances(rig):
+    from wmppi.bridge.zenoh_world import ZenohWorld
+    from wmppi.world import World
+
+    task, planner, layout, mapping = rig
+    _, world_s, robot_s = sessions()
+    robot = ScriptedRobot(robot_s, task, layout, mapping).start()
+    world = ZenohWorld(task, session=world_s, layout=layout, timeout=5.0)
+    try:
+        assert isinstance(world, World)
+        s0 = world.observe()
+        assert s0.joint_q.shape == layout.template.joint_q.shape
+        assert np.allclose(s0.joint_q[3:], layout.template.joint_q[3:])  # the box where the robot put it
+        world.apply(planner.compute_action(s0))
+        world.apply([3.0, 0.0, 0.0])  # clamped to 0.5
+        world.advance()
+        s1 = world.observe()
+        assert s1.joint_q[0] > s0.joint_q[0]  # a newer state (the scripted robot moves 1 cm/s)
+        assert world.time == pytest.approx(task.simulation.dt)
+        assert np.allclose(world.pose_of("box")[:3], s1.joint_q[3:6])
+        assert wait_for(lambda: any(c == (0.5, 0.0, 0.0) for _, c in robot.commands), 2.0)
+    finally:
+        world.close()
+        robot.close()
+        world_s.close()
+        robot_s.close()
+    assert robot.commands[-1][1] == (0.0, 0.0, 0.0)  # close() sends the stop command
