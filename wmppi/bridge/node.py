@@ -2,8 +2,10 @@
 
 It subscribes to the robot's and the objects' state topics, plans when the robot's state arrives (one MPPI
 iteration on the latest state of every topic), and publishes the command, clamped to the task's control limits.
-A watchdog publishes the stop command (zeros) every control period while any state topic is older than
-``watchdog`` [s] (default two control periods): the plan is never replayed on stale state. Malformed, truncated or
+A watchdog publishes the stop command (zeros) every control period while a state topic has had no message for
+``watchdog`` [s] (default two control periods; counted from its last message, or from the last command when that is
+later, so that planning slower than the robot's period is not taken for a lost robot): the plan is never replayed
+on stale state, each command answers a robot state that arrived after the previous one. Malformed, truncated or
 wrongly typed messages are dropped and counted. SIGINT or SIGTERM ends the node with a final stop command.
 """
 
@@ -42,7 +44,8 @@ class NodeStats:
                 "latency_ms_p50": pct(self.latencies, 50), "latency_ms_p99": pct(self.latencies, 99),
                 "plan_ms_p50": pct(self.plan_times, 50), "plan_ms_p99": pct(self.plan_times, 99),
                 "overhead_ms_p50": pct([a - b for a, b in zip(self.latencies, self.plan_times)], 50),
-                "overhead_ms_p99": pct([a - b for a, b in zip(self.latencies, self.plan_times)], 99)}
+                "overhead_ms_p99": pct([a - b for a, b in zip(self.latencies, self.plan_times)], 99),
+                "latencies_s": list(self.latencies), "plan_times_s": list(self.plan_times)}
 
 
 class PlannerNode:
@@ -89,6 +92,7 @@ class PlannerNode:
         self._last_yaw = 0.0
         self._last_stop = -float("inf")
         self._handled = -float("inf")  # arrival time of the last trigger message planned on
+        self._last_command = -float("inf")  # when the last planned command was published
 
     def _woken(self, _inbox) -> None:
         self._wake.set()
@@ -108,7 +112,9 @@ class PlannerNode:
         self._wake.clear()
         now = time.perf_counter()
         latest = [inbox.latest() for inbox in self.inboxes]
-        fresh = all(now - arrival <= self.watchdog for _, arrival in latest)
+        # a topic is stale when nothing came on it within the watchdog, counted from its last message or from the
+        # last command if later (a robot that answers commands is not stale while the node was planning)
+        fresh = all(now - max(arrival, self._last_command) <= self.watchdog for _, arrival in latest)
         trigger_arrival = latest[0][1]
         if fresh and trigger_arrival > self._handled:
             self._handled = trigger_arrival
@@ -131,6 +137,7 @@ class PlannerNode:
                     self.stats.commands += 1
                     self.stats.plan_times.append(t1 - t0)
                     self.stats.latencies.append(t2 - trigger_arrival)
+                    self._last_command = t2
                     if self.stale:
                         print(f"wmppi serve: state fresh on {', '.join(s.topic for s in self.mapping.state)}; "
                               f"planning", file=self.stream, flush=True)
@@ -138,7 +145,8 @@ class PlannerNode:
                     return
         if not fresh:
             if not self.stale:
-                old = [s.topic for s, (_, a) in zip(self.mapping.state, latest) if now - a > self.watchdog]
+                old = [s.topic for s, (_, a) in zip(self.mapping.state, latest)
+                       if now - max(a, self._last_command) > self.watchdog]
                 print(f"wmppi serve: no state on {', '.join(old)} for {self.watchdog * 1e3:.0f} ms: "
                       f"publishing the stop command", file=self.stream, flush=True)
             self.stale = True
@@ -152,7 +160,7 @@ class PlannerNode:
         while not self._stop.is_set() and (end is None or time.perf_counter() < end):
             wait = self.period
             if not self.stale:  # wake when the watchdog would expire
-                oldest = min(a for _, a in (i.latest() for i in self.inboxes))
+                oldest = max(min(a for _, a in (i.latest() for i in self.inboxes)), self._last_command)
                 wait = max(min(self.period, oldest + self.watchdog - time.perf_counter() + 1e-4), 1e-4)
             self.spin_once(wait)
 
