@@ -127,3 +127,21 @@ def test_command_is_clamped_and_turned_into_the_body_frame(task):
     assert (stop.linear.x, stop.linear.y, stop.angular.z) == (0.0, 0.0, 0.0)
     fa = CommandMap(task, BridgeMapping.for_task(task, command="/u:Float64MultiArray").command)
     assert list(fa.to_message([-3.0, 0.2, 3.0]).data) == [-0.5, 0.2, 1.0]
+
+
+def test_zenoh_config_file_opens_a_session(tmp_path):
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    conf = tmp_path / "local.json5"
+    conf.write_text('{mode: "peer", scouting: {multicast: {enabled: false}}, '
+                    f'listen: {{endpoints: ["tcp/127.0.0.1:{port}"]}}}}  // a comment\n')
+    session = rz.open_session(config_file=str(conf))
+    try:
+        assert len(str(session.info.zid())) == 32
+    finally:
+        session.close()
+    with pytest.raises(ValueError, match="--zenoh"):
+        rz.open_session(config_file=str(tmp_path / "missing.json5"))
