@@ -145,3 +145,22 @@ def test_zenoh_config_file_opens_a_session(tmp_path):
         session.close()
     with pytest.raises(ValueError, match="--zenoh"):
         rz.open_session(config_file=str(tmp_path / "missing.json5"))
+
+
+def test_missing_extra_is_named(monkeypatch):
+    import sys
+
+    from wmppi.bridge import require
+
+    monkeypatch.setitem(sys.modules, "zenoh", None)
+    with pytest.raises(ImportError, match=r"needs the robot extra \(eclipse-zenoh missing\): pip install 'wmppi\[robot\]'"):
+        require("wmppi serve")
+
+
+def test_cli_rejects_bad_topics_before_planning(capsys):
+    from wmppi.cli import main
+
+    assert main(["serve", "push_box", "--state", "joint_states"]) == 2
+    assert "--state 'joint_states': the topic must be an absolute ROS 2 name" in capsys.readouterr().err
+    assert main(["sim-robot", "push_box", "--command", "/cmd_vel:Odometry"]) == 2
+    assert "--command" in capsys.readouterr().err
