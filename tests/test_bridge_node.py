@@ -249,3 +249,23 @@ def test_zenoh_world_observes_applies_and_advances(rig):
         world_s.close()
         robot_s.close()
     assert robot.commands[-1][1] == (0.0, 0.0, 0.0)  # close() sends the stop command
+
+
+@pytest.mark.parametrize("kinds", [("JointState", "PoseStamped"), ("Odometry", "Odometry")])
+def test_state_round_trips_through_messages(rig, kinds):
+    task, _, layout, _ = rig
+    mapping = BridgeMapping.for_task(task, state=[f"/r:{kinds[0]}", f"box=/b:{kinds[1]}"])
+    s = layout.template.copy()
+    c, d = layout.coord["box"], layout.dof["box"]
+    s.joint_q[:3] = (0.3, -0.2, 0.7)
+    s.joint_qd[:3] = (0.1, 0.05, -0.3)
+    s.joint_q[c:c + 7] = (0.8, 0.1, 0.15, 0.0, 0.0, np.sin(0.2), np.cos(0.2))
+    s.joint_qd[d:d + 6] = (0.2, -0.1, 0.0, 0.0, 0.0, 0.4)
+    msgs = layout.messages(s, mapping.state, t=1.0)
+    back = layout.assemble({spec.actor: (spec.msgtype, rm.decode(rm.encode(m, spec.msgtype), spec.msgtype))
+                            for spec, m in msgs})
+    assert np.allclose(back.joint_q, s.joint_q)
+    assert np.allclose(back.joint_qd[:3], s.joint_qd[:3])
+    box_qd = back.joint_qd[d:d + 6]
+    assert np.allclose(box_qd, s.joint_qd[d:d + 6] if kinds[1] == "Odometry" else 0.0)  # a pose has no velocity
+    assert layout.robot_yaw(back) == pytest.approx(0.7)

@@ -35,12 +35,14 @@ class SimRobot:
         rate: the control rate [Hz] (real time mode).
         lockstep: advance only when the command answering the last state has come.
         command_timeout: a command older than this is replaced by zeros [s] (default two control periods).
+        pose: the problem configuration whose goal :meth:`run` checks (default: the task's).
     """
 
     def __init__(self, task, world, layout: StateLayout, mapping: BridgeMapping, session, *, rate: float,
-                 lockstep: bool = False, command_timeout: float | None = None, name: str = "wmppi_sim_robot",
-                 stream=None):
+                 lockstep: bool = False, command_timeout: float | None = None, pose: str | None = None,
+                 name: str = "wmppi_sim_robot", stream=None):
         self.task, self.world, self.layout, self.mapping = task, world, layout, mapping
+        self.pose = pose
         self.period = 1.0 / rate
         self.lockstep = lockstep
         self.command_timeout = 2.0 * self.period if command_timeout is None else command_timeout
@@ -112,7 +114,7 @@ class SimRobot:
         """Run until stopped, ``max_time`` of simulated time [s], or success (held for the task's hold time)."""
         from wmppi.episode import goal_errors, within_tolerance
 
-        task, pose = self.task, self.layout_pose
+        task, pose = self.task, self.pose
         actor = task.success.actor
         entered, success, time_to_goal = None, False, None
         t_wall = time.perf_counter()
@@ -142,8 +144,6 @@ class SimRobot:
                 "wall_time": time.perf_counter() - t_wall, "steps": self.commands_applied,
                 "nonzero_commands": self.nonzero_commands, "final_distance": dist, "final_yaw_error": yaw,
                 "touched_forbidden": bool(self.world.touched_forbidden), "dropped": self.drops.total}
-
-    layout_pose: str | None = None
 
     def close(self) -> None:
         self.inbox.close()
@@ -185,8 +185,7 @@ def run(args) -> int:
     try:
         world = SimulatedWorld(task, pose=args.pose, seed=args.seed, device=device)
         robot = SimRobot(task, world, StateLayout(task, world.sim), mapping, session, rate=rate,
-                         lockstep=args.lockstep)
-        robot.layout_pose = args.pose
+                         lockstep=args.lockstep, pose=args.pose)
         install_stop_handlers(robot.stop)
         print(f"wmppi sim-robot {task.name} pose {args.pose or task.default_pose}, "
               f"{'lockstep' if args.lockstep else f'real time at {rate:g} Hz'}; state "
