@@ -7,7 +7,8 @@ lockstep unless ``--realtime``: it advances when the command answering its state
 i with seed i for both the planner and the world. Prints each run's outcome, then the node's latency from a state
 message's arrival (the Zenoh callback, before decoding) to the command's publication, p50 and p99 over every
 command of every run, against the planning time alone (``Planner.compute_action``) and their difference, the
-transport overhead (decoding, state assembly, clamping, encoding, publication; target: under 2 ms).
+transport overhead (decoding, the planning thread's wake-up, state assembly, clamping, encoding, publication;
+target: under 2 ms), with the wake-up part of it shown apart.
 """
 
 from __future__ import annotations
@@ -58,6 +59,7 @@ def one_run(args, seed: int, folder: Path) -> dict:
     r["node"] = json.loads(stats.read_text())
     lat = np.array(r["node"].pop("latencies_s", []))
     r["latencies"], r["plan_times"] = lat, np.array(r["node"].pop("plan_times_s", []))
+    r["wakes"] = np.array(r["node"].pop("wakes_s", []))
     return r
 
 
@@ -74,13 +76,14 @@ def main() -> int:
     print(f"# bench_bridge: {args.task} pose {args.pose}, K={args.samples}, {args.device}, "
           f"{'real time' if args.realtime else 'lockstep'}, {args.runs} run(s); {platform.processor() or platform.machine()}"
           f", {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}", flush=True)
-    lat, plan, successes, ttg = [], [], 0, []
+    lat, plan, wake, successes, ttg = [], [], [], 0, []
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(args.runs):
             t0 = time.perf_counter()
             r = one_run(args, seed, Path(tmp))
             lat.append(r["latencies"])
             plan.append(r["plan_times"])
+            wake.append(r["wakes"])
             successes += int(r["success"])
             if r["success"]:
                 ttg.append(r["time_to_goal"])
@@ -89,7 +92,7 @@ def main() -> int:
             print(f"run {seed}: {outcome}; {r['steps']} steps, {r['node']['commands']} commands, "
                   f"{r['node']['stops']} stop commands, {r['node']['dropped']} dropped; "
                   f"{time.perf_counter() - t0:.1f} s wall with both processes' start", flush=True)
-    lat, plan = np.concatenate(lat) * 1e3, np.concatenate(plan) * 1e3
+    lat, plan, wake = np.concatenate(lat) * 1e3, np.concatenate(plan) * 1e3, np.concatenate(wake) * 1e3
     over = lat - plan
     print(f"\nclosed loop: {successes}/{args.runs} reached the goal"
           + (f", time to goal {np.mean(ttg):.2f} +- {np.std(ttg):.2f} s" if ttg else ""))
@@ -98,6 +101,9 @@ def main() -> int:
     print(f"| {args.samples} | {lat.size} | {np.percentile(lat, 50):.2f} ms | {np.percentile(lat, 99):.2f} ms | "
           f"{np.percentile(plan, 50):.2f} ms | {np.percentile(plan, 99):.2f} ms | {np.percentile(over, 50):.2f} ms | "
           f"{np.percentile(over, 99):.2f} ms |")
+    print(f"\nof the overhead, the planning thread's wake-up after the state's arrival (decoding, thread switch): "
+          f"p50 {np.percentile(wake, 50):.2f} ms, p99 {np.percentile(wake, 99):.2f} ms; load average now "
+          f"{os.getloadavg()[0]:.2f}")
     return 0
 
 

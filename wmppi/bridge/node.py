@@ -35,6 +35,7 @@ class NodeStats:
         self.stops = 0
         self.latencies: list[float] = []
         self.plan_times: list[float] = []
+        self.wakes: list[float] = []  # from the state's arrival (Zenoh's callback) to the planning thread's wake-up
 
     def summary(self, drops: DropLog) -> dict:
         def pct(a, p):
@@ -45,7 +46,9 @@ class NodeStats:
                 "plan_ms_p50": pct(self.plan_times, 50), "plan_ms_p99": pct(self.plan_times, 99),
                 "overhead_ms_p50": pct([a - b for a, b in zip(self.latencies, self.plan_times)], 50),
                 "overhead_ms_p99": pct([a - b for a, b in zip(self.latencies, self.plan_times)], 99),
-                "latencies_s": list(self.latencies), "plan_times_s": list(self.plan_times)}
+                "wake_ms_p50": pct(self.wakes, 50), "wake_ms_p99": pct(self.wakes, 99),
+                "latencies_s": list(self.latencies), "plan_times_s": list(self.plan_times),
+                "wakes_s": list(self.wakes)}
 
 
 class PlannerNode:
@@ -110,7 +113,7 @@ class PlannerNode:
         """Wait up to ``timeout`` [s] for the robot's state; plan and publish, or publish the stop command."""
         self._wake.wait(timeout)
         self._wake.clear()
-        now = time.perf_counter()
+        now = time.perf_counter()  # the main thread runs again: (now - arrival) is the wake-up latency
         latest = [inbox.latest() for inbox in self.inboxes]
         # a topic is stale when nothing came on it within the watchdog, counted from its last message or from the
         # last command if later (a robot that answers commands is not stale while the node was planning)
@@ -137,6 +140,7 @@ class PlannerNode:
                     self.stats.commands += 1
                     self.stats.plan_times.append(t1 - t0)
                     self.stats.latencies.append(t2 - trigger_arrival)
+                    self.stats.wakes.append(now - trigger_arrival)
                     self._last_command = t2
                     if self.stale:
                         print(f"wmppi serve: state fresh on {', '.join(s.topic for s in self.mapping.state)}; "

@@ -65,10 +65,15 @@ class SimRobot:
         self._command.set()
 
     def publish_state(self) -> float:
-        """Publish the world's state on every state topic; returns the time of publication (perf_counter) [s]."""
+        """Publish the world's state on every state topic; returns the time of publication (perf_counter) [s].
+
+        The objects' poses go first and the robot's state last: the planner plans when the robot's state comes,
+        with the objects' poses of the same instant.
+        """
         state = self.world.observe()
         t = time.perf_counter()
-        for pub, (_, msg) in zip(self.publishers, self.layout.messages(state, self.mapping.state, t=self.world.time)):
+        messages = self.layout.messages(state, self.mapping.state, t=self.world.time)
+        for pub, (_, msg) in reversed(list(zip(self.publishers, messages))):
             pub.publish(msg)
         return t
 
