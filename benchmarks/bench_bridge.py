@@ -1,10 +1,10 @@
 """The planner over the ROS 2 bridge: closed loop with the robot in another process, and the node's latency.
 
-    python benchmarks/bench_bridge.py [--runs 5] [--samples 128] [--pose 1] [--device cpu] [--realtime]
+    python benchmarks/bench_bridge.py [--runs 5] [--seed 0] [--samples 128] [--pose 1] [--device cpu] [--realtime]
 
 Each run starts ``wmppi serve`` and ``wmppi sim-robot`` as two processes on a free loopback port (the robot in
 lockstep unless ``--realtime``: it advances when the command answering its state has come, as ``wmppi run``), run
-i with seed i for both the planner and the world. Prints each run's outcome, then the node's latency from a state
+i with seed S+i for both the planner and the world. Prints each run's outcome, then the node's latency from a state
 message's arrival (the Zenoh callback, before decoding) to the command's publication, p50 and p99 over every
 command of every run, against the planning time alone (``Planner.compute_action``) and their difference, the
 transport overhead (decoding, the planning thread's wake-up, state assembly, clamping, encoding, publication;
@@ -68,6 +68,7 @@ def main() -> int:
     ap.add_argument("--task", default="push_box")
     ap.add_argument("--pose", default="1")
     ap.add_argument("--runs", type=int, default=5)
+    ap.add_argument("--seed", type=int, default=0, help="seed of the first run; run i uses seed S+i")
     ap.add_argument("--samples", type=int, default=128)
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--realtime", action="store_true", help="the sim-robot in real time instead of lockstep")
@@ -76,14 +77,15 @@ def main() -> int:
     print(f"# bench_bridge: {args.task} pose {args.pose}, K={args.samples}, {args.device}, "
           f"{'real time' if args.realtime else 'lockstep'}, {args.runs} run(s); {platform.processor() or platform.machine()}"
           f", {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}", flush=True)
-    lat, plan, wake, successes, ttg = [], [], [], 0, []
+    lat, plan, wake, nodes, successes, ttg = [], [], [], [], 0, []
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in range(args.runs):
+        for seed in range(args.seed, args.seed + args.runs):
             t0 = time.perf_counter()
             r = one_run(args, seed, Path(tmp))
             lat.append(r["latencies"])
             plan.append(r["plan_times"])
             wake.append(r["wakes"])
+            nodes.append(r["node"])
             successes += int(r["success"])
             if r["success"]:
                 ttg.append(r["time_to_goal"])
@@ -102,8 +104,11 @@ def main() -> int:
           f"{np.percentile(plan, 50):.2f} ms | {np.percentile(plan, 99):.2f} ms | {np.percentile(over, 50):.2f} ms | "
           f"{np.percentile(over, 99):.2f} ms |")
     print(f"\nof the overhead, the planning thread's wake-up after the state's arrival (decoding, thread switch): "
-          f"p50 {np.percentile(wake, 50):.2f} ms, p99 {np.percentile(wake, 99):.2f} ms; load average now "
-          f"{os.getloadavg()[0]:.2f}")
+          f"p50 {np.percentile(wake, 50):.2f} ms, p99 {np.percentile(wake, 99):.2f} ms; per run p50 [ms] of wake-up, "
+          f"assembly, encoding, Zenoh's put: " + "; ".join(
+              f"{n['wake_ms_p50']:.2f}, {n['assembly_ms_p50']:.2f}, {n['publication_ms_p50']:.2f}, "
+              f"{n['put_ms_p50']:.2f}" for n in nodes)
+          + f"; load average now {os.getloadavg()[0]:.2f}")
     return 0
 
 

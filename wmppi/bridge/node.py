@@ -36,6 +36,9 @@ class NodeStats:
         self.latencies: list[float] = []
         self.plan_times: list[float] = []
         self.wakes: list[float] = []  # from the state's arrival (Zenoh's callback) to the planning thread's wake-up
+        self.assembly: list[float] = []  # from the wake-up to the planner's start (freshness, state assembly)
+        self.publication: list[float] = []  # from the planner's end to the put (clamp, rotation, CDR encoding)
+        self.puts: list[float] = []  # Zenoh's put, until it returns
 
     def summary(self, drops: DropLog) -> dict:
         def pct(a, p):
@@ -47,6 +50,9 @@ class NodeStats:
                 "overhead_ms_p50": pct([a - b for a, b in zip(self.latencies, self.plan_times)], 50),
                 "overhead_ms_p99": pct([a - b for a, b in zip(self.latencies, self.plan_times)], 99),
                 "wake_ms_p50": pct(self.wakes, 50), "wake_ms_p99": pct(self.wakes, 99),
+                "assembly_ms_p50": pct(self.assembly, 50), "assembly_ms_p99": pct(self.assembly, 99),
+                "publication_ms_p50": pct(self.publication, 50), "publication_ms_p99": pct(self.publication, 99),
+                "put_ms_p50": pct(self.puts, 50), "put_ms_p99": pct(self.puts, 99),
                 "latencies_s": list(self.latencies), "plan_times_s": list(self.plan_times),
                 "wakes_s": list(self.wakes)}
 
@@ -135,12 +141,17 @@ class PlannerNode:
                     self.drops.drop(self.mapping.state[0].topic, f"state refused by the planner: {e}")
                 else:
                     t1 = time.perf_counter()
-                    self.publisher.publish(self.command_map.to_message(u, yaw=yaw))
+                    payload = rm.encode(self.command_map.to_message(u, yaw=yaw), self.mapping.command.msgtype)
+                    t_put = time.perf_counter()
+                    self.publisher.put(payload)
                     t2 = time.perf_counter()
+                    self.stats.puts.append(t2 - t_put)
                     self.stats.commands += 1
                     self.stats.plan_times.append(t1 - t0)
                     self.stats.latencies.append(t2 - trigger_arrival)
                     self.stats.wakes.append(now - trigger_arrival)
+                    self.stats.assembly.append(t0 - now)
+                    self.stats.publication.append(t_put - t1)
                     self._last_command = t2
                     if self.stale:
                         print(f"wmppi serve: state fresh on {', '.join(s.topic for s in self.mapping.state)}; "

@@ -162,7 +162,11 @@ class RosPublisher:
         self._lock = threading.Lock()
 
     def publish(self, msg) -> None:
-        payload = rm.encode(msg, self.msgtype)
+        """Encode (CDR) and put a message."""
+        self.put(rm.encode(msg, self.msgtype))
+
+    def put(self, payload: bytes) -> None:
+        """Put an encoded message, with the next attachment."""
         with self._lock:
             self._seq += 1
             attachment = Attachment(self._seq, time.time_ns(), self._gid).to_bytes()
