@@ -269,3 +269,34 @@ def test_state_round_trips_through_messages(rig, kinds):
     box_qd = back.joint_qd[d:d + 6]
     assert np.allclose(box_qd, s.joint_qd[d:d + 6] if kinds[1] == "Odometry" else 0.0)  # a pose has no velocity
     assert layout.robot_yaw(back) == pytest.approx(0.7)
+
+
+def test_a_state_without_the_base_joints_stops_the_robot(rig):
+    task, planner, layout, mapping = rig
+    _, node_s, robot_s = sessions()
+    node = PlannerNode(task, planner, layout, mapping, node_s, rate=RATE)
+    robot = ScriptedRobot(robot_s, task, layout, mapping).start()
+    th = spin_in_thread(node)
+    pub = RosPublisher(robot_s, 0, "/joint_states", rm.JOINT_STATE, node="other")
+    try:
+        assert wait_for(lambda: node.stats.commands >= 5, 10.0)
+        robot.paused.set()
+        time.sleep(0.2)
+        t0 = time.perf_counter()
+        end = t0 + 0.5
+        while time.perf_counter() < end:  # a valid JointState of other joints, with fresh box poses
+            pub.publish(rm.joint_state(["wheel"], [0.0], [0.0]))
+            robot.pubs[1].publish(rm.pose_stamped((0.6, 0.0, 0.15), (0, 0, 0, 1)))
+            time.sleep(1.0 / RATE)
+        t1 = time.perf_counter()
+    finally:
+        node.stop()
+        th.join(5.0)
+        node.close()
+        pub.close()
+        robot.close()
+        node_s.close()
+        robot_s.close()
+    assert any("invalid state" in k for k in node.drops.counts)
+    during = robot.between(t0 + 0.1, t1)
+    assert len(during) >= 5 and all(c == (0.0, 0.0, 0.0) for c in during)

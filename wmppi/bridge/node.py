@@ -98,7 +98,6 @@ class PlannerNode:
                 entity_token(mapping.domain_id, zid, 0, 100 + i, "MS", name, s.topic, s.msgtype)))
         self.publisher = RosPublisher(session, mapping.domain_id, mapping.command.topic, mapping.command.msgtype,
                                       node=name)
-        self._last_yaw = 0.0
         self._last_stop = -float("inf")
         self._handled = -float("inf")  # arrival time of the last trigger message planned on
         self._last_command = -float("inf")  # when the last planned command was published
@@ -133,12 +132,14 @@ class PlannerNode:
                 yaw = self.layout.robot_yaw(state)
             except (rm.MessageError, ValueError, IndexError) as e:
                 self.drops.drop(self.mapping.state[0].topic, f"invalid state: {e}")
+                self.stale = True  # stop until a valid state comes
             else:
                 t0 = time.perf_counter()
                 try:
                     u = self.planner.compute_action(state)
                 except (ValueError, FloatingPointError) as e:  # a state the planner refuses: stop, keep running
                     self.drops.drop(self.mapping.state[0].topic, f"state refused by the planner: {e}")
+                    self.stale = True
                 else:
                     t1 = time.perf_counter()
                     payload = rm.encode(self.command_map.to_message(u, yaw=yaw), self.mapping.command.msgtype)
