@@ -164,3 +164,30 @@ def test_cli_rejects_bad_topics_before_planning(capsys):
     assert "--state 'joint_states': the topic must be an absolute ROS 2 name" in capsys.readouterr().err
     assert main(["sim-robot", "push_box", "--command", "/cmd_vel:Odometry"]) == 2
     assert "--command" in capsys.readouterr().err
+
+
+def test_a_connecting_session_rejoins_a_restarted_listener():
+    """The default config retries connecting: a sim-robot (or robot) rejoins a node that restarted."""
+    import socket
+    import time
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        endpoint = f"tcp/127.0.0.1:{s.getsockname()[1]}"
+    robot = rz.open_session(connect=[endpoint])
+    got = []
+    sub = robot.declare_subscriber("wmppi_test/x", lambda sample: got.append(bytes(sample.payload.to_bytes())))
+    try:
+        for round_ in (b"1", b"2"):
+            node = rz.open_session(listen=[endpoint])
+            pub = node.declare_publisher("wmppi_test/x")
+            end = time.perf_counter() + 10.0
+            while round_ not in got and time.perf_counter() < end:
+                pub.put(round_)
+                time.sleep(0.05)
+            pub.undeclare()
+            node.close()
+            assert round_ in got, f"no message in round {round_!r}"
+    finally:
+        sub.undeclare()
+        robot.close()
