@@ -63,6 +63,49 @@ def one_run(args, seed: int, folder: Path) -> dict:
     return r
 
 
+def put_check(args) -> None:
+    """Zenoh's put of a 52-byte command right after a planning iteration, and after a sleep instead."""
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_WARNING
+    from wmppi.bridge.rmw_zenoh import open_session
+    from wmppi.planner import Planner
+    from wmppi.task import load_task
+
+    task = load_task(args.task)
+    planner = Planner(task, pose=args.pose, samples=args.samples, device=args.device)
+    state = planner.sim.initial_state
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    node, robot = open_session(listen=[endpoint]), open_session(connect=[endpoint])
+    got = []
+    sub = robot.declare_subscriber("wmppi_bench/cmd", lambda sample: got.append(1))
+    pub = node.declare_publisher("wmppi_bench/cmd")
+    receiver = subprocess.Popen([sys.executable, "-c", (
+        "import sys, time; from wmppi.bridge.rmw_zenoh import open_session; "
+        f"s = open_session(connect=['{endpoint}']); "
+        "sub = s.declare_subscriber('wmppi_bench/cmd', lambda sample: None); time.sleep(float(sys.argv[1])); "
+        "sub.undeclare(); s.close()"), "60"])
+    time.sleep(3.0)
+    for mode in ("after a planning iteration", "after a sleep of 80 ms"):
+        d = []
+        for _ in range(40):
+            if mode.startswith("after a planning"):
+                planner.compute_action(state)
+            else:
+                time.sleep(0.08)
+            t = time.perf_counter()
+            pub.put(b"0" * 52, attachment=b"1" * 33)
+            d.append(time.perf_counter() - t)
+        print(f"put {mode}, to a subscriber in this process and one in another: p50 {np.percentile(d, 50) * 1e3:.3f}"
+              f" ms, p99 {np.percentile(d, 99) * 1e3:.3f} ms (load average {os.getloadavg()[0]:.2f})", flush=True)
+    receiver.kill()
+    receiver.wait()
+    sub.undeclare()
+    pub.undeclare()
+    node.close()
+    robot.close()
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--task", default="push_box")
@@ -73,7 +116,12 @@ def main() -> int:
     ap.add_argument("--device", default="cpu")
     ap.add_argument("--realtime", action="store_true", help="the sim-robot in real time instead of lockstep")
     ap.add_argument("--timeout", type=float, default=300.0, help="wall-clock limit of one run [s]")
+    ap.add_argument("--put-check", action="store_true",
+                    help="only time Zenoh's put after a planning iteration against after a sleep")
     args = ap.parse_args()
+    if args.put_check:
+        put_check(args)
+        return 0
     print(f"# bench_bridge: {args.task} pose {args.pose}, K={args.samples}, {args.device}, "
           f"{'real time' if args.realtime else 'lockstep'}, {args.runs} run(s); {platform.processor() or platform.machine()}"
           f", {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}", flush=True)
