@@ -191,3 +191,27 @@ def test_a_connecting_session_rejoins_a_restarted_listener():
     finally:
         sub.undeclare()
         robot.close()
+
+
+def test_robot_side_reads_each_command_type(task):
+    for spec, msg in (("/u:Float64MultiArray", rm.float64_array([0.1, -0.2, 0.3])),
+                      ("/u:JointState", rm.joint_state(["base_yaw", "base_x", "base_y"], [], [0.3, 0.1, -0.2]))):
+        cm = CommandMap(task, BridgeMapping.for_task(task, command=spec).command)
+        back = cm.from_message(rm.decode(rm.encode(msg, cm.spec.msgtype), cm.spec.msgtype))
+        assert np.allclose(back, [0.1, -0.2, 0.3])
+    cm = CommandMap(task, BridgeMapping.for_task(task, command="/u:Float64MultiArray").command)
+    with pytest.raises(rm.MessageError, match="3 controls"):
+        cm.from_message(rm.float64_array([1.0]))
+    js = CommandMap(task, BridgeMapping.for_task(task, command="/u:JointState").command)
+    out = js.to_message([9.0, 0.0, 0.0])
+    assert out.name == ["base_x", "base_y", "base_yaw"] and list(out.velocity) == [0.5, 0.0, 0.0]
+
+
+def test_differential_twist_carries_v_and_omega():
+    task = load_task("push_box_diffdrive")
+    cm = CommandMap(task, BridgeMapping.for_task(task, state=["/odom:Odometry"]).command)
+    msg = cm.to_message([0.3, -2.0], yaw=1.0)  # omega clamped to -1.5; a body-frame command needs no rotation
+    assert (msg.linear.x, msg.linear.y, msg.angular.z) == (0.3, 0.0, -1.5)
+    assert np.allclose(cm.from_message(msg), [0.3, -1.5])
+    with pytest.raises(ConfigError, match="Odometry"):
+        BridgeMapping.for_task(task)  # a differential base has no planar joints to put in a JointState

@@ -176,6 +176,8 @@ class StateLayout:
                     except ValueError:
                         raise rm.MessageError(f"the JointState lacks a joint of {', '.join(OMNI)} "
                                               f"(has {', '.join(names)})") from None
+                    if len(msg.position) == 0:
+                        raise rm.MessageError("the robot's JointState has no positions")
                     q[c:c + 3] = np.asarray(msg.position)[idx]
                     if len(msg.velocity):
                         qd[d:d + 3] = np.asarray(msg.velocity)[idx]

@@ -81,10 +81,10 @@ def decode(payload: bytes, msgtype: str):
     except Exception as e:  # rosbags raises SerdeError, struct.error, UnicodeDecodeError, ... on garbage
         raise MessageError(f"cannot decode a {msgtype}: {type(e).__name__}: {e}") from None
     if msgtype == JOINT_STATE:
-        n = len(msg.name)
-        if len(msg.position) != n or len(msg.velocity) not in (0, n):
-            raise MessageError(f"{msgtype}: {n} names but {len(msg.position)} positions and "
-                               f"{len(msg.velocity)} velocities")
+        n = len(msg.name)  # ROS: each of position, velocity, effort is empty or has one value a name
+        if any(len(a) not in (0, n) for a in (msg.position, msg.velocity, msg.effort)):
+            raise MessageError(f"{msgtype}: {n} names but {len(msg.position)} positions, {len(msg.velocity)} "
+                               f"velocities and {len(msg.effort)} efforts")
         _finite(msg.position, "position")
         _finite(msg.velocity, "velocity")
     elif msgtype == ODOMETRY:
