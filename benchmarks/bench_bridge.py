@@ -123,7 +123,8 @@ def main() -> int:
         put_check(args)
         return 0
     print(f"# bench_bridge: {args.task} pose {args.pose}, K={args.samples}, {args.device}, "
-          f"{'real time' if args.realtime else 'lockstep'}, {args.runs} run(s); {platform.processor() or platform.machine()}"
+          f"{'real time' if args.realtime else 'lockstep'}, {args.runs} run(s); "
+          f"{platform.processor() or platform.machine()}"
           f", {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f}", flush=True)
     lat, plan, wake, nodes, successes, ttg = [], [], [], [], 0, []
     with tempfile.TemporaryDirectory() as tmp:

@@ -106,7 +106,8 @@ def test_mapping_defaults_and_errors(task):
     assert [(s.topic, s.msgtype, s.actor) for s in m.state] == [("/joint_states", rm.JOINT_STATE, "robot"),
                                                                ("/box/pose", rm.POSE_STAMPED, "box")]
     assert m.command.topic == "/cmd_vel" and m.command.msgtype == rm.TWIST
-    m = BridgeMapping.for_task(task, state=["box=/vicon/box:PoseStamped", "/odom:Odometry"], command="/u:Float64MultiArray")
+    m = BridgeMapping.for_task(task, state=["box=/vicon/box:PoseStamped", "/odom:Odometry"],
+                               command="/u:Float64MultiArray")
     assert [(s.topic, s.actor) for s in m.state] == [("/odom", "robot"), ("/vicon/box", "box")]
     for bad in (["obstacle_1=/o"], ["/joint_states:Twist"], ["cmd_vel"], ["box=/b:Nope"]):
         with pytest.raises(ConfigError, match="--state"):
@@ -153,7 +154,8 @@ def test_missing_extra_is_named(monkeypatch):
     from wmppi.bridge import require
 
     monkeypatch.setitem(sys.modules, "zenoh", None)
-    with pytest.raises(ImportError, match=r"needs the robot extra \(eclipse-zenoh missing\): pip install 'wmppi\[robot\]'"):
+    with pytest.raises(ImportError,
+                       match=r"needs the robot extra \(eclipse-zenoh missing\): pip install 'wmppi\[robot\]'"):
         require("wmppi serve")
 
 

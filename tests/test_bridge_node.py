@@ -1,4 +1,4 @@
-"""The planner node over Zenoh on loopback: watchdog, clamping, garbage, reconnect (a scripted robot, a real planner)."""
+"""The planner node over Zenoh on loopback: watchdog, clamping, garbage, reconnect (a scripted robot, a planner)."""
 
 import socket
 import threading

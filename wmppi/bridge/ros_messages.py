@@ -49,7 +49,7 @@ def full_type_name(name: str) -> str:
 
 
 def dds_type_name(msgtype: str) -> str:
-    """The DDS name rmw_zenoh puts in key expressions: ``geometry_msgs/msg/Twist`` -> ``geometry_msgs::msg::dds_::Twist_``."""
+    """The DDS type name in key expressions: ``geometry_msgs/msg/Twist`` -> ``geometry_msgs::msg::dds_::Twist_``."""
     package, kind, name = msgtype.split("/")
     return f"{package}::{kind}::dds_::{name}_"
 
@@ -90,7 +90,8 @@ def decode(payload: bytes, msgtype: str):
     elif msgtype == ODOMETRY:
         p, t = msg.pose.pose, msg.twist.twist
         _finite([p.position.x, p.position.y, p.position.z, p.orientation.x, p.orientation.y, p.orientation.z,
-                 p.orientation.w, t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z], "odometry")
+                 p.orientation.w, t.linear.x, t.linear.y, t.linear.z, t.angular.x, t.angular.y, t.angular.z],
+                "odometry")
         _check_quaternion(p.orientation)
     elif msgtype == POSE_STAMPED:
         p = msg.pose
@@ -155,7 +156,7 @@ def twist(linear=(0.0, 0.0, 0.0), angular=(0.0, 0.0, 0.0)):
 
 def odometry(position, quaternion, linear=(0.0, 0.0, 0.0), angular=(0.0, 0.0, 0.0), *, t: float = 0.0,
              frame_id: str = "odom", child_frame_id: str = "base_link"):
-    """A ``nav_msgs/msg/Odometry``: the pose in ``frame_id``, the twist in ``child_frame_id`` (the body), as ROS says."""
+    """A ``nav_msgs/msg/Odometry``: the pose in ``frame_id``, the twist in ``child_frame_id`` (the body), as in ROS."""
     ts = _store().types
     pose = ts["geometry_msgs/msg/PoseWithCovariance"](pose=_pose(position, quaternion),
                                                        covariance=np.zeros(36, dtype=np.float64))

@@ -45,7 +45,8 @@ class ZenohWorld:
         if layout is None:
             from wmppi.world import SimulatedWorld
 
-            layout = StateLayout(task, SimulatedWorld(task, pose=pose, randomize=False, capture=False, device="cpu").sim)
+            world = SimulatedWorld(task, pose=pose, randomize=False, capture=False, device="cpu")
+            layout = StateLayout(task, world.sim)
         self.layout = layout
         self._own_session = session is None
         self.session = session if session is not None else open_session(config_file=config_file, listen=listen,
