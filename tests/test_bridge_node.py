@@ -125,8 +125,8 @@ def test_watchdog_publishes_zeros_while_paused_and_resumes(rig):
     assert planned_during - planned <= 2  # at most the commands of the states in flight when the pause began
     assert len(during) >= 8  # one stop command per control period (0.6 s - 2 periods at 25 Hz: about 12)
     assert all(c == (0.0, 0.0, 0.0) for c in during)
-    after = robot.between(t_resume + 0.2, float("inf"))
-    assert any(c != (0.0, 0.0, 0.0) for c in after)
+    after = robot.between(t_resume, float("inf"))
+    assert sum(c != (0.0, 0.0, 0.0) for c in after) >= 4  # planned commands again
 
 
 class WildPlanner:
@@ -143,8 +143,8 @@ def test_commands_are_clamped_at_the_node(rig):
     robot = ScriptedRobot(robot_s, task, layout, mapping).start()
     th = spin_in_thread(node)
     try:
-        assert wait_for(lambda: node.stats.commands >= 5, 10.0)
-        time.sleep(0.1)
+        assert wait_for(lambda: node.stats.commands >= 8, 10.0)
+        time.sleep(0.3)  # let the commands arrive
     finally:
         node.stop()
         th.join(5.0)
