@@ -42,6 +42,9 @@ def _parser() -> argparse.ArgumentParser:
     from wmppi.replay import add_parser as add_replay_parser
 
     add_replay_parser(sub)
+    from wmppi.bridge.commands import add_parsers  # light: Zenoh and rosbags load when serve or sim-robot runs
+
+    add_parsers(sub)
     return parser
 
 
@@ -123,6 +126,11 @@ def main(argv=None) -> int:
         from wmppi import check
 
         return check.run(args)
+    if getattr(args, "handler", None) is not None:  # serve, sim-robot
+        import warp as wp
+
+        wp.config.log_level = wp.LOG_WARNING
+        return args.handler(args)
     if args.command == "eval":
         import warp as wp
 
