@@ -9,6 +9,8 @@ whole set would give those samples.
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # never differentiated: forward code only
+
 __all__ = [
     "radical_inverse",
     "inverse_normal",

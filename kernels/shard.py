@@ -8,6 +8,8 @@ import warp as wp
 
 from wmppi.kernels.weighting import discounted_cost
 
+wp.set_module_options({"enable_backward": False})  # never differentiated: forward code only
+
 __all__ = ["shard_costs", "shard_eta", "shard_weighted_sum"]
 
 

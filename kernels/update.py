@@ -2,6 +2,8 @@
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # never differentiated: forward code only
+
 __all__ = ["weighted_mean", "shift_plan"]
 
 

@@ -7,6 +7,8 @@ leave the device. Samples whose cost is NaN or infinite get zero weight and are 
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # never differentiated: forward code only
+
 __all__ = ["compute_weights", "discounted_cost", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA", "STAT_MIN_COST",
            "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED"]
 

@@ -11,6 +11,8 @@ into one delta applied once.
 
 import warp as wp
 
+wp.set_module_options({"enable_backward": False})  # never differentiated: forward code only
+
 
 @wp.func
 def apply_body_delta(

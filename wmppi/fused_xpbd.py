@@ -48,6 +48,7 @@ from newton._src.solvers.xpbd.kernels import (  # Newton's kernels, launched wit
 )
 from wmppi.config import is_block_dim
 from wmppi.folded_jacobi import FoldedIterations
+from wmppi.forward_kernels import forward_only
 from wmppi.world_blocks import WorldBlockIterations, world_layout_problem
 from wmppi.kernels.xpbd import (
     accumulate_weighted_contact_impulse_and_clear,
@@ -204,6 +205,11 @@ class FusedXPBD(SolverXPBD):
         self._world_layout = (world_layout_problem(m) if self.fused and self.jacobi
                               else "the solver does not step in its fused Jacobi mode")
 
+    def _forward(self, kernel):
+        """Newton's XPBD kernel without its adjoint, compiled alone with this solver's module options (the fused
+        step never differentiates it, and launches only a few of the module's kernels)."""
+        return forward_only(kernel, self._restitution_module_options)
+
     def _launch_block_dim(self):
         """The threads per block of the iteration's launches: ``block_dim`` on a CUDA device, Warp's default on
         a CPU (where it plays no part, and another value would compile Newton's kernels once more).
@@ -289,7 +295,7 @@ class FusedXPBD(SolverXPBD):
         """Newton's contact solve into ``self._deltas`` (and the contact counts), then, where contact forces are
         observed, the iteration's impulses added to ``impulse``."""
         model, d = self.model, self.model.device
-        wp.launch(solve_body_contact_positions, dim=contacts.rigid_contact_max, block_dim=self._block,
+        wp.launch(self._forward(solve_body_contact_positions), dim=contacts.rigid_contact_max, block_dim=self._block,
                   inputs=[body_q, body_qd, model.body_flags, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.shape_body, contacts.rigid_contact_count,
                           contacts.rigid_contact_point0, contacts.rigid_contact_point1,
@@ -311,7 +317,7 @@ class FusedXPBD(SolverXPBD):
         """Newton's joint solve, adding to ``deltas``, on ``stream`` (None: the current one): its lean build with
         ``lean_solves`` where the model allows it."""
         model = self.model
-        kernel = solve_lean_body_joints if self.lean_solves and self._lean_joints else solve_body_joints
+        kernel = solve_lean_body_joints if self.lean_solves and self._lean_joints else self._forward(solve_body_joints)
         wp.launch(kernel, dim=model.joint_count, stream=stream, block_dim=self._block,
                   inputs=[body_q, body_qd, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
@@ -332,7 +338,7 @@ class FusedXPBD(SolverXPBD):
         lean = listed and self.lean_solves and self._lean_mimics
         kernel, dim, leading = ((solve_lean_listed_mimics if lean else solve_listed_joint_mimics,
                                  self._mimic_joints.shape[0], [self._mimic_joints])
-                                if listed else (solve_joint_mimics, model.joint_count, []))
+                                if listed else (self._forward(solve_joint_mimics), model.joint_count, []))
         wp.launch(kernel, dim=dim, stream=stream, block_dim=self._block,
                   inputs=[*leading, body_q, model.body_com, self.body_inv_mass_effective,
                           self.body_inv_inertia_effective, model.joint_type, model.joint_enabled,
@@ -381,7 +387,7 @@ class FusedXPBD(SolverXPBD):
         if model.joint_count and self.joint_forces:  # joint_f into a copy of body_f, as Newton (state's body_f kept)
             body_f = self._body_f
             wp.copy(body_f, state_in.body_f)
-            wp.launch(apply_joint_forces, dim=model.joint_count,
+            wp.launch(self._forward(apply_joint_forces), dim=model.joint_count,
                       inputs=[state_in.body_q, model.body_com, model.joint_type, model.joint_enabled,
                               model.joint_parent, model.joint_child, model.joint_X_p, model.joint_X_c,
                               model.joint_qd_start, model.joint_dof_dim, model.joint_axis, control.joint_f, dt],
@@ -438,7 +444,7 @@ class FusedXPBD(SolverXPBD):
         if contact_f is not None:
             contact_f.zero_()
             if contact_impulse is not None and contacts is not None:
-                wp.launch(convert_contact_impulse_to_force, dim=contacts.rigid_contact_max,
+                wp.launch(self._forward(convert_contact_impulse_to_force), dim=contacts.rigid_contact_max,
                           inputs=[contacts.rigid_contact_count, contact_impulse, dt], outputs=[contact_f], device=d)
             if contacts is not None and contacts.force is not None and contacts.force.ptr != contact_f.ptr:
                 wp.copy(contacts.force, contact_f, count=contacts.force.shape[0])

@@ -70,6 +70,28 @@ class _Shard:
         self.graph = None
 
 
+def launch_shard(c: MPPIConfig, s: _Shard) -> None:
+    """A shard's sampling, rollout and cost reduction (into ``s.partial``)."""
+    launch_sampling(c, s, s.device)
+    s.rollout.rollout(s.controls, s.step_costs, s.terminal_costs)
+    wp.launch_tiled(sk.shard_costs, dim=[1],
+                    inputs=[s.step_costs, s.terminal_costs, c.gamma, s.first_sample, s.costs, s.partial],
+                    block_dim=s.block, device=s.device)
+
+
+def launch_shard_eta(s: _Shard, min_cost: float, beta: float) -> None:
+    """A shard's part of eta at ``beta`` (into ``s.eta``)."""
+    wp.launch_tiled(sk.shard_eta, dim=[1], inputs=[s.costs, min_cost, beta, s.eta], block_dim=s.block,
+                    device=s.device)
+
+
+def launch_shard_weighted_sum(c: MPPIConfig, s: _Shard, min_cost: float, beta: float, inv_eta: float) -> None:
+    """A shard's global weights and weighted sum of its controls (into ``s.weights``, ``s.sums``)."""
+    wp.launch_tiled(sk.shard_weighted_sum, dim=[c.horizon * c.nu],
+                    inputs=[s.controls, s.costs, min_cost, beta, inv_eta, s.weights, s.sums],
+                    block_dim=s.block, device=s.device)
+
+
 class ShardedMPPI:
     """MPPI over ``len(devices)`` shards; the same options, plan and diagnostics as :class:`wmppi.mppi.MPPI`.
 
@@ -90,6 +112,11 @@ class ShardedMPPI:
         sizes = shard_sizes(config.samples, len(devices))
         firsts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(int)
         self.shards = [_Shard(config, d, int(f), n, r) for d, f, n, r in zip(devices, firsts, sizes, rollouts, strict=True)]
+        self._start(initial_plan)
+
+    def _start(self, initial_plan: np.ndarray | None) -> None:
+        """The plan, beta and iteration at construction (the shards exist)."""
+        config = self.config
         self.plan = np.zeros((config.horizon, config.nu))
         if initial_plan is not None:
             plan = np.asarray(initial_plan, dtype=np.float64)
@@ -114,17 +141,26 @@ class ShardedMPPI:
 
     def _eta(self, min_cost: float, beta: float) -> float:
         for s in self.shards:
-            wp.launch_tiled(sk.shard_eta, dim=[1], inputs=[s.costs, min_cost, beta, s.eta], block_dim=s.block,
-                            device=s.device)
+            launch_shard_eta(s, min_cost, beta)
         return float(sum(float(s.eta.numpy()[0]) for s in self.shards))
 
     def _launch_shard(self, s: _Shard) -> None:
-        c = self.config
-        launch_sampling(c, s, s.device)
-        s.rollout.rollout(s.controls, s.step_costs, s.terminal_costs)
-        wp.launch_tiled(sk.shard_costs, dim=[1],
-                        inputs=[s.step_costs, s.terminal_costs, c.gamma, s.first_sample, s.costs, s.partial],
-                        block_dim=s.block, device=s.device)
+        launch_shard(self.config, s)
+
+    def _run_shards(self) -> np.ndarray:
+        """Sample, roll out and reduce every shard; ``(G, 4)`` partials (min, sum, count, argmin)."""
+        for s in self.shards:  # sampling, rollouts and cost reductions, concurrently across devices
+            if s.graph is not None:
+                wp.capture_launch(s.graph)
+            else:
+                self._launch_shard(s)
+        return np.array([s.partial.numpy() for s in self.shards], dtype=np.float64)
+
+    def _weighted_sums(self, min_cost: float, beta: float, inv_eta: float) -> list[np.ndarray]:
+        """Each shard's ``(T, nu)`` weighted sum of its controls."""
+        for s in self.shards:
+            launch_shard_weighted_sum(self.config, s, min_cost, beta, inv_eta)
+        return [s.sums.numpy() for s in self.shards]
 
     def capture(self) -> None:
         """Record each shard's sampling, rollout and cost reduction in a graph on its device (replayed by :meth:`step`).
@@ -142,12 +178,7 @@ class ShardedMPPI:
     def step(self) -> np.ndarray:
         """One iteration over every shard; returns ``u0*`` (host array, ``(nu,)``)."""
         c = self.config
-        for s in self.shards:  # sampling, rollouts and cost reductions, concurrently across devices
-            if s.graph is not None:
-                wp.capture_launch(s.graph)
-            else:
-                self._launch_shard(s)
-        partials = np.array([s.partial.numpy() for s in self.shards], dtype=np.float64)
+        partials = self._run_shards()
         good = partials[:, 2].sum()
         if good == 0:  # every sample bad: keep the previous plan, shifted
             self.plan_star = self.plan.copy()
@@ -163,11 +194,7 @@ class ShardedMPPI:
             else:
                 eta = self._eta(min_cost, beta)
             in_band = c.eta_lower <= eta <= c.eta_upper
-            for s in self.shards:
-                wp.launch_tiled(sk.shard_weighted_sum, dim=[c.horizon * c.nu],
-                                inputs=[s.controls, s.costs, min_cost, beta, 1.0 / eta, s.weights, s.sums],
-                                block_dim=s.block, device=s.device)
-            self.plan_star = sum(s.sums.numpy().astype(np.float64) for s in self.shards)
+            self.plan_star = sum(sums.astype(np.float64) for sums in self._weighted_sums(min_cost, beta, 1.0 / eta))
             next_beta = beta
             if c.beta_rule == "multiplicative":
                 if eta > c.eta_upper:
