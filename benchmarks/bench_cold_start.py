@@ -1,13 +1,13 @@
 """Where a cold start goes: each Warp module a task's first action compiles, its compile time and size.
 
-    python benchmarks/bench_cold_start.py [--tasks push_box] [--device cpu] [--samples 300] [--workers 0]
+    python benchmarks/bench_cold_start.py [--tasks push_box] [--device cpu] [--samples 300] [--threads 1 2]
 
 For each task, a fresh Python process with an empty, private kernel cache builds the planner and the
 simulated world, plans one action and steps the world once. It records every module load (wall and process
 CPU time [s], whether it compiled), the module's kernels and how many of them were launched, and the size of
 what the compile wrote to the cache. Process CPU time is the honest cost on a shared machine; wall time is
-what a user waits. ``--workers N`` (N >= 2) preloads the task's modules with N threads first
-(:func:`wmppi.prebuild.load_task_modules`); ``--backward`` keeps the adjoints of modules never differentiated.
+what a user waits. ``--threads 1 2`` then unloads those modules and compiles them again into an empty cache
+with ``wp.force_load(max_workers=N)``, N threads at a time: what compiling independent modules in parallel gains.
 """
 
 from __future__ import annotations
@@ -43,16 +43,10 @@ for name in ("launch", "launch_tiled"):
         launched.add((kernel.module.name, kernel.key))
         return _original(kernel, *a, **k)
     setattr(wp, name, recording)
-if {backward!r}:
-    os.environ["WMPPI_KEEP_BACKWARD"] = "1"
 from wmppi.planner import Planner
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
 task = load_task({task!r})
-t_built = None
-if {workers!r} >= 2:
-    from wmppi.prebuild import load_task_modules
-    load_task_modules(task, device={device!r}, samples={samples}, max_workers={workers!r})
 planner = Planner(task, samples={samples}, device={device!r})
 world = SimulatedWorld(task, device={device!r})
 u = planner.compute_action(world.observe())
@@ -65,14 +59,25 @@ sizes = {{}}
 for root, _, files in os.walk({cache!r}):
     for f in files:
         sizes[os.path.basename(root)] = sizes.get(os.path.basename(root), 0) + os.path.getsize(os.path.join(root, f))
-print("RESULT", json.dumps(dict(first=first, cpu=time.process_time() - c_start, loads=loads, sizes=sizes)))
+cpu_first = time.process_time() - c_start
+recompile = {{}}
+ctx.Module.load = original_load
+modules = [ctx.user_modules[e["module"]] for e in loads]
+for n in {threads!r}:  # the same modules again, into an empty cache, n threads at a time
+    wp.config.kernel_cache_dir = os.path.join({cache!r}, f"threads{{n}}")
+    os.makedirs(wp.config.kernel_cache_dir)
+    for m in modules:
+        m.unload()
+    t0, c0 = time.perf_counter(), time.process_time()
+    wp.force_load(device={device!r}, modules=modules, max_workers=n)
+    recompile[n] = dict(wall=time.perf_counter() - t0, cpu=time.process_time() - c0)
+print("RESULT", json.dumps(dict(first=first, cpu=cpu_first, loads=loads, sizes=sizes, recompile=recompile)))
 """
 
 
-def cold_start(task, device, samples, workers=0, backward=False):
+def cold_start(task, device, samples, threads=()):
     with tempfile.TemporaryDirectory() as cache:
-        code = CHILD.format(cache=cache, task=task, device=device, samples=samples, workers=workers,
-                            backward=backward)
+        code = CHILD.format(cache=cache, task=task, device=device, samples=samples, threads=list(threads))
         t0 = time.perf_counter()
         out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
         wall = time.perf_counter() - t0
@@ -93,16 +98,15 @@ def main(argv=None):
     p.add_argument("--tasks", nargs="+", default=["push_box"])
     p.add_argument("--device", default="cpu")
     p.add_argument("--samples", type=int, default=300)
-    p.add_argument("--workers", type=int, default=0, help="threads that preload the task's modules (0: none)")
-    p.add_argument("--backward", action="store_true", help="keep every module's adjoints")
+    p.add_argument("--threads", type=int, nargs="*", default=[],
+                   help="then compile the same modules again into an empty cache with each of these thread counts")
     p.add_argument("--json", default=None, help="also write the raw figures here")
     args = p.parse_args(argv)
     results = {}
     for task in args.tasks:
-        r = cold_start(task, args.device, args.samples, args.workers, args.backward)
+        r = cold_start(task, args.device, args.samples, args.threads)
         results[task] = r
-        print(f"\n{task} on {args.device}, K={args.samples}, workers {args.workers}, "
-              f"backward {'kept' if args.backward else 'off where unused'}: first action and world step "
+        print(f"\n{task} on {args.device}, K={args.samples}: first action and world step "
               f"{r['first']:.1f} s after start ({r['process_wall']:.1f} s with interpreter exit), process CPU "
               f"{r['cpu']:.1f} s")
         print("| module | kernels | launched | compile wall [s] | compile CPU [s] | cache [KiB] |")
@@ -116,6 +120,9 @@ def main(argv=None):
               f"{total_cpu:.2f} | {sum(r['sizes'].values()) / 1024:.0f} |")
         print("launched: " + "; ".join(f"{e['module']}: {', '.join(e['launched'])}" for e in r["loads"]
                                         if len(e["launched"]) < e["kernels"]))
+        for n, t in r["recompile"].items():
+            print(f"the same {len(r['loads'])} modules into an empty cache with {n} thread(s): {t['wall']:.1f} s wall, "
+                  f"{t['cpu']:.1f} s process CPU")
     if args.json:
         with open(args.json, "w") as f:
             json.dump(results, f, indent=1)

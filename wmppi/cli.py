@@ -20,6 +20,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     run.add_argument("--seed", type=int, default=0, help="seed of the noise and of the randomization")
     run.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="plan on N CPU worker processes, one core each (--device cpu; see wmppi.cpu_workers)")
     ev = sub.add_parser("eval", help="run N randomized episodes per pose and write results.json, table.md, TASK.png")
     ev.add_argument("task", help="a shipped task (push_box) or a task YAML file")
     ev.add_argument("--pose", nargs="+", action="extend", default=None, metavar="N",
@@ -30,6 +32,9 @@ def _parser() -> argparse.ArgumentParser:
     ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
     ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
     ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
+    from wmppi import prebuild
+
+    prebuild.add_parser(sub)
     return parser
 
 
@@ -77,6 +82,10 @@ def _eval(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "prebuild":
+        from wmppi import prebuild
+
+        return prebuild.run(args)
     if args.command == "eval":
         import warp as wp
 
@@ -87,6 +96,7 @@ def main(argv=None) -> int:
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.config import ConfigError
     from wmppi.episode import run_episode, within_tolerance
+    from wmppi.run_setup import build_run
     from wmppi.task import load_task
 
     try:
@@ -111,11 +121,18 @@ def main(argv=None) -> int:
             print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
 
     try:
+        planner, world = build_run(task, args, device)
+    except (ConfigError, ValueError) as e:
+        print(f"wmppi: {e}", file=sys.stderr)
+        return 2
+    try:
         r = run_episode(task, pose=args.pose, samples=args.samples, seed=args.seed, device=device,
-                        max_time=args.max_time, progress=progress)
+                        max_time=args.max_time, progress=progress, planner=planner, world=world)
     except ConfigError as e:
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2
+    finally:
+        getattr(planner, "close", lambda: None)()
     if tty:
         print()
     outcome = "success" if r.success else "failure"

@@ -3,18 +3,21 @@
 Warp runs a CPU kernel on one thread, so one process plans on one core. :class:`WorkerPlanner` splits the
 samples over ``workers`` processes as :class:`~wmppi.sharded.ShardedMPPI` splits them over devices: worker ``g``
 holds samples ``[first_g, first_g + K_g)`` and its own ``K_g`` randomized worlds, draws the noise the global
-sample indices give, rolls out and reduces its samples to a few numbers. The parent adds those numbers (the
-exact global minimum, eta, beta and weighted sum of :mod:`wmppi.sharded`) and sends the next plan. The plan is
-bit-identical for a given seed and number of workers, and equal to ``ShardedMPPI`` over as many CPU shards.
+sample indices give, rolls its samples out and reduces their costs. The parent forms the exact global weights
+(the minimum, eta, beta and weighted sum of :mod:`wmppi.sharded`, added in float64) and sends the next plan.
+The plan is bit-identical for a given seed and number of workers; it equals ``ShardedMPPI``'s over as many
+CPU shards up to the float32 rounding of that class's on-device sums.
 
-Per iteration the parent exchanges one message with each worker for the rollout, one per bisection step of
-beta and one for the weighted sum; each message is a few floats (the world state, the plan), so the
-rollouts, the bulk of the work, run in parallel.
+Per iteration the parent sends each worker the observed state and the plan, and each worker answers with its
+partial reduction, its costs and its sampled controls (``K_g x T x nu`` floats). The parent then solves beta
+and forms the weighted sum in float64 from those, with no further round trip: a sleeping worker's wake-up is
+what costs most on a loaded CPU. The rollouts, the bulk of the work, run in parallel.
 """
 
 from __future__ import annotations
 
 import multiprocessing
+import time
 import traceback
 
 import numpy as np
@@ -40,7 +43,7 @@ def _serve(conn, task, config, first, size, pose, randomize_seed, cache_dir):
         wp.config.log_level = wp.LOG_WARNING
         if cache_dir:
             wp.config.kernel_cache_dir = cache_dir
-        from wmppi.sharded import _Shard, launch_shard, launch_shard_eta, launch_shard_weighted_sum
+        from wmppi.sharded import _Shard, launch_shard
         from wmppi.sim_rollout import task_rollout
         from wmppi.simulator import WorldState
 
@@ -61,20 +64,14 @@ def _serve(conn, task, config, first, size, pose, randomize_seed, cache_dir):
         try:
             if kind == "run":
                 _, state, plan, iteration = message
+                c0 = time.process_time()
                 if state is not None:
                     rollout.sim.set_world_state(WorldState(*state))
                 shard.plan.assign(plan)
                 shard.iteration.assign(np.array([iteration], dtype=np.int32))
                 wp.capture_launch(graph)
-                reply = shard.partial.numpy().copy()
-            elif kind == "eta":
-                launch_shard_eta(shard, message[1], message[2])
-                reply = float(shard.eta.numpy()[0])
-            elif kind == "sums":
-                launch_shard_weighted_sum(config, shard, *message[1:])
-                reply = shard.sums.numpy().copy()
-            elif kind == "weights":
-                reply = shard.weights.numpy().copy()
+                reply = (shard.partial.numpy().copy(), shard.costs.numpy().copy(), shard.controls.numpy().copy(),
+                         time.process_time() - c0)
             elif kind == "goal":
                 rollout.objective.set_goal(message[1], message[2])
                 reply = None
@@ -148,6 +145,7 @@ class ProcessShardedMPPI(ShardedMPPI):
                                     worker_seed(seed, g) if randomize else None, cache)
                        for g, (f, n) in enumerate(zip(firsts, sizes, strict=True))]
         self._state = None
+        self.worker_seconds: list[float] = []  # each worker's CPU time [s] for the last rollout
         try:
             for s in self.shards:
                 s.receive()  # ready
@@ -185,16 +183,23 @@ class ProcessShardedMPPI(ShardedMPPI):
     def _run_shards(self) -> np.ndarray:
         replies = self._gather("run", self._state, self._plan32, self.iteration)
         self._state = None  # the worlds keep it until a new one is observed
-        return np.array(replies, dtype=np.float64)
+        self._costs = [costs.astype(np.float64) for _, costs, _, _ in replies]
+        self._controls = [controls for _, _, controls, _ in replies]
+        self.worker_seconds = [seconds for *_, seconds in replies]
+        return np.array([partial for partial, *_ in replies], dtype=np.float64)
 
+    # eta and the weighted sum from the costs and controls the workers sent with their partials, in float64 on
+    # the host: no further round trip per bisection step (a worker's wake-up is what a loaded CPU makes slow)
     def _eta(self, min_cost: float, beta: float) -> float:
-        return float(sum(self._gather("eta", min_cost, beta)))
+        return float(sum(np.exp(-(costs - min_cost) / beta).sum() for costs in self._costs))
 
     def _weighted_sums(self, min_cost: float, beta: float, inv_eta: float) -> list[np.ndarray]:
-        return self._gather("sums", min_cost, beta, inv_eta)
+        self._weights = [np.exp(-(costs - min_cost) / beta) * inv_eta for costs in self._costs]
+        return [np.einsum("k,kti->ti", w, controls, dtype=np.float64)
+                for w, controls in zip(self._weights, self._controls, strict=True)]
 
     def weights(self) -> np.ndarray:
-        return np.concatenate(self._gather("weights"))
+        return np.concatenate(self._weights)
 
     def close(self) -> None:
         """End the worker processes (also at garbage collection)."""

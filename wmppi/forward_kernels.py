@@ -17,13 +17,14 @@ _COPIES: dict = {}
 
 def forward_only(kernel: wp.Kernel, options: dict | None = None) -> wp.Kernel:
     """``kernel`` without its adjoint, in a module of its own compiled with ``options`` (e.g. the
-    ``deterministic`` mode the kernel's own module would use). The copy is made once per kernel and options."""
+    ``deterministic`` mode the kernel's own module would use). The copy keeps the kernel's key and is made once
+    per kernel and options."""
     options = dict(options or {})
     key = (kernel.func, tuple(sorted((name, str(value)) for name, value in options.items())))
     copy = _COPIES.get(key)
     if copy is None:
-        suffix = "" if not options.get("deterministic") else "_deterministic"
-        copy = wp.kernel(kernel.func, name=f"{kernel.key}_forward{suffix}", enable_backward=False, module="unique",
+        # the unique module's name holds the hash of its code and options: one module per kernel and options
+        copy = wp.kernel(kernel.func, name=kernel.key, enable_backward=False, module="unique",
                          module_options=options)
         _COPIES[key] = copy
     return copy
