@@ -35,6 +35,24 @@ def plan_steps(planner, task, steps, seed):
     return np.array(times), (time.process_time() - c0) / steps, float(np.mean(workers))
 
 
+def episodes(task, samples, workers, runs):
+    """Closed-loop success per pose with the worker planner (the task's success criterion and time limit)."""
+    from wmppi.cpu_workers import WorkerPlanner
+    from wmppi.episode import run_episode
+
+    print(f"{task.name}, K={samples}, {workers} workers: closed-loop episodes, seeds 0..{runs - 1}")
+    print("| pose | success | time to goal [s] (mean of successes) | planning per step [ms] |")
+    print("|---|---|---|---|")
+    for pose in task.poses:
+        results = []
+        for seed in range(runs):
+            with WorkerPlanner(task, workers=workers, pose=pose, samples=samples, seed=seed) as planner:
+                results.append(run_episode(task, pose=pose, seed=seed, device="cpu", planner=planner))
+        goals = [r.time_to_goal for r in results if r.success]
+        print(f"| {pose} | {len(goals)}/{runs} | {np.mean(goals) if goals else float('nan'):.2f} | "
+              f"{1e3 * np.mean([r.plan_time_mean for r in results]):.1f} |", flush=True)
+
+
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--task", default="push_box")
@@ -42,6 +60,8 @@ def main(argv=None):
     p.add_argument("--workers", type=int, nargs="+", default=[0, 2])
     p.add_argument("--steps", type=int, default=30)
     p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--episodes", type=int, default=0,
+                   help="instead: this many closed-loop episodes per pose (seeds 0..N-1) with the largest --workers")
     args = p.parse_args(argv)
     import os
 
@@ -53,6 +73,8 @@ def main(argv=None):
     from wmppi.task import load_task
 
     task = load_task(args.task)
+    if args.episodes:
+        return episodes(task, args.samples, max(args.workers), args.episodes)
     planners = {}
     for n in args.workers:
         planners[n] = (Planner(task, samples=args.samples, device="cpu") if n == 0 else

@@ -63,3 +63,10 @@ def test_a_bad_state_is_refused_before_the_workers_see_it():
         state.joint_q = state.joint_q[:-1]
         with pytest.raises(RuntimeError, match="worker"):  # the worker's simulator names the size
             planner.compute_action(state)
+
+
+def test_run_names_a_bad_workers_argument(capsys):
+    from wmppi.cli import main
+
+    assert main(["run", "push_box", "--device", "cpu", "--workers", "0"]) == 2
+    assert "--workers: must be >= 1" in capsys.readouterr().err
