@@ -79,7 +79,7 @@ def cold_start(task, device, samples, threads=()):
     with tempfile.TemporaryDirectory() as cache:
         code = CHILD.format(cache=cache, task=task, device=device, samples=samples, threads=list(threads))
         t0 = time.perf_counter()
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
         wall = time.perf_counter() - t0
     line = [x for x in out.stdout.splitlines() if x.startswith("RESULT ")]
     if out.returncode or not line:

@@ -13,6 +13,7 @@ import re
 import sys
 import threading
 import time
+from typing import Self
 
 __all__ = ["CompileNotice"]
 
@@ -50,7 +51,7 @@ class CompileNotice:
     def _say(self, text: str) -> None:
         print(text, file=self.stream or sys.stdout, flush=True)
 
-    def __enter__(self) -> CompileNotice:
+    def __enter__(self) -> Self:
         if self.cache_dir is None:
             import warp as wp
 

@@ -20,7 +20,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-__all__ = ["add_parser", "run", "task_modules", "compile_for_arch", "pack", "unpack"]
+__all__ = ["add_parser", "compile_for_arch", "pack", "run", "task_modules", "unpack"]
 
 
 def add_parser(sub) -> None:
