@@ -3,7 +3,7 @@ any machine.
 
     python benchmarks/kernel_resources.py [--cache CACHE ...] [--match solve_lean solve_body ...]
 
-``CACHE`` is a Warp kernel cache folder or a packed one (``.gpu/cache/warpcache.tgz``, the default). For each
+``CACHE`` is a Warp kernel cache folder or a packed one (``warpcache.tgz``, the default). For each
 ``.sm<arch>.cubin`` it reads the attributes ptxas wrote into the ELF ``.nv.info`` section (``EIATTR_REGCOUNT``
 and ``EIATTR_FRAME_SIZE``, per kernel) and prints a Markdown table: registers per thread, the stack frame in
 bytes (local memory, which a thread reads and writes through the L1 cache), the size of its machine code (its
@@ -146,7 +146,7 @@ def table(caches: Iterable[str | Path], *, match: Iterable[str] = ()) -> str:
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--cache", nargs="+", default=[".gpu/cache/warpcache.tgz"],
+    p.add_argument("--cache", nargs="+", default=["warpcache.tgz"],
                    help="Warp kernel cache folders or .tgz packs of one")
     p.add_argument("--match", nargs="+", default=[], help="only kernels whose name contains one of these")
     args = p.parse_args(argv)

@@ -4,6 +4,8 @@ import warp as wp
 
 from wmppi.kernels.weighting import COUNT_ALL_BAD
 
+wp.set_module_options({"enable_backward": False})  # never differentiated: forward code only
+
 __all__ = ["weighted_mean", "shift_plan"]
 
 

@@ -20,6 +20,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     run.add_argument("--seed", type=int, default=0, help="seed of the noise and of the randomization")
     run.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
+    run.add_argument("--workers", type=int, default=None,
+                     help="plan on N CPU worker processes, one core each (--device cpu; see wmppi.cpu_workers)")
     from wmppi.watch import add_run_arguments
 
     add_run_arguments(run)  # --viewer, --record, --traces, --port
@@ -45,6 +47,9 @@ def _parser() -> argparse.ArgumentParser:
     from wmppi.bridge.commands import add_parsers  # light: Zenoh and rosbags load when serve or sim-robot runs
 
     add_parsers(sub)
+    from wmppi import prebuild
+
+    prebuild.add_parser(sub)
     return parser
 
 
@@ -131,6 +136,10 @@ def main(argv=None) -> int:
 
         wp.config.log_level = wp.LOG_WARNING
         return args.handler(args)
+    if args.command == "prebuild":
+        from wmppi import prebuild
+
+        return prebuild.run(args)
     if args.command == "eval":
         import warp as wp
 
@@ -180,7 +189,7 @@ def main(argv=None) -> int:
             r = run_episode(task, pose=args.pose, samples=args.samples, seed=args.seed, device=device,
                             max_time=args.max_time, progress=progress, planner=planner, world=world,
                             on_step=on_step)
-    except (ConfigError, ImportError, RuntimeError) as e:  # ImportError: a missing extra, named
+    except (ConfigError, ValueError, ImportError, RuntimeError) as e:  # ImportError: a missing extra, named
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2
     if tty:

@@ -77,25 +77,28 @@ def episode_recorder(task, world, *, viewer: str | None = None, record: str | Pa
 
 @contextlib.contextmanager
 def watched_run(args, task, device):
-    """``(planner, world, on_step)`` for ``wmppi run``: (None, None, None) when nothing is watched; else a planner
-    that keeps ``--traces`` rollouts, the world, and the recorder's hook, closed (the recording written) at exit."""
-    if args.viewer is None and args.record is None:
-        yield None, None, None
-        return
-    from wmppi.planner import Planner
-    from wmppi.world import SimulatedWorld
+    """``(planner, world, on_step)`` for ``wmppi run`` (:func:`wmppi.run_setup.build_run`): ``on_step`` None when
+    nothing is watched; else the planner keeps ``--traces`` rollouts and ``on_step`` is the recorder's hook, closed
+    (the recording written) at exit. The planner's workers, if any, are stopped at exit."""
+    from wmppi.run_setup import build_run
 
-    planner = Planner(task, pose=args.pose, samples=args.samples, seed=args.seed, device=device, traces=args.traces)
-    world = SimulatedWorld(task, pose=args.pose, seed=args.seed, device=device)
-    hook = episode_recorder(task, world, viewer=args.viewer, record=args.record, pose=args.pose, port=args.port)
+    watched = args.viewer is not None or args.record is not None
+    planner, world = build_run(task, args, device, traces=args.traces if watched else None)
     try:
-        yield planner, world, hook
-        if args.viewer in ("gl", "viser", "rerun") and sys.stdin.isatty():
-            _keep_open(hook.recorder, world)
+        if not watched:
+            yield planner, world, None
+            return
+        hook = episode_recorder(task, world, viewer=args.viewer, record=args.record, pose=args.pose, port=args.port)
+        try:
+            yield planner, world, hook
+            if args.viewer in ("gl", "viser", "rerun") and sys.stdin.isatty():
+                _keep_open(hook.recorder, world)
+        finally:
+            path = hook.close()
+            if path is not None:
+                print(f"\nwrote {path} ({hook.recorder.frames} frames)", flush=True)
     finally:
-        path = hook.close()
-        if path is not None:
-            print(f"\nwrote {path} ({hook.recorder.frames} frames)", flush=True)
+        getattr(planner, "close", lambda: None)()
 
 
 def _keep_open(recorder, world) -> None:
