@@ -1,5 +1,6 @@
 """The ``wmppi`` command: ``wmppi run TASK`` runs the closed loop with a live progress line; ``wmppi eval TASK``
-runs many episodes per pose and writes the paper's Table I (see :mod:`wmppi.evaluation`)."""
+runs many episodes per pose and writes the paper's Table I (see :mod:`wmppi.evaluation`); ``wmppi tune TASK``
+searches the task's weights with Optuna (see :mod:`wmppi.tune`)."""
 
 from __future__ import annotations
 
@@ -23,13 +24,17 @@ def _parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="run N randomized episodes per pose and write results.json, table.md, TASK.png")
     ev.add_argument("task", help="a shipped task (push_box) or a task YAML file")
     ev.add_argument("--pose", nargs="+", action="extend", default=None, metavar="N",
-                    help="problem configurations, repeatable (default: every pose of the task)")
+                    help="problem configurations, repeatable, or random:N for N random layouts drawn with --seed "
+                         "(default: every pose of the task)")
     ev.add_argument("--runs", type=int, default=20, help="episodes per pose (default: 20)")
     ev.add_argument("--device", default=None, help="cpu or cuda (default: Warp's default device)")
     ev.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     ev.add_argument("--seed", type=int, default=0, help="seed of the first episode; episode i uses seed S+i")
     ev.add_argument("--max-time", type=float, default=None, help="simulated time limit [s] (default: the task's)")
     ev.add_argument("--out", default=None, metavar="DIR", help="output folder (default: out/eval/TASK)")
+    from wmppi.tune.cli import add_parser as add_tune_parser
+
+    add_tune_parser(sub)
     return parser
 
 
@@ -41,10 +46,12 @@ def _eval(args) -> int:
 
     from wmppi.config import ConfigError
     from wmppi.evaluation import check_arguments, evaluate, markdown_table, write_results
+    from wmppi.layouts import expand_poses
     from wmppi.task import load_task
 
     try:
         task = load_task(args.task)
+        task, args.pose = expand_poses(task, args.pose, seed=args.seed, name="--pose")  # random:N layouts
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
         device = wp.get_device(args.device)
@@ -77,6 +84,13 @@ def _eval(args) -> int:
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command == "tune":
+        import warp as wp
+
+        from wmppi.tune.cli import run as tune
+
+        wp.config.log_level = wp.LOG_WARNING
+        return tune(args)
     if args.command == "eval":
         import warp as wp
 

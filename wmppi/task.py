@@ -9,6 +9,7 @@ from typing import Any
 
 from wmppi.actors import ObjectConfig, RobotConfig
 from wmppi.config import ConfigError, MPPIConfig, is_block_dim
+from wmppi.layouts import LayoutConfig
 from wmppi.schema import check, from_mapping, load_yaml
 
 __all__ = ["SimulationConfig", "PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task", "task_path",
@@ -245,6 +246,8 @@ class TaskConfig:
         world_randomization: randomize the simulated world as its actors' ``randomize`` sections say.
         success: the success criterion.
         notes: why the defaults are what they are.
+        layouts: the distribution of random layouts (:mod:`wmppi.layouts`); None: the task declares none.
+        tune: the search space's changes for ``wmppi tune`` (fix, bound, add: :mod:`wmppi.tune.space`).
     """
 
     name: str
@@ -262,6 +265,9 @@ class TaskConfig:
     world_randomization: bool = True
     success: SuccessConfig
     notes: str = ""
+    # layouts and tuning
+    layouts: LayoutConfig | None = None
+    tune: dict[str, Any] = dataclasses.field(default_factory=dict)
     source: str = ""
     folder: str = ""
 
@@ -296,6 +302,13 @@ class TaskConfig:
                   "comes from the robot's controls (and 'discount'), do not set it here")
         self.mppi_config()  # validates the MPPI section
         self.refine_config()
+        # layouts and tuning
+        if self.layouts is not None:
+            self.layouts.check_task(self)
+        if self.tune:
+            from wmppi.tune.space import search_space
+
+            search_space(self)  # validates the tune section
 
     @property
     def robot(self) -> RobotConfig:
