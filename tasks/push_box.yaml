@@ -112,3 +112,14 @@ success:
   yaw_symmetry: 4
   forbidden_contacts: [obstacle_1, obstacle_2]
   max_time: 30.0
+# Random layouts (wmppi eval --pose random:N, wmppi tune --poses random:N): the box ahead of the robot, an
+# obstacle above and one below the way, the goal beyond them; centres at least 0.45 m apart (two 0.3 m boxes
+# touch corner to corner at 0.42 m).
+layouts:
+  base_pose: "1"
+  clearance: 0.45
+  actors:
+    box: {x: [0.5, 0.7], y: [-0.2, 0.2], yaw: [-0.4, 0.4]}
+    obstacle_1: {x: [1.1, 1.6], y: [0.7, 1.0]}
+    obstacle_2: {x: [1.3, 2.1], y: [-1.0, -0.7]}
+  goal: {x: [1.7, 2.1], y: [-0.4, 0.5], yaw: [-0.8, 0.8]}

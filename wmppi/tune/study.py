@@ -45,13 +45,28 @@ def open_storage(url: str):
     kwargs = {"heartbeat_interval": 30, "grace_period": 120}
     if url.startswith("sqlite"):
         kwargs["engine_kwargs"] = {"connect_args": {"timeout": 120}}
-    try:
-        return optuna.storages.RDBStorage(url, **kwargs)
-    except ModuleNotFoundError as e:
-        raise ConfigError(f"--storage: {url.split('://')[0]} needs the Python module {e.name!r} "
-                          f"(PostgreSQL: pip install 'wmppi[tune]')") from None
-    except Exception as e:  # SQLAlchemy's URL and connection errors
-        raise ConfigError(f"--storage: cannot open {url.split('@')[-1]}: {type(e).__name__}: {e}") from None
+    for attempt in range(_OPEN_TRIES):
+        try:
+            return optuna.storages.RDBStorage(url, **kwargs)
+        except ModuleNotFoundError as e:
+            raise ConfigError(f"--storage: {url.split('://')[0]} needs the Python module {e.name!r} "
+                              f"(PostgreSQL: pip install 'wmppi[tune]')") from None
+        except Exception as e:  # SQLAlchemy's URL and connection errors
+            # workers that meet a fresh database create its tables at once: the slower one's CREATE fails, and
+            # finds the tables a moment later
+            if attempt + 1 == _OPEN_TRIES or not _is_schema_race(e):
+                raise ConfigError(f"--storage: cannot open {url.split('@')[-1]}: {type(e).__name__}: {e}") from None
+            time.sleep(1.0 + attempt)
+    raise AssertionError("unreachable")
+
+
+_OPEN_TRIES = 5
+
+
+def _is_schema_race(error: Exception) -> bool:
+    text = str(error).lower()
+    return type(error).__name__ in ("IntegrityError", "ProgrammingError", "OperationalError") and (
+        "already exists" in text or "duplicate" in text or "locked" in text)
 
 
 def _sampler(seed: int | None, shared: bool):

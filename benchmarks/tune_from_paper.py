@@ -1,0 +1,134 @@
+"""wmppi tune from the paper's weights: push_box and push_box_diffdrive, and push_box over random layouts.
+
+    python benchmarks/tune_from_paper.py --device cuda [--trials 60] [--episodes 4] [--workers 1]
+        [--cases push_box push_box_diffdrive push_box_random] [--confirm-runs 20] [--out out/tune_from_paper]
+
+Each case writes a copy of the shipped task with the seed paper's weights (push_box: omega_t 0.2, omega_Op 2,
+omega_Or 3, omega_a 0.6, omega_c 10, no fades and no clearance terms; push_box_diffdrive: omega_t 0.1,
+omega_Op 2, omega_Or 3, omega_a 0.6, omega_c 100 with the shipped 1 cm margin), runs ``wmppi tune`` on it
+(the default search space: the weights, the contact margin, the noise sigmas, the eta band), and confirms on
+seeds the study never saw (``--confirm-runs`` per pose, seeds from ``--episodes`` on): the tuned task, the
+paper's weights and the shipped hand-tuned task, on the same seeds. ``push_box_random`` tunes push_box (the
+paper's weights) over ``--layouts`` random layouts and confirms on 20 other layouts, one episode each.
+
+Prints, per case: the trials (complete, pruned), the study's wall time, and a success table. ``--samples`` and
+``--max-time`` shrink the problem for a CPU (say so when quoting such a run).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import yaml
+
+PAPER = {
+    "push_box": [
+        {"type": "body_distance", "actor": "robot", "target": "box", "planar": True, "weight": 0.2},
+        {"type": "goal_distance", "actor": "box", "planar": True, "weight": 2.0},
+        {"type": "goal_yaw", "actor": "box", "yaw_symmetry": 4, "weight": 3.0},
+        {"type": "push_alignment", "actor": "box", "target": "robot", "weight": 0.6},
+        {"type": "contact", "actors": ["obstacle_1", "obstacle_2"], "weight": 10.0},
+    ],
+    "push_box_diffdrive": [
+        {"type": "body_distance", "actor": "robot", "target": "box", "planar": True, "weight": 0.1},
+        {"type": "goal_distance", "actor": "box", "planar": True, "weight": 2.0},
+        {"type": "goal_yaw", "actor": "box", "yaw_symmetry": 4, "weight": 3.0},
+        {"type": "push_alignment", "actor": "box", "target": "robot", "weight": 0.6},
+        {"type": "contact", "actors": ["obstacle_1", "obstacle_2"], "margin": 0.01, "weight": 100.0},
+    ],
+}
+CASES = {"push_box": ("push_box", None), "push_box_diffdrive": ("push_box_diffdrive", None),
+         "push_box_random": ("push_box", "random")}
+
+
+def paper_task(shipped: str, folder: Path, name: str) -> Path:
+    """A copy of the shipped task with the paper's objective; returns its path."""
+    from wmppi.schema import load_yaml
+    from wmppi.task import task_path
+
+    data = load_yaml(task_path(shipped))
+    data.update(name=name, objective=PAPER[shipped], notes=f"{shipped} with the seed paper's weights.")
+    data.pop("tune", None)
+    path = folder / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
+    return path
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--device", default=None)
+    p.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
+    p.add_argument("--trials", type=int, default=60)
+    p.add_argument("--episodes", type=int, default=4, help="episodes per pose of a trial")
+    p.add_argument("--layouts", type=int, default=8, help="random layouts of push_box_random's trials")
+    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--samples", type=int, default=None)
+    p.add_argument("--max-time", type=float, default=None)
+    p.add_argument("--confirm-runs", type=int, default=20)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", default="out/tune_from_paper")
+    args = p.parse_args(argv)
+
+    import warp as wp
+
+    wp.config.log_level = wp.LOG_WARNING
+    from optuna.trial import TrialState
+
+    from wmppi.evaluation import evaluate
+    from wmppi.layouts import expand_poses
+    from wmppi.task import load_task
+    from wmppi.tune.study import run_workers, write_best
+    from wmppi.tune.trial import TrialSettings, prepare
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    device = wp.get_device(args.device)
+    print(f"tune_from_paper on {device.alias} ({device.name}), {args.trials} trials of {args.episodes} episode(s) "
+          f"per pose, K = {args.samples or 'the task'}'s, {args.workers} worker(s)", flush=True)
+    rows = []
+    for case in args.cases:
+        shipped, layouts = CASES[case]
+        path = paper_task(shipped, out, f"{case}_paper")
+        poses = (f"random:{args.layouts}",) if layouts else None
+        settings = TrialSettings(task=str(path), poses=poses, episodes=args.episodes, samples=args.samples,
+                                 max_time=args.max_time, seed=args.seed, device=str(device.alias),
+                                 prune_after=args.layouts if layouts else 2)
+        prepared = prepare(settings)
+        url = f"sqlite:///{out / f'{case}.db'}"
+        t0 = time.perf_counter()
+        study = run_workers(settings, prepared, url=url, name=case, trials=args.trials, workers=args.workers,
+                            progress=True)
+        wall = time.perf_counter() - t0
+        tuned = write_best(study, prepared, out / f"{case}_tuned.yaml", settings=settings)
+        pruned = len(study.get_trials(deepcopy=False, states=(TrialState.PRUNED,)))
+        complete = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
+        print(f"{case}: {len(study.trials)} trials ({complete} complete, {pruned} pruned) in {wall:.0f} s "
+              f"(this run); best trial {study.best_trial.number}, score {study.best_value:.4f}; wrote {tuned}",
+              flush=True)
+        seed = args.seed + args.episodes
+        spec = ["random:20"] if layouts else None
+        runs = 1 if layouts else args.confirm_runs
+        for label, source in (("tuned", tuned), ("paper", path), ("hand-tuned", shipped)):
+            task, confirm = expand_poses(load_task(source), spec, seed=seed, name="--confirm-poses")
+            r = evaluate(task, poses=confirm, runs=runs, samples=args.samples, seed=seed, device=device,
+                         max_time=args.max_time, progress=False)
+            summaries = r.summaries()
+            if layouts:
+                successes = sum(s.successes for s in summaries)
+                rows.append((case, label, "20 random layouts", f"{successes}/{len(summaries)}", "-"))
+            for s in ([] if layouts else summaries):
+                ttg = "-" if s.time_to_goal_mean is None else f"{s.time_to_goal_mean:.2f} +- {s.time_to_goal_std:.2f}"
+                rows.append((case, label, s.pose, f"{s.successes}/{s.runs}", ttg))
+            print(f"  {label}: " + ", ".join(f"pose {s.pose} {s.successes}/{s.runs}" for s in summaries), flush=True)
+    print(f"\nConfirmation on seeds {args.seed + args.episodes} on ({device.alias}, {device.name}):")
+    print("| case | weights | pose | successes | time to goal [s] |\n|---|---|---|---|---|")
+    for row in rows:
+        print("| " + " | ".join(row) + " |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+"""The search space of wmppi tune: the defaults from a task, the tune section (fix, bound, add) and its errors,
+values written back into a task file's mapping, the score's order. No episodes run."""
+
+import math
+
+import pytest
+from tune_tiny_task import write_tiny_task
+
+from wmppi.config import ConfigError
+from wmppi.schema import load_yaml
+from wmppi.task import load_task, task_path
+from wmppi.tune.space import apply_values, default_space, search_space, start_values
+from wmppi.tune.trial import score
+
+
+def test_the_default_space_spans_each_weight_sigma_option_and_the_eta_band():
+    task = load_task("push_box")
+    space = {p.name: p for p in default_space(task)}
+    weights = [n for n in space if n.endswith(".weight")]
+    assert len(weights) == len(task.objective)  # every term's weight
+    goal = space["objective[1].weight"]
+    assert (goal.low, goal.high, goal.log, goal.start) == pytest.approx((0.4, 40.0, True, 4.0))
+    assert "objective[2].radius" in space and "objective[0].radius" not in space  # only options in use
+    sigma = space["robots[0].controls[2].noise_sigma"]
+    assert sigma.low == pytest.approx(0.2) and sigma.high == pytest.approx(1.8) and sigma.log
+    assert space["mppi.eta_lower"].start == 5.0 and space["mppi.eta_ratio"].start == pytest.approx(2.0)
+    assert all(p.low <= p.start <= p.high for p in space.values())
+
+
+def test_fix_bound_and_add_change_the_space(tmp_path):
+    tune = {"fix": ["objective[3].weight"],
+            "bound": {"objective[1].weight": {"low": 0.05, "high": 2.0, "log": False}},
+            "add": {"mppi.horizon": {"low": 4, "high": 12}, "objective[0].radius": [0.1, 0.5]}}
+    task = load_task(write_tiny_task(tmp_path, tune=tune))
+    space = {p.name: p for p in search_space(task)}
+    assert "objective[3].weight" not in space
+    bound = space["objective[1].weight"]
+    assert (bound.low, bound.high, bound.log) == (0.05, 2.0, False)
+    horizon = space["mppi.horizon"]
+    assert horizon.integer and (horizon.low, horizon.high, horizon.start) == (4, 12, 8)
+    assert space["objective[0].radius"].start == 0.0 and space["objective[0].radius"].log
+    assert start_values(task, list(space.values()))["objective[0].radius"] == 0.1  # clipped into its bounds
+
+
+@pytest.mark.parametrize("tune, field, words", [
+    ({"fixx": []}, "tune.fixx", "unknown key"),
+    ({"fix": ["objective[9].weight"]}, "tune.fix[0]", "not in the default search space"),
+    ({"bound": {"objective[1].weight": [2.0, 1.0]}}, "tune.bound.objective[1].weight", "low must be < high"),
+    ({"bound": {"objective[1].weight": [0.0, 1.0]}}, "tune.bound.objective[1].weight.low", "log scale"),
+    ({"bound": {"mppi.horizon": [4, 9]}}, "tune.bound.mppi.horizon", "use add"),
+    ({"add": {"mppi.horizon": [4.5, 9]}}, "tune.add.mppi.horizon.low", "an integer"),
+    ({"add": {"mppi.noise": [1, 2]}}, "tune.add.mppi.noise", "unknown parameter"),
+    ({"add": {"objective[1].weight": [1, 2]}}, "tune.add.objective[1].weight", "use bound"),
+    ({"fix": ["mppi.eta_lower"], "bound": {"mppi.eta_lower": [2, 4]}}, "tune.bound.mppi.eta_lower", "also fixed"),
+])
+def test_a_bad_tune_section_names_the_file_and_field(tmp_path, tune, field, words):
+    path = write_tiny_task(tmp_path, tune=tune)
+    with pytest.raises(ConfigError) as e:
+        load_task(path)
+    assert str(path) in str(e.value) and f"field '{field}'" in str(e.value) and words in str(e.value)
+
+
+def test_values_are_written_into_the_task_files_mapping():
+    data = load_yaml(task_path("push_box"))
+    new = apply_values(data, {"objective[1].weight": 7.5, "robots[0].controls[1].noise_sigma": 0.3,
+                              "mppi.eta_lower": 4.0, "mppi.eta_ratio": 3.0, "mppi.horizon": 10})
+    assert new["objective"][1]["weight"] == 7.5 and data["objective"][1]["weight"] == 4.0  # a copy
+    assert new["robots"][0]["controls"][1]["noise_sigma"] == 0.3
+    assert new["mppi"]["eta_lower"] == 4.0 and new["mppi"]["eta_upper"] == pytest.approx(12.0)
+    assert new["mppi"]["horizon"] == 10 and isinstance(new["mppi"]["horizon"], int)
+    # a tuned eta_lower without a tuned ratio keeps the file's ratio (10 / 5)
+    assert apply_values(data, {"mppi.eta_lower": 8.0})["mppi"]["eta_upper"] == pytest.approx(16.0)
+
+
+def test_the_score_ranks_success_rate_first_then_time_then_distance():
+    n = 4
+    # 2 slow successes beat 1 fast success and three failures that came close
+    assert score(2, [0.5, 0.5, 1.0, 1.0], n) > score(1, [0.0, 0.5, 0.5, 0.5], n)
+    # equal successes: the faster wins; equal times: the failure that came closer wins
+    assert score(2, [0.1, 0.1, 1.0, 1.0], n) > score(2, [0.3, 0.3, 1.0, 1.0], n)
+    assert score(1, [0.1, 0.6, 1.0, 1.0], n) > score(1, [0.1, 0.9, 1.0, 1.0], n)
+    assert math.isclose(score(4, [0.0] * 4, n), 1.0)

@@ -1,0 +1,85 @@
+"""wmppi tune end to end on the CPU (a tiny task, K = 16): a study runs, resumes from its SQLite file, prunes,
+writes a task file that loads and confirms it; two worker processes share one study."""
+
+import pytest
+
+optuna = pytest.importorskip("optuna", reason="the tune extra (pip install 'wmppi[tune]') is not installed")
+
+from optuna.trial import TrialState  # noqa: E402
+from tune_tiny_task import write_tiny_task  # noqa: E402
+
+from wmppi.cli import main  # noqa: E402
+from wmppi.task import load_task  # noqa: E402
+from wmppi.tune.study import SETTINGS_ATTR, run_workers  # noqa: E402
+from wmppi.tune.trial import TrialSettings, prepare  # noqa: E402
+
+FIXED = ["objective[3].weight", "robots[0].controls[2].noise_sigma", "mppi.eta_ratio"]
+
+
+def _study(url, name):
+    return optuna.load_study(study_name=name, storage=url)
+
+
+def test_a_study_runs_resumes_and_writes_a_task_that_loads(tmp_path, monkeypatch, capsys):
+    task = write_tiny_task(tmp_path, max_time=1.0,
+                           tune={"fix": FIXED, "bound": {"objective[1].weight": [0.05, 1.0]}})
+    monkeypatch.chdir(tmp_path)  # the default storage: out/tune/TASK.db
+    out = tmp_path / "best.yaml"
+    common = [str(task), "--episodes", "2", "--out", str(out)]
+    assert main(["tune", *common, "--trials", "2", "--confirm-runs", "0"]) == 0
+    url = f"sqlite:///{tmp_path / 'out' / 'tune' / 'tiny_push.db'}"
+    first = _study(url, "tiny_push").trials
+    assert len(first) == 2 and all(t.state == TrialState.COMPLETE for t in first)
+    # trial 0 is the task's own values; the fixed parameters are not searched, the bound one stays inside
+    assert first[0].params["objective[1].weight"] == pytest.approx(0.1)
+    assert all(name not in t.params for t in first for name in FIXED)
+    assert all(0.05 <= t.params["objective[1].weight"] <= 1.0 for t in first)
+    capsys.readouterr()
+    # the same command with more trials resumes: the two stored trials are kept, one more runs
+    assert main(["tune", *common, "--trials", "3", "--confirm-runs", "1"]) == 0
+    text = capsys.readouterr()
+    trials = _study(url, "tiny_push").trials
+    assert len(trials) == 3
+    assert [t.params for t in trials[:2]] == [t.params for t in first]
+    assert "3/3 trials" in text.err and "best score" in text.err and "left ~" in text.err
+    # the best trial's values are in a task file that loads; the confirmation ran on seeds 2.. (unseen)
+    study = _study(url, "tiny_push")
+    tuned = load_task(out)
+    assert tuned.objective[1].weight == pytest.approx(study.best_trial.params["objective[1].weight"])
+    assert tuned.robot.controls[0].noise_sigma == pytest.approx(
+        study.best_trial.params["robots[0].controls[0].noise_sigma"])
+    assert tuned.objective[3].weight == load_task(task).objective[3].weight  # fixed
+    assert f"wmppi eval {out} --pose 1 --runs 1 --seed 2" in text.out
+    assert "| tiny_push | 1 | 1 |" in text.out
+    # a resumed study must run with its own settings
+    assert main(["tune", *common, "--trials", "3", "--episodes", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "--episodes" in err and "ran with episodes = 2" in err
+    assert study.user_attrs[SETTINGS_ATTR]["episodes"] == 2
+
+
+def test_a_clearly_worse_trial_is_pruned_after_its_first_episode(tmp_path):
+    task = write_tiny_task(tmp_path, max_time=1.0, tune={"fix": FIXED})
+    settings = TrialSettings(task=str(task), episodes=2, seed=0, device="cpu", prune_after=1)
+    url = f"sqlite:///{tmp_path / 'prune.db'}"
+    study = run_workers(settings, prepare(settings), url=url, name="prune", trials=5, pruner_startup=1,
+                        progress=False)
+    pruned = study.get_trials(states=(TrialState.PRUNED,))
+    assert len(study.trials) == 5 and pruned
+    for t in pruned:  # stopped early, each below the complete trials' values at its last step
+        step = max(t.intermediate_values)
+        assert step < 2 and t.user_attrs["episodes"] == step
+        done = [c.intermediate_values[step] for c in study.get_trials(states=(TrialState.COMPLETE,))
+                if c.number < t.number]
+        assert t.intermediate_values[step] < max(done)
+
+
+def test_two_worker_processes_run_distinct_trials_of_one_study(tmp_path):
+    task = write_tiny_task(tmp_path, max_time=0.6, tune={"fix": FIXED})
+    settings = TrialSettings(task=str(task), episodes=1, seed=0, device="cpu", prune_after=0)
+    url = f"sqlite:///{tmp_path / 'workers.db'}"
+    study = run_workers(settings, prepare(settings), url=url, name="two", trials=4, workers=2, progress=False)
+    trials = study.get_trials(states=(TrialState.COMPLETE,))
+    assert len(trials) == 4 and sorted(t.number for t in trials) == [0, 1, 2, 3]
+    assert len({t.user_attrs["worker"] for t in trials}) == 2
+    assert len({tuple(sorted(t.params.items())) for t in trials}) == 4
