@@ -80,3 +80,29 @@ def test_the_score_ranks_success_rate_first_then_time_then_distance():
     assert score(2, [0.1, 0.1, 1.0, 1.0], n) > score(2, [0.3, 0.3, 1.0, 1.0], n)
     assert score(1, [0.1, 0.6, 1.0, 1.0], n) > score(1, [0.1, 0.9, 1.0, 1.0], n)
     assert math.isclose(score(4, [0.0] * 4, n), 1.0)
+
+
+def test_the_tuning_pages_sections_load():
+    # docs/tuning.md's tune section on push_box_diffdrive (its goal_yaw term has no fade radius to add), its
+    # layouts section on push_box (which ships it)
+    import re
+    from pathlib import Path
+
+    import yaml
+
+    from wmppi.schema import from_mapping
+    from wmppi.task import TaskConfig
+
+    page = (Path(__file__).resolve().parent.parent / "docs" / "tuning.md").read_text()
+    blocks = [yaml.safe_load(b) for b in re.findall(r"```yaml\n(.*?)```", page, re.S)]
+    sections = {key: b[key] for b in blocks for key in ("tune", "layouts") if key in b}
+    for name, key in (("push_box_diffdrive", "tune"), ("push_box", "layouts")):
+        data = dict(load_yaml(task_path(name)), **{key: sections[key]})
+        source = str(task_path(name))
+        task = from_mapping(TaskConfig, dict(data, source=source, folder=str(task_path(name).parent)), source)
+        if key == "tune":
+            names = {p.name for p in search_space(task)}
+            assert {"mppi.horizon", "mppi.n_knots", "objective[2].radius"} <= names
+            assert "objective[4].weight" not in names
+        else:
+            assert task.layouts == load_task("push_box").layouts

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -81,7 +82,7 @@ def run(args) -> int:
                                  max_time=args.max_time, seed=args.seed, device=str(device.alias), prune_after=0)
         prepared = prepare(settings)
         prune_after = len(prepared.poses) if args.prune_after is None else args.prune_after
-        settings = TrialSettings(**{**settings.__dict__, "prune_after": prune_after})
+        settings = dataclasses.replace(settings, prune_after=prune_after)
         url = storage_url(args.storage, name)
         study_name = args.study or name
         out = Path(args.out) if args.out is not None else Path("out") / "tune" / f"{name}.yaml"

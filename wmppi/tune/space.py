@@ -11,7 +11,7 @@ Default space (every parameter log-uniform, and widened to hold the task's own v
 A task's ``tune`` section changes it::
 
     tune:
-      fix: [objective[4].weight]                       # keep the task's value
+      fix: ["objective[4].weight"]                     # keep the task's value (quoted inside [ ])
       bound:
         objective[1].weight: [1.0, 8.0]                # [low, high], log scale
         mppi.eta_lower: {low: 2.0, high: 20.0, log: false}
