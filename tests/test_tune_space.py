@@ -106,3 +106,30 @@ def test_the_tuning_pages_sections_load():
             assert "objective[4].weight" not in names
         else:
             assert task.layouts == load_task("push_box").layouts
+
+
+def test_wmppi_tune_without_the_extra_names_it(monkeypatch, capsys):
+    import sys
+
+    from wmppi.cli import main
+
+    monkeypatch.setitem(sys.modules, "optuna", None)  # import optuna fails as if it were not installed
+    assert main(["tune", "push_box"]) == 2
+    assert "pip install 'wmppi[tune]'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--trials", "0"], "--trials: must be >= 1"),
+    (["--episodes", "0"], "--episodes: must be >= 1"),
+    (["--poses", "7"], "--poses: unknown pose '7'"),
+    (["--poses", "random:3"], "--poses: 'random:3'"),
+    (["--prune-after", "-1"], "--prune-after"),
+])
+def test_wmppi_tune_rejects_bad_arguments_before_any_trial(tmp_path, monkeypatch, capsys, args, words):
+    from wmppi.cli import main
+
+    monkeypatch.chdir(tmp_path)
+
+    task = write_tiny_task(tmp_path)  # no layouts section: random:N is an error
+    assert main(["tune", str(task), "--out", str(tmp_path / "t.yaml"), *args]) == 2
+    assert words in capsys.readouterr().err
