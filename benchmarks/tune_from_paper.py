@@ -123,7 +123,9 @@ def main(argv=None) -> int:
                 ttg = "-" if s.time_to_goal_mean is None else f"{s.time_to_goal_mean:.2f} +- {s.time_to_goal_std:.2f}"
                 rows.append((case, label, s.pose, f"{s.successes}/{s.runs}", ttg))
             print(f"  {label}: " + ", ".join(f"pose {s.pose} {s.successes}/{s.runs}" for s in summaries), flush=True)
-    print(f"\nConfirmation on seeds {args.seed + args.episodes} on ({device.alias}, {device.name}):")
+    first = args.seed + args.episodes
+    print(f"\nConfirmation ({device.alias}, {device.name}): named poses on seeds {first}.."
+          f"{first + args.confirm_runs - 1}, random layouts drawn from seed {first}, one episode each (seed {first}):")
     print("| case | weights | pose | successes | time to goal [s] |\n|---|---|---|---|---|")
     for row in rows:
         print("| " + " | ".join(row) + " |")

@@ -82,7 +82,8 @@ class LayoutConfig:
     def check_task(self, task) -> None:
         """Check the names against ``task`` (its poses and actors); the message names the file and field."""
         base = task.default_pose if self.base_pose is None else self.base_pose
-        check(base in task.poses, task.source, "layouts.base_pose", f"{base!r} is not among the poses {list(task.poses)}")
+        check(base in task.poses, task.source, "layouts.base_pose",
+              f"{base!r} is not among the poses {list(task.poses)}")
         placed = task.poses[base].actors
         for name in self.actors:
             check(name in placed, task.source, f"layouts.actors.{name}",
