@@ -90,4 +90,5 @@ def test_two_machines_share_a_study_on_a_postgresql_server(tmp_path, postgres):
     assert trials <= len(done) <= trials + 1
     assert len({t.number for t in done}) == len(done)
     assert len({t.user_attrs["worker"] for t in done}) == 2, outputs
+    assert sum(bool(t.user_attrs.get("start")) for t in study.trials) == 1  # one creator queued the start
     assert all((tmp_path / f"best{i}.yaml").is_file() for i in range(2))

@@ -99,13 +99,21 @@ def open_study(url: str, name: str, settings: TrialSettings, prepared: Prepared,
     import optuna
 
     storage = open_storage(url)
-    study = optuna.create_study(study_name=name, storage=storage, direction="maximize", load_if_exists=True,
-                                sampler=_sampler(seed, shared), pruner=_pruner(pruner_startup))
+    options = {"study_name": name, "storage": storage, "sampler": _sampler(seed, shared),
+               "pruner": _pruner(pruner_startup)}
+    try:  # only the worker that creates the study queues the task's own values (machines start together)
+        study = optuna.create_study(direction="maximize", **options)
+        created = True
+    except optuna.exceptions.DuplicatedStudyError:
+        study = optuna.load_study(**options)
+        created = False
+    if study.direction != optuna.study.StudyDirection.MAXIMIZE:
+        raise ConfigError(f"--study: study {name!r} minimises; it is not a wmppi tune study")
     mine = _settings_attr(settings)
     stored = study.user_attrs.get(SETTINGS_ATTR)
     if stored is None:
         study.set_user_attr(SETTINGS_ATTR, mine)
-        if not study.trials:
+        if created:
             study.enqueue_trial(start_values(prepared.task, prepared.space), user_attrs={"start": True})
     else:
         for key, value in mine.items():
