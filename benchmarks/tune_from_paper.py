@@ -124,8 +124,8 @@ def main(argv=None) -> int:
                 rows.append((case, label, s.pose, f"{s.successes}/{s.runs}", ttg))
             print(f"  {label}: " + ", ".join(f"pose {s.pose} {s.successes}/{s.runs}" for s in summaries), flush=True)
     first = args.seed + args.episodes
-    print(f"\nConfirmation ({device.alias}, {device.name}): named poses on seeds {first}.."
-          f"{first + args.confirm_runs - 1}, random layouts drawn from seed {first}, one episode each (seed {first}):")
+    print(f"\nConfirmation ({device.alias}, {device.name}), seeds from {first}: a named pose {args.confirm_runs} "
+          f"episodes, a random layout (drawn from seed {first}) one:")
     print("| case | weights | pose | successes | time to goal [s] |\n|---|---|---|---|---|")
     for row in rows:
         print("| " + " | ".join(row) + " |")
