@@ -1,5 +1,6 @@
 """The ``wmppi`` command: ``wmppi run TASK`` runs the closed loop with a live progress line; ``wmppi eval TASK``
-runs many episodes per pose and writes the paper's Table I (see :mod:`wmppi.evaluation` and :mod:`wmppi.report`)."""
+runs many episodes per pose and writes the paper's Table I (see :mod:`wmppi.evaluation` and :mod:`wmppi.report`);
+``wmppi tune TASK`` searches the task's weights with Optuna (see :mod:`wmppi.tune`)."""
 
 from __future__ import annotations
 
@@ -28,7 +29,8 @@ def _parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("eval", help="run N randomized episodes per pose and write results.json, table.md, TASK.png")
     ev.add_argument("task", help="a shipped task (push_box) or a task YAML file")
     ev.add_argument("--pose", nargs="+", action="extend", default=None, metavar="N",
-                    help="problem configurations, repeatable (default: every pose of the task)")
+                    help="problem configurations, repeatable, or random:N for N random layouts drawn with --seed "
+                         "(default: every pose of the task)")
     ev.add_argument("--runs", type=int, default=20, help="episodes per pose (default: 20)")
     ev.add_argument("--device", default=None, help="cpu or cuda (default: Warp's default device)")
     ev.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
@@ -50,6 +52,9 @@ def _parser() -> argparse.ArgumentParser:
     from wmppi import prebuild
 
     prebuild.add_parser(sub)
+    from wmppi.tune.cli import add_parser as add_tune_parser
+
+    add_tune_parser(sub)
     return parser
 
 
@@ -85,6 +90,7 @@ def _eval(args) -> int:
 
     from wmppi.config import ConfigError
     from wmppi.evaluation import check_arguments, evaluate
+    from wmppi.layouts import expand_poses
     from wmppi.progress import ProgressBar
     from wmppi.report import markdown_table, write_results
     from wmppi.task import load_task
@@ -93,6 +99,7 @@ def _eval(args) -> int:
     try:
         task = load_task(args.task)
         runner = eval_runner(args)
+        task, args.pose = expand_poses(task, args.pose, seed=args.seed, name="--pose")  # random:N layouts
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
         _check_seed(task, args.seed, args.runs)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
@@ -140,6 +147,13 @@ def main(argv=None) -> int:
         from wmppi import prebuild
 
         return prebuild.run(args)
+    if args.command == "tune":
+        import warp as wp
+
+        from wmppi.tune.cli import run as tune
+
+        wp.config.log_level = wp.LOG_WARNING
+        return tune(args)
     if args.command == "eval":
         import warp as wp
 
