@@ -3,7 +3,7 @@
     python benchmarks/tune_from_paper.py --device cuda [--trials 60] [--episodes 4] [--workers 1]
         [--cases push_box push_box_diffdrive push_box_random] [--confirm-runs 20] [--out out/tune_from_paper]
 
-Each case writes a copy of the shipped task with the seed paper's weights (push_box: omega_t 0.2, omega_Op 2,
+Each case writes a copy of the shipped task with the paper's weights (push_box: omega_t 0.2, omega_Op 2,
 omega_Or 3, omega_a 0.6, omega_c 10, no fades and no clearance terms; push_box_diffdrive: omega_t 0.1,
 omega_Op 2, omega_Or 3, omega_a 0.6, omega_c 100 with the shipped 1 cm margin), runs ``wmppi tune`` on it
 (the default search space: the weights, the contact margin, the noise sigmas, the eta band), and confirms on
@@ -50,7 +50,7 @@ def paper_task(shipped: str, folder: Path, name: str) -> Path:
     from wmppi.task import task_path
 
     data = load_yaml(task_path(shipped))
-    data.update(name=name, objective=PAPER[shipped], notes=f"{shipped} with the seed paper's weights.")
+    data.update(name=name, objective=PAPER[shipped], notes=f"{shipped} with the paper's weights.")
     data.pop("tune", None)
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
