@@ -38,7 +38,7 @@ def main(argv=None) -> int:
         for label, scramble in (("textbook", False), ("scrambled", True)):
             task = dataclasses.replace(base, mppi=dict(base.mppi, halton_scramble=scramble))
             result = evaluate(task, poses=args.poses, runs=args.runs, samples=args.samples, device=args.device,
-                              max_time=args.max_time, progress=False)
+                              max_time=args.max_time)
             for s in result.summaries():
                 ttg = "-" if s.time_to_goal_mean is None else f"{s.time_to_goal_mean:.2f} +- {s.time_to_goal_std:.2f}"
                 plan = "-" if s.plan_time_mean is None else f"{1e3 * s.plan_time_mean:.1f}"

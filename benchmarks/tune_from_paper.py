@@ -114,7 +114,7 @@ def main(argv=None) -> int:
         for label, source in (("tuned", tuned), ("paper", path), ("hand-tuned", shipped)):
             task, confirm = expand_poses(load_task(source), spec, seed=seed, name="--confirm-poses")
             r = evaluate(task, poses=confirm, runs=runs, samples=args.samples, seed=seed, device=device,
-                         max_time=args.max_time, progress=False)
+                         max_time=args.max_time)
             summaries = r.summaries()
             if layouts:
                 successes = sum(s.successes for s in summaries)

@@ -67,7 +67,9 @@ def run(args) -> int:
     import warp as wp
 
     from wmppi.config import ConfigError
-    from wmppi.evaluation import evaluate, markdown_table
+    from wmppi.evaluation import evaluate
+    from wmppi.progress import ProgressBar
+    from wmppi.report import markdown_table
     from wmppi.layouts import expand_poses
     from wmppi.task import load_task
     from wmppi.tune.study import run_workers, write_best
@@ -128,7 +130,8 @@ def run(args) -> int:
     try:
         tuned, confirm = expand_poses(load_task(path), spec, seed=seed, name="--confirm-poses")
         result = evaluate(tuned, poses=confirm, runs=args.confirm_runs, samples=args.samples, seed=seed,
-                          device=device, max_time=args.max_time, progress=True)
+                          device=device, max_time=args.max_time,
+                          progress=ProgressBar(len(confirm) * args.confirm_runs))
     except (ConfigError, ValueError) as e:
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2
