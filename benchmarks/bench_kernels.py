@@ -68,8 +68,7 @@ def bench_case(device, K, T, nu, *, repeats, with_torch, with_numpy):
         "rollout": lambda: rollout.rollout(m.controls, m.step_costs, m.terminal_costs),
         "weights": lambda: wp.launch_tiled(
             weighting.compute_weights, dim=[1],
-            inputs=[m.step_costs, m.terminal_costs, c.gamma, 0, c.eta_lower, c.eta_upper, c.beta_step, c.beta_min,
-                    c.beta_max, c.bisection_steps, m.beta_state, m.costs, m.weights, m.stats, m.counts],
+            inputs=[m.step_costs, m.terminal_costs, m.weighting_params, 0, c.bisection_steps, m.beta_state, m.costs, m.weights, m.stats, m.counts],
             block_dim=m._block, device=device),
         "update+shift": lambda: (
             wp.launch_tiled(update.weighted_mean, dim=[T * nu],

@@ -1,5 +1,8 @@
 """Cost stage: per-world cost terms, each adding ``weight * term`` to ``costs[w, column]``.
 
+Every weight is read from a device array (``weights[weight_index]``, or the pose terms' ``weights[i]``), never a
+scalar launch argument: the host changes a weight between iterations and a captured graph uses it at once.
+
 The pose terms of an objective run in one launch per step (:func:`cost_pose_terms`); each contact term is one
 launch over the contact rows (:func:`cost_contact`) after Newton's contact kinematics.
 
@@ -176,7 +179,8 @@ def cost_contact(
     group_bit: int,
     margin: float,
     stiffness: float,
-    weight: float,
+    weights: wp.array[float],
+    weight_index: int,
     column: int,
     costs: wp.array2d[float],
 ):
@@ -193,7 +197,7 @@ def cost_contact(
     value = stiffness * wp.max(0.0, margin - distance[i])
     if contact_f.shape[0] > 0:
         value += wp.length(wp.spatial_top(contact_f[i]))
-    wp.atomic_add(costs, w, column, weight * value)
+    wp.atomic_add(costs, w, column, weights[weight_index] * value)
 
 
 @wp.kernel
@@ -201,7 +205,8 @@ def cost_control_effort(
     controls: wp.array3d[float],
     step: int,
     scale: wp.array[float],
-    weight: float,
+    weights: wp.array[float],
+    weight_index: int,
     column: int,
     costs: wp.array2d[float],
 ):
@@ -211,7 +216,7 @@ def cost_control_effort(
     for c in range(controls.shape[2]):
         u = controls[w, step, c]
         acc += scale[c] * u * u
-    wp.atomic_add(costs, w, column, weight * acc)
+    wp.atomic_add(costs, w, column, weights[weight_index] * acc)
 
 
 @wp.kernel
@@ -221,7 +226,8 @@ def cost_joint_limits(
     coords: wp.array[int],
     lower: wp.array[float],
     upper: wp.array[float],
-    weight: float,
+    weights: wp.array[float],
+    weight_index: int,
     column: int,
     costs: wp.array2d[float],
 ):
@@ -236,7 +242,7 @@ def cost_joint_limits(
         lo = wp.max(0.0, lower[j] - q)
         hi = wp.max(0.0, q - upper[j])
         acc += lo * lo + hi * hi
-    wp.atomic_add(costs, w, column, weight * acc)
+    wp.atomic_add(costs, w, column, weights[weight_index] * acc)
 
 
 @wp.kernel
@@ -251,7 +257,8 @@ def cost_grasp_closure(
     lower: wp.array[float],
     opening: wp.array[float],
     radius: float,
-    weight: float,
+    weights: wp.array[float],
+    weight_index: int,
     column: int,
     costs: wp.array2d[float],
 ):
@@ -277,4 +284,4 @@ def cost_grasp_closure(
         c = wp.min((opening[j] - q) / (opening[j] - lower[j]), 1.0)
         least = wp.min(least, wp.max(c, 0.0))  # opened wider than the opening earns and costs nothing near it
         most = wp.max(most, c * c)
-    wp.atomic_add(costs, w, column, weight * ((1.0 - s) * most - s * least))
+    wp.atomic_add(costs, w, column, weights[weight_index] * ((1.0 - s) * most - s * least))

@@ -8,7 +8,9 @@ leave the device. Samples whose cost is NaN or infinite get zero weight and are 
 import warp as wp
 
 __all__ = ["compute_weights", "discounted_cost", "BETA_BISECTION", "BETA_MULTIPLICATIVE", "STAT_ETA", "STAT_BETA",
-           "STAT_MIN_COST", "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED"]
+           "STAT_MIN_COST", "STAT_MEAN_COST", "COUNT_BEST", "COUNT_BAD", "COUNT_ALL_BAD", "COUNT_BAND_MISSED",
+           "PARAM_GAMMA", "PARAM_ETA_LOWER", "PARAM_ETA_UPPER", "PARAM_BETA_STEP", "PARAM_BETA_MIN", "PARAM_BETA_MAX",
+           "PARAM_COUNT", "weighting_params"]
 
 # the ``rule`` of compute_weights (``MPPIConfig.beta_rule``)
 BETA_BISECTION = wp.constant(0)
@@ -23,6 +25,21 @@ COUNT_BEST = wp.constant(0)
 COUNT_BAD = wp.constant(1)
 COUNT_ALL_BAD = wp.constant(2)
 COUNT_BAND_MISSED = wp.constant(3)
+
+# layout of compute_weights' ``params`` (float): the options read on the device every iteration
+PARAM_GAMMA = wp.constant(0)
+PARAM_ETA_LOWER = wp.constant(1)
+PARAM_ETA_UPPER = wp.constant(2)
+PARAM_BETA_STEP = wp.constant(3)
+PARAM_BETA_MIN = wp.constant(4)
+PARAM_BETA_MAX = wp.constant(5)
+PARAM_COUNT = 6
+
+
+def weighting_params(gamma: float, eta_lower: float, eta_upper: float, beta_step: float, beta_min: float,
+                     beta_max: float) -> list[float]:
+    """The host values of compute_weights' ``params``, in their ``PARAM_*`` order."""
+    return [gamma, eta_lower, eta_upper, beta_step, beta_min, beta_max]
 
 
 @wp.func
@@ -41,13 +58,8 @@ def discounted_cost(step_costs: wp.array2d[float], terminal_costs: wp.array[floa
 def compute_weights(
     step_costs: wp.array2d[float],
     terminal_costs: wp.array[float],
-    gamma: float,
+    params: wp.array[float],
     rule: int,
-    eta_lower: float,
-    eta_upper: float,
-    beta_step: float,
-    beta_min: float,
-    beta_max: float,
     bisection_steps: int,
     beta_state: wp.array[float],
     costs: wp.array[float],
@@ -56,6 +68,10 @@ def compute_weights(
     counts: wp.array[int],
 ):
     """``C_k = sum_t gamma^t step_costs[k, t] + terminal_costs[k]``; ``w_k = exp(-(C_k - min C) / beta) / eta``.
+
+    ``params`` holds gamma, eta_lower, eta_upper, beta_step, beta_min and beta_max at the ``PARAM_*`` indices
+    (:func:`weighting_params`): a device array, so that the host changes them between iterations of a captured
+    graph.
 
     ``beta_state[0]`` is the beta of the previous iteration. With ``rule == BETA_BISECTION`` it is kept when
     eta already lies in ``[eta_lower, eta_upper]``, else replaced by a bisection on log beta over
@@ -67,6 +83,12 @@ def compute_weights(
     _, lane = wp.tid()
     stride = wp.block_dim()
     sample_count = costs.shape[0]
+    gamma = params[PARAM_GAMMA]
+    eta_lower = params[PARAM_ETA_LOWER]
+    eta_upper = params[PARAM_ETA_UPPER]
+    beta_step = params[PARAM_BETA_STEP]
+    beta_min = params[PARAM_BETA_MIN]
+    beta_max = params[PARAM_BETA_MAX]
 
     local_min = float(wp.inf)
     local_sum = float(0.0)

@@ -126,7 +126,7 @@ def test_contact_cost_adds_force_and_penetration_of_the_group_only():
         f = wp.array(force, dtype=wp.spatial_vector) if with_force else wp.empty(0, dtype=wp.spatial_vector)
         wp.launch(k.cost_contact, dim=4, inputs=[wp.array([3], dtype=int), wp.array(shape0), wp.array(shape1),
                                                  wp.array(distance), f, wp.array(shape_world), wp.array(groups), 1,
-                                                 margin, stiffness, weight, 0, costs])
+                                                 margin, stiffness, wp.array([weight], dtype=float), 0, 0, costs])
         # world 0: row 0 (|f| 5, penetration 12 mm); world 1: row 2 (|f| 2, a 5 mm gap); ground and dead rows: none
         expected = weight * np.array([(5.0 if with_force else 0.0) + stiffness * 0.012,
                                       (2.0 if with_force else 0.0)])
@@ -148,7 +148,7 @@ def test_grasp_closure_matches_numpy_and_rewards_closing_only_near_the_object():
     wp.launch(k.cost_grasp_closure, dim=K, inputs=[
         wp.array(q.astype(np.float32), dtype=wp.transform), nb, 0, 1, wp.array(joint_q.reshape(-1).astype(np.float32)),
         ncoords, wp.array(coords.astype(np.int32)), wp.array(lower.astype(np.float32)),
-        wp.array(opening.astype(np.float32)), radius, weight, 0, costs])
+        wp.array(opening.astype(np.float32)), radius, wp.array([weight], dtype=float), 0, 0, costs])
     c = np.minimum((opening - joint_q[:, coords]) / (opening - lower), 1.0)
     d = np.linalg.norm(p[:, 0] - p[:, 1], axis=1)
     s = np.exp(-(d / radius) ** 2)
@@ -165,7 +165,7 @@ def test_grasp_closure_matches_numpy_and_rewards_closing_only_near_the_object():
         wp.launch(k.cost_grasp_closure, dim=1, inputs=[
             wp.array(p2.astype(np.float32), dtype=wp.transform), nb, 0, 1, wp.array(jq), ncoords,
             wp.array(coords.astype(np.int32)), wp.array(lower.astype(np.float32)), wp.array(opening.astype(np.float32)),
-            radius, weight, 0, out])
+            radius, wp.array([weight], dtype=float), 0, 0, out])
         return float(out.numpy()[0, 0])
 
     assert cost_at(0.0, 0.8) < cost_at(0.0, 0.2) < 0.0  # at the object, closing pays

@@ -18,8 +18,11 @@ def _run(device, step_costs, terminal, *, gamma=0.95, rule=weighting.BETA_BISECT
                stats=wp.zeros(4, dtype=float, device=device), counts=wp.zeros(4, dtype=int, device=device))
     wp.launch_tiled(weighting.compute_weights, dim=[1],
                     inputs=[wp.array(step_costs.astype(np.float32), device=device),
-                            wp.array(terminal.astype(np.float32), device=device), gamma, rule, eta[0], eta[1],
-                            beta_step, beta_range[0], beta_range[1], steps, out["beta_state"], out["costs"],
+                            wp.array(terminal.astype(np.float32), device=device),
+                            wp.array(np.array(weighting.weighting_params(gamma, eta[0], eta[1], beta_step,
+                                                                         beta_range[0], beta_range[1]),
+                                              dtype=np.float32), device=device),
+                            rule, steps, out["beta_state"], out["costs"],
                             out["weights"], out["stats"], out["counts"]], block_dim=block, device=device)
     return {k: v.numpy().copy() for k, v in out.items()}
 

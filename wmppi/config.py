@@ -7,7 +7,7 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["MPPIConfig", "ConfigError", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32", "is_block_dim"]
+__all__ = ["MPPIConfig", "ConfigError", "LIVE", "live_fields", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32", "is_block_dim"]
 
 FLOAT32_MAX = 3.4028234663852886e38
 """Values are stored in float32 on the device: larger magnitudes would become infinite there."""
@@ -20,6 +20,16 @@ NOISE_KINDS = ("halton_shifted", "halton_fixed", "gaussian")
 BETA_RULES = ("bisection", "multiplicative")
 """``bisection``: an exact solve of beta on the device so that eta lands inside the band (default);
 ``multiplicative``: the paper's rule, one multiplicative step per iteration."""
+
+
+LIVE = {"live": True}
+"""Field metadata of an option a running planner takes between iterations, without rebuilding (the kernels read
+it from a device array); every other option needs a new planner."""
+
+
+def live_fields(cls) -> tuple[str, ...]:
+    """The names of the fields of dataclass ``cls`` marked :data:`LIVE`."""
+    return tuple(f.name for f in dataclasses.fields(cls) if f.metadata.get("live"))
 
 
 class ConfigError(ValueError):
@@ -35,6 +45,9 @@ def is_block_dim(value) -> bool:
 @dataclasses.dataclass(frozen=True, kw_only=True)
 class MPPIConfig:
     """Options of the MPPI core.
+
+    The fields marked :data:`LIVE` (noise_sigma, gamma, the eta band, beta_step and the beta limits) change in a
+    running planner (:meth:`wmppi.mppi.MPPI.set_live`); the others need a new one.
 
     Attributes:
         samples: K, number of sampled control sequences per iteration.
@@ -66,20 +79,20 @@ class MPPIConfig:
     samples: int = 256
     horizon: int = 16
     nu: int = 2
-    noise_sigma: tuple[float, ...] = (1.0, 1.0)
+    noise_sigma: tuple[float, ...] = dataclasses.field(default=(1.0, 1.0), metadata=LIVE)
     u_min: tuple[float, ...] = (-1.0, -1.0)
     u_max: tuple[float, ...] = (1.0, 1.0)
     noise: str = "halton_shifted"
     n_knots: int = 4
     spline_degree: int = 2
-    gamma: float = 1.0
+    gamma: float = dataclasses.field(default=1.0, metadata=LIVE)
     beta: float = 1.0
     beta_rule: str = "bisection"
-    eta_lower: float = 5.0
-    eta_upper: float = 10.0
-    beta_step: float = 0.1
-    beta_min: float = 1.0e-6
-    beta_max: float = 1.0e6
+    eta_lower: float = dataclasses.field(default=5.0, metadata=LIVE)
+    eta_upper: float = dataclasses.field(default=10.0, metadata=LIVE)
+    beta_step: float = dataclasses.field(default=0.1, metadata=LIVE)
+    beta_min: float = dataclasses.field(default=1.0e-6, metadata=LIVE)
+    beta_max: float = dataclasses.field(default=1.0e6, metadata=LIVE)
     bisection_steps: int = 60
     sample_mean: bool = True
     sample_zero: bool = False

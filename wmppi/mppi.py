@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 import warp as wp
 
-from wmppi.config import MPPIConfig, finite32
+from wmppi.config import ConfigError, MPPIConfig, finite32, live_fields
 from wmppi.halton import first_primes
 from wmppi.kernels import sampling, update, weighting
 from wmppi.rollout import Rollout
@@ -109,6 +109,7 @@ class MPPI:
             self.u_min = wp.array(np.asarray(c.u_min, dtype=np.float32))
             self.u_max = wp.array(np.asarray(c.u_max, dtype=np.float32))
             self.beta_state = wp.array(np.array([c.beta], dtype=np.float32))
+            self.weighting_params = wp.zeros(weighting.PARAM_COUNT, dtype=float)
             self.stats = wp.zeros(4, dtype=float)
             self.counts = wp.zeros(4, dtype=int)
             self.iteration = wp.zeros(1, dtype=int)
@@ -135,11 +136,36 @@ class MPPI:
         self.plan.assign(plan)
         wp.launch(sampling.clamp_plan, dim=(c.horizon, c.nu), inputs=[self.plan, self.u_min, self.u_max],
                   device=self.device)
-        self.sigma.assign(np.asarray(c.noise_sigma, dtype=np.float32))
+        self._assign_live(c)
         self.beta_state.assign(np.array([c.beta], dtype=np.float32))
         self.iteration.zero_()
         self.stats.zero_()
         self.counts.zero_()
+
+    def set_live(self, **changes) -> MPPIConfig:
+        """Change options marked live (:func:`wmppi.config.live_fields`: noise_sigma, gamma, eta band, beta_step,
+        beta limits) between iterations; returns the new configuration.
+
+        Host-to-device copies into the arrays the kernels read: a captured graph uses the new values at its next
+        replay, without a recapture. ``noise_sigma`` replaces the (possibly adapted) standard deviation.
+
+        Raises:
+            ConfigError: a field that is not live, or a value the configuration refuses (nothing is changed then).
+        """
+        live = live_fields(MPPIConfig)
+        for name in changes:
+            if name not in live:
+                raise ConfigError(f"MPPI.set_live: field '{name}' needs a new planner (live fields: {', '.join(live)})")
+        config = self.config.replace(**changes)
+        self.config = config
+        self._assign_live(config, sigma="noise_sigma" in changes)
+        return config
+
+    def _assign_live(self, c: MPPIConfig, *, sigma: bool = True) -> None:
+        params = weighting.weighting_params(c.gamma, c.eta_lower, c.eta_upper, c.beta_step, c.beta_min, c.beta_max)
+        self.weighting_params.assign(np.asarray(params, dtype=np.float32))
+        if sigma:
+            self.sigma.assign(np.asarray(c.noise_sigma, dtype=np.float32))
 
     def set_plan(self, plan: np.ndarray) -> None:
         """Replace the mean plan (``(T, nu)``, clamped to the limits) and keep everything else."""
@@ -167,9 +193,8 @@ class MPPI:
         self.rollout.rollout(self.controls, self.step_costs, self.terminal_costs)
         rule = weighting.BETA_BISECTION if c.beta_rule == "bisection" else weighting.BETA_MULTIPLICATIVE
         wp.launch_tiled(weighting.compute_weights, dim=[1],
-                        inputs=[self.step_costs, self.terminal_costs, c.gamma, rule, c.eta_lower, c.eta_upper,
-                                c.beta_step, c.beta_min, c.beta_max, c.bisection_steps, self.beta_state,
-                                self.costs, self.weights, self.stats, self.counts],
+                        inputs=[self.step_costs, self.terminal_costs, self.weighting_params, rule, c.bisection_steps,
+                                self.beta_state, self.costs, self.weights, self.stats, self.counts],
                         block_dim=self._block, device=d)
         cov = int(c.covariance_update)
         wp.launch_tiled(update.weighted_mean, dim=[T * nu],

@@ -118,27 +118,30 @@ def _gripper_coords(sim, term: TermConfig, where: str) -> dict:
 
 
 def _launch_contact(objective, sim, term, r, controls, step, column, costs):
-    sim.launch_contact_cost(r["group"], costs, column, weight=term.weight, margin=term.margin,
+    sim.launch_contact_cost(r["group"], costs, column, weight=r["weights"], weight_index=r["weight_index"],
+                            margin=term.margin,
                             stiffness=sim.task.simulation.contact_ke, forces=sim.has_contact_forces)
 
 
 def _launch_control_effort(objective, sim, term, r, controls, step, column, costs):
     if controls is not None:  # a terminal cost has no controls
         wp.launch(k.cost_control_effort, dim=sim.world_count,
-                  inputs=[controls, step, objective.control_scale, term.weight, column, costs], device=sim.device)
+                  inputs=[controls, step, objective.control_scale, r["weights"], r["weight_index"], column, costs],
+                  device=sim.device)
 
 
 def _launch_joint_limits(objective, sim, term, r, controls, step, column, costs):
     wp.launch(k.cost_joint_limits, dim=sim.world_count,
-              inputs=[sim.state.joint_q, sim.coords_per_world, r["coords"], r["lower"], r["upper"], term.weight,
-                      column, costs], device=sim.device)
+              inputs=[sim.state.joint_q, sim.coords_per_world, r["coords"], r["lower"], r["upper"], r["weights"],
+                      r["weight_index"], column, costs], device=sim.device)
 
 
 def _launch_grasp_closure(objective, sim, term, r, controls, step, column, costs):
     s = sim.state
     wp.launch(k.cost_grasp_closure, dim=sim.world_count,
               inputs=[s.body_q, sim.bodies_per_world, r["body"], r["target"], s.joint_q, sim.coords_per_world,
-                      r["coords"], r["lower"], r["opening"], term.radius, term.weight, column, costs],
+                      r["coords"], r["lower"], r["opening"], term.radius, r["weights"], r["weight_index"], column,
+                      costs],
               device=sim.device)
 
 
@@ -243,11 +246,16 @@ class WeightedSumObjective(Objective):
         super().bind(sim)
         self._bound = {}
         self._pose_tables = {}
+        self.term_weights = {}
         with wp.ScopedDevice(sim.device):
             self.control_scale = wp.ones(len(sim.task.robot.controls), dtype=float)
             for section, terms in (("objective", self.running_terms), ("terminal", self.terminal_terms)):
+                # every weight of the section on the device: the kernels read them there (set_weight writes them)
+                weights = wp.array(np.array([t.weight for t in terms] or [0.0], dtype=np.float32))
+                self.term_weights[section] = weights
                 for i, term in enumerate(terms):
-                    self._bound[id(term)] = self._resolve(sim, term, f"{section}[{i}]")
+                    self._bound[id(term)] = dict(self._resolve(sim, term, f"{section}[{i}]"), weights=weights,
+                                                 weight_index=i)
                 self._pose_tables[section] = self._pose_table(terms)
         # the maximal-coordinate solvers leave joint_q stale: sections with a joint term recover it first
         self._needs_ik = {section: sim.maximal_coordinates and any(TERMS[t.type].reads_joints for t in terms)
@@ -262,6 +270,7 @@ class WeightedSumObjective(Objective):
             if spec.pose_kind is None:
                 continue
             r = self._bound[id(term)]
+            r["pose_row"] = len(rows)
             option = term.yaw_symmetry if spec.option == "yaw_symmetry" else int(term.planar)
             # push_alignment's body is the object (the term's actor) and its target the robot
             rows.append((spec.pose_kind, r["body"], r.get("target", r["body"]), option))
@@ -277,6 +286,41 @@ class WeightedSumObjective(Objective):
                 wp.array(np.array(scales, dtype=np.float32)),
                 wp.array(np.array(offsets, dtype=np.float32).reshape(-1, 3), dtype=wp.vec3),
                 wp.array(np.array(fixed_targets, dtype=np.float32).reshape(-1, 7), dtype=wp.transform))
+
+    def weights(self, section: str = "objective") -> np.ndarray:
+        """A host copy of the weights the kernels of ``section`` (``objective`` or ``terminal``) read, one per term."""
+        terms = self._section_terms(section)
+        return self.term_weights[section].numpy()[:len(terms)].copy()
+
+    def set_weight(self, section: str, index: int, value: float) -> None:
+        """Set the weight of term ``index`` of ``section`` (``objective`` or ``terminal``) on the device.
+
+        Host-to-device copies into the arrays the kernels read: a captured graph uses the new weight at its next
+        replay, without a recapture. Call it between iterations.
+
+        Raises:
+            ValueError: no such term, or ``value`` is not a finite float32 number.
+        """
+        terms = self._section_terms(section)
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < len(terms):
+            raise ValueError(f"{self.source}: field '{section}[{index}].weight': no such term "
+                             f"({len(terms)} in {section})")
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not finite32(value):
+            raise ValueError(f"{self.source}: field '{section}[{index}].weight': must be a finite number, got {value!r}")
+        weights = self.term_weights[section].numpy().copy()
+        weights[index] = value
+        self.term_weights[section].assign(weights)
+        r = self._bound[id(terms[index])]
+        if "pose_row" in r:
+            table = self._pose_tables[section][1]
+            pose = table.numpy().copy()
+            pose[r["pose_row"]] = value
+            table.assign(pose)
+
+    def _section_terms(self, section: str) -> tuple:
+        if section not in ("objective", "terminal"):
+            raise ValueError(f"{self.source}: unknown section {section!r} (objective or terminal)")
+        return self.running_terms if section == "objective" else self.terminal_terms
 
     def _resolve(self, sim, term: TermConfig, where: str) -> dict:
         spec = TERMS[term.type]

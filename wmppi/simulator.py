@@ -121,6 +121,7 @@ class Simulator:
                                                            contacts=self.contacts)
             self.contact_distance = wp.zeros(self.contacts.rigid_contact_max, dtype=float)
             self._no_contact_force = wp.empty(0, dtype=wp.spatial_vector)
+            self._constant_weights = {1.0: wp.ones(1, dtype=float)}  # see _weight_array
             self.observed_q = wp.array(self.initial_state.joint_q.astype(np.float32))
             self.observed_qd = wp.array(self.initial_state.joint_qd.astype(np.float32))
             self.coord_offsets = wp.zeros((world_count, self.coords_per_world), dtype=float)
@@ -528,11 +529,14 @@ class Simulator:
                       inputs=[self._compensated, self.bodies_per_world, self.model.body_mass, self._gravity],
                       outputs=[state.body_f], device=self.device)
 
-    def launch_contact_cost(self, group_bit: int, costs: wp.array2d[float], column: int, *, weight: float = 1.0,
-                            margin: float = 0.0, stiffness: float = 0.0, forces: bool = False,
-                            fresh_distance: bool = True) -> None:
+    def launch_contact_cost(self, group_bit: int, costs: wp.array2d[float], column: int, *,
+                            weight: float | wp.array = 1.0, weight_index: int = 0, margin: float = 0.0,
+                            stiffness: float = 0.0, forces: bool = False, fresh_distance: bool = True) -> None:
         """Add ``weight * (|f| + stiffness * max(0, margin - d))`` over each world's contact rows on a group to
         ``costs[w, column]`` (``kernels.costs.cost_contact``).
+
+        ``weight`` is a number or a device array read at ``weight_index`` when the kernel runs (a captured graph
+        then uses whatever the host last wrote there).
 
         ``|f|`` is the solver's contact force of the last substep [N] when ``forces`` (see
         :attr:`has_contact_forces`); ``d`` the rows' signed gaps [m], recomputed from the current state when
@@ -546,10 +550,19 @@ class Simulator:
         if fresh_distance:
             newton.eval_rigid_contact_kinematics(self.model, self.state, c, out_distance=self.contact_distance)
         force = self.observables.contact_f if forces else self._no_contact_force
+        if not isinstance(weight, wp.array):
+            weight, weight_index = self._weight_array(float(weight)), 0
         wp.launch(cost_kernels.cost_contact, dim=c.rigid_contact_max,
                   inputs=[c.rigid_contact_count, c.rigid_contact_shape0, c.rigid_contact_shape1,
                           self.contact_distance, force, self.model.shape_world, self.shape_groups, group_bit, margin,
-                          stiffness, weight, column, costs], device=self.device)
+                          stiffness, weight, weight_index, column, costs], device=self.device)
+
+    def _weight_array(self, value: float) -> wp.array:
+        """A one-element device array holding a constant weight, made once per value."""
+        cache = self._constant_weights
+        if value not in cache:
+            cache[value] = wp.array(np.array([value], dtype=np.float32), device=self.device)
+        return cache[value]
 
     def launch_contact_measure(self, group_bit: int, out: wp.array[float], *, margin: float = 0.0,
                                stiffness: float = 1.0, fresh_distance: bool = True) -> None:
