@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
+from wmppi.config import LIVE
 from wmppi.schema import check
 
 __all__ = [
@@ -62,7 +63,7 @@ class ControlConfig:
             a position target [m or rad].
         lower: the lower limit of the command.
         upper: the upper limit of the command.
-        noise_sigma: standard deviation of the MPPI noise on this command, in its units.
+        noise_sigma: standard deviation of the MPPI noise on this command, in its units, >= 0 (live).
         gain: the drive gain: damping [N s/m or N m s/rad] for velocity, stiffness [N/m or N m/rad] for position.
         damping: the damping of a position drive [N s/m or N m s/rad].
     """
@@ -71,7 +72,7 @@ class ControlConfig:
     mode: str = "velocity"
     lower: float = -1.0
     upper: float = 1.0
-    noise_sigma: float = 0.5
+    noise_sigma: float = dataclasses.field(default=0.5, metadata=LIVE)
     gain: float = 1000.0
     damping: float = 0.0
 

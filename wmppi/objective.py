@@ -288,9 +288,16 @@ class WeightedSumObjective(Objective):
                 wp.array(np.array(fixed_targets, dtype=np.float32).reshape(-1, 7), dtype=wp.transform))
 
     def weights(self, section: str = "objective") -> np.ndarray:
-        """A host copy of the weights the kernels of ``section`` (``objective`` or ``terminal``) read, one per term."""
+        """A host copy of the weights the kernels of ``section`` (``objective`` or ``terminal``) read, one per term
+        (a pose term's from the pose terms' table, the others' from ``term_weights``)."""
         terms = self._section_terms(section)
-        return self.term_weights[section].numpy()[:len(terms)].copy()
+        out = self.term_weights[section].numpy()[:len(terms)].copy()
+        table = self._pose_tables[section]
+        for i, term in enumerate(terms):
+            row = self._bound[id(term)].get("pose_row")
+            if row is not None:
+                out[i] = table[1].numpy()[row]
+        return out
 
     def set_weight(self, section: str, index: int, value: float) -> None:
         """Set the weight of term ``index`` of ``section`` (``objective`` or ``terminal``) on the device.

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from wmppi.actors import ObjectConfig, RobotConfig
-from wmppi.config import ConfigError, MPPIConfig, is_block_dim
+from wmppi.config import LIVE, ConfigError, MPPIConfig, is_block_dim
 from wmppi.refine_config import RefineConfig
 from wmppi.schema import check, from_mapping, load_yaml
 
@@ -158,7 +158,7 @@ class TermConfig:
 
     Attributes:
         type: the term (see :data:`wmppi.objective.TERMS`).
-        weight: its weight.
+        weight: its weight (live: a running planner takes it, :data:`wmppi.config.LIVE`).
         actor: the actor the term is about.
         target: the other actor (distance, alignment and clearance terms); body_distance, clearance and
             yaw_alignment may name a fixed actor (an obstacle).
@@ -178,7 +178,7 @@ class TermConfig:
     """
 
     type: str
-    weight: float = 1.0
+    weight: float = dataclasses.field(default=1.0, metadata=LIVE)
     actor: str | None = None
     target: str | None = None
     actors: tuple[str, ...] = ()
@@ -239,7 +239,7 @@ class TaskConfig:
         default_pose: the pose used when none is named.
         objective: the running-cost terms.
         terminal: the terminal-cost terms.
-        discount: ``gamma`` of the running cost.
+        discount: ``gamma`` of the running cost, in (0, 1] (live).
         mppi: MPPI options (:class:`~wmppi.config.MPPIConfig` fields; ``nu``, ``noise_sigma`` and the limits come
             from the robot's controls).
         refine: gradient refinement options (:class:`~wmppi.refine_config.RefineConfig` fields); off by default.
@@ -257,7 +257,7 @@ class TaskConfig:
     default_pose: str = "1"
     objective: tuple[TermConfig, ...]
     terminal: tuple[TermConfig, ...] = ()
-    discount: float = 1.0
+    discount: float = dataclasses.field(default=1.0, metadata=LIVE)
     mppi: dict[str, Any] = dataclasses.field(default_factory=dict)
     refine: dict[str, Any] = dataclasses.field(default_factory=dict)
     world_randomization: bool = True
