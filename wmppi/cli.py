@@ -36,6 +36,9 @@ def _parser() -> argparse.ArgumentParser:
     from wmppi.replay import add_parser as add_replay_parser
 
     add_replay_parser(sub)
+    from wmppi.gui.command import add_parser as add_gui_parser
+
+    add_gui_parser(sub)
     return parser
 
 
@@ -90,6 +93,10 @@ def main(argv=None) -> int:
 
         wp.config.log_level = wp.LOG_WARNING  # Warp 1.19: no banner, no module-load lines (config.quiet is gone)
         return _eval(args)
+    if args.command == "gui":
+        from wmppi.gui.command import run as gui
+
+        return gui(args)
     if args.command == "replay":
         from wmppi.replay import run as replay
 
