@@ -72,7 +72,7 @@ class GuiApp:
         self.file_recorder = None
         self.pending: dict[str, object] = {}  # values waiting for "apply"
         self.handles: dict[str, object] = {}
-        self.latencies: list[float] = []  # [s] from a change's arrival to the end of the first step using it
+        self.changes: list[tuple[float, float]] = []  # live changes: (arrival, end of the first step using it) [s]
         self._waiting: list[tuple[str, float]] = []
         self._last_draw = 0.0
         self._last_status = 0.0
@@ -308,7 +308,7 @@ class GuiApp:
         self.world.advance()
         self.steps += 1
         for key, t_event in self._waiting:
-            self.latencies.append(t1 - t_event)
+            self.changes.append((t_event, t1))
             self.log(f"{key}: first planning step using it ended {1e3 * (t1 - t_event):.1f} ms after the change")
         self._waiting.clear()
         self.distance, self.yaw_error = self._goal_errors()
