@@ -105,7 +105,10 @@ class Recorder:
         self.viewer = viewer
         self.frames = 0
         self._writer = None
-        self._last_frame = None
+        self._frame = None
+        self._still = self.kind == "frames" and self.path.suffix.lower() == ".png"
+        self._unrendered = False
+        self._width, self._height = int(width), int(height)
         self._traces: list[tuple[float, TraceFrame]] = []
         self._scalars: dict[str, list[float]] = {}
         viewer.set_model(model)
@@ -155,16 +158,29 @@ class Recorder:
             v.log_scalar(f"planner/{name}", float(value))
             if self.path is not None:
                 self._scalars.setdefault(name, []).append(float(value))
-        v.end_frame()
         self.frames += 1
-        if self.kind == "frames":
-            frame = v.get_frame().numpy()
-            if self._writer is not None:
-                self._writer.append_data(frame)
-            self._last_frame = frame
+        if self._still:
+            self._unrendered = True  # a still renders only its last frame (at close or last_frame())
+            return
+        v.end_frame()
+        if self._writer is not None:  # a still (.png) reads only the last frame, at close
+            self._writer.append_data(self._read_frame())
+
+    def _read_frame(self) -> np.ndarray:
+        if self._unrendered:
+            self.viewer.end_frame()
+            self._unrendered = False
+        if self._frame is None:
+            self._frame = wp.empty((self._height, self._width, 3), dtype=wp.uint8, device=self.viewer.device)
+        return self.viewer.get_frame(output=self._frame).numpy()
+
+    def last_frame(self) -> np.ndarray | None:
+        """``(H, W, 3)`` RGB copy of the last off-screen frame (``.mp4``, ``.png``; None for other formats)."""
+        return self._read_frame().copy() if self.kind == "frames" and self.frames else None
 
     def _log_traces(self, f: TraceFrame) -> None:
-        v, d = self.viewer, "cpu"
+        v = self.viewer
+        d = getattr(v, "device", None) or "cpu"  # where the viewer wants its arrays
         colors = np.broadcast_to(cost_colors(f.costs)[None], f.paths.shape[:2] + (3,))
         for name, paths, cols in (("rollouts", f.paths, colors),
                                   ("best", f.best, np.broadcast_to(np.float32(BEST_COLOR), f.best.shape[:1] + (3,))),
@@ -172,9 +188,9 @@ class Recorder:
             if name == "best" and f.best_index < 0:
                 v.log_lines(f"traces/{name}", None, None, None, hidden=True)
                 continue
-            paths = np.array(paths, dtype=np.float32)
-            paths[..., 2] += self.trace_lift
-            starts, ends, c = _segments(paths, np.asarray(cols, dtype=np.float32))
+            starts, ends, c = _segments(np.asarray(paths, dtype=np.float32), np.asarray(cols, dtype=np.float32))
+            starts[:, 2] += self.trace_lift
+            ends[:, 2] += self.trace_lift
             v.log_lines(f"traces/{name}", wp.array(starts, dtype=wp.vec3, device=d),
                         wp.array(ends, dtype=wp.vec3, device=d), wp.array(c, dtype=wp.vec3, device=d))
 
@@ -183,10 +199,10 @@ class Recorder:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
-        if self.kind == "frames" and self.path.suffix.lower() == ".png" and self._last_frame is not None:
+        if self.kind == "frames" and self.path.suffix.lower() == ".png" and self.frames:
             import imageio
 
-            imageio.imwrite(str(self.path), self._last_frame)
+            imageio.imwrite(str(self.path), self._read_frame())
         if self.kind == "rerun":
             import rerun as rr
 
