@@ -6,7 +6,9 @@ slider change to the first planning step that uses it.
 Both loops plan push_box pose 1 from the same seed on the same device. "run alone" is :func:`wmppi.episode.run_episode`
 (what ``wmppi run`` calls); "gui" is :class:`wmppi.gui.server.GuiApp` with headless Chromium connected (Debian's
 ``chromium``, driven by Playwright in a thread), which presses the goal_distance weight slider's arrow key every
-``--change-every`` steps. Printed: the planning rate (iterations per second of ``compute_action``'s time) and the
+``--change-every`` steps; the browser runs at nice 19 (``--browser-nice``), as if it were on another machine:
+here its WebGL is software rendering on the planner's cores. Runs alone and with the page interleave
+(``--rounds``). Printed: the planning rate (iterations per second of ``compute_action``'s time) and the
 closed loop's steps per wall second of each, and the latency from the key press in the browser (and from the
 server's receipt of the change) to the end of the first planning step that uses the new weight [ms].
 """
@@ -15,9 +17,12 @@ from __future__ import annotations
 
 import argparse
 import socket
+import tempfile
 import statistics
 import threading
 import time
+
+from pathlib import Path
 
 import numpy as np
 
@@ -120,6 +125,9 @@ def main(argv=None) -> int:
     parser.add_argument("--change-every", type=int, default=15, help="steps between two slider key presses")
     parser.add_argument("--changes", type=int, default=8)
     parser.add_argument("--chromium", default="/usr/bin/chromium")
+    parser.add_argument("--browser-nice", type=int, default=19,
+                        help="run the browser at this nice level (0: as the planner; default 19)")
+    parser.add_argument("--rounds", type=int, default=2, help="gui runs, each followed by a run alone (default 2)")
     args = parser.parse_args(argv)
     import warp as wp
 
@@ -127,23 +135,32 @@ def main(argv=None) -> int:
     device = wp.get_device(args.device)
     print(f"bench_gui: push_box pose 1 on {device.alias} ({device.name}), K={args.samples}, {args.steps} steps "
           f"after {args.warmup} warm-up steps, {args.traces} traces drawn", flush=True)
-    alone_a = run_alone(args)
-    gui = run_gui(args)
-    alone_b = run_alone(args)
-    alone_plan = statistics.mean([alone_a[0], alone_b[0]])
-    alone_loop = statistics.mean([alone_a[1], alone_b[1]])
-    print(f"run alone   planning {alone_a[0]:7.1f} / {alone_b[0]:7.1f} it/s (before / after), closed loop "
-          f"{alone_a[1]:6.1f} / {alone_b[1]:6.1f} steps/s")
-    print(f"gui + page  planning {gui['plan_rate']:7.1f} it/s ({100 * (gui['plan_rate'] / alone_plan - 1):+.1f} %), "
-          f"closed loop {gui['loop_rate']:6.1f} steps/s ({100 * (gui['loop_rate'] / alone_loop - 1):+.1f} %)")
+    if args.browser_nice:  # the browser (software WebGL here) yields the cores to the planner, as on another machine
+        wrapper = Path(tempfile.mkdtemp()) / "chromium"
+        wrapper.write_text(f"#!/bin/sh\nexec nice -n {args.browser_nice} {args.chromium} \"$@\"\n")
+        wrapper.chmod(0o755)
+        args.chromium = str(wrapper)
+    alone, guis = [run_alone(args)], []
+    for _ in range(args.rounds):  # interleaved, so that a change of the machine's load shows in both
+        guis.append(run_gui(args))
+        alone.append(run_alone(args))
+    alone_plan = statistics.median([a[0] for a in alone])
+    alone_loop = statistics.median([a[1] for a in alone])
+    gui_plan = statistics.median([g["plan_rate"] for g in guis])
+    gui_loop = statistics.median([g["loop_rate"] for g in guis])
+    print("run alone   planning " + ", ".join(f"{a[0]:.1f}" for a in alone) + f" it/s (median {alone_plan:.1f}); "
+          "closed loop " + ", ".join(f"{a[1]:.1f}" for a in alone) + f" steps/s (median {alone_loop:.1f})")
+    print("gui + page  planning " + ", ".join(f"{g['plan_rate']:.1f}" for g in guis) + f" it/s (median {gui_plan:.1f}, "
+          f"{100 * (gui_plan / alone_plan - 1):+.1f} %); closed loop " + ", ".join(f"{g['loop_rate']:.1f}" for g in guis)
+          + f" steps/s (median {gui_loop:.1f}, {100 * (gui_loop / alone_loop - 1):+.1f} %)")
     for name in ("browser_ms", "server_ms"):
-        v = np.asarray(gui[name])
+        v = np.concatenate([np.asarray(g[name], dtype=np.float64) for g in guis])
         if v.size:
             print(f"latency from the {'key press in the browser' if name == 'browser_ms' else 'server receiving it'} "
                   f"to the end of the first planning step using it: median {np.median(v):.1f} ms, max {v.max():.1f} ms "
                   f"({v.size} changes)")
         else:
-            print(f"latency ({name}): no change arrived ({gui['presses']} presses)")
+            print(f"latency ({name}): no change arrived")
     return 0
 
 

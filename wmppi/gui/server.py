@@ -22,10 +22,13 @@ from wmppi.gui.live_params import apply_live, is_live
 from wmppi.gui.task_document import TaskDocument
 from wmppi.task import TASKS_DIR
 
-__all__ = ["GuiApp", "DRAW_RATE"]
+__all__ = ["GuiApp", "DRAW_RATE", "DRAW_SHARE"]
 
 DRAW_RATE = 20.0
 """The scene, traces and plots are drawn at most this often [Hz]; planning runs as fast as it can."""
+DRAW_SHARE = 0.05
+"""...and drawing takes at most this share of the loop's time while planning runs (a slow draw, as on a CPU at a
+large K, is drawn less often, so that the page costs planning little)."""
 
 
 def _shipped_tasks() -> list[str]:
@@ -75,6 +78,7 @@ class GuiApp:
         self.changes: list[tuple[float, float]] = []  # live changes: (arrival, end of the first step using it) [s]
         self._waiting: list[tuple[str, float]] = []
         self._last_draw = 0.0
+        self._draw_time = 0.0  # [s] of the last draw
         self._last_status = 0.0
         self._plan_times: list[float] = []
         self.steps = 0
@@ -175,11 +179,10 @@ class GuiApp:
         p = task.pose(self.pose)
         points = [self.world.pose_of(task.success.actor)[:3], self.world.pose_of(task.robot.name)[:3],
                   (p.goal[0], p.goal[1], p.goal_height)]
-        position, target = scene_camera(points)
-        self._set_camera(position, target)
         fps = max(1, int(round(1.0 / task.simulation.dt)))
         self.recorder = Recorder(None, self.world.sim.model, fps=fps, viewer=self.viewer,
                                  trace_lift=0.25 if p.goal_height == 0.0 else 0.0)
+        self._set_camera(*scene_camera(points))  # after the model: it sets the viewer's up axis
         self.distance, self.yaw_error = self._goal_errors()
         self.pending.clear()
         self.steps = 0
@@ -325,13 +328,15 @@ class GuiApp:
 
     def _draw(self, *, scalars: dict | None = None, force: bool = False) -> None:
         now = time.perf_counter()
-        if not force and now - self._last_draw < 1.0 / DRAW_RATE:
+        interval = max(1.0 / DRAW_RATE, self._draw_time / DRAW_SHARE if self.running else 0.0)
+        if not force and now - self._last_draw < interval:
             return
         self._last_draw = now
         traces = self.planner.trace_frame() if self.steps else None
         self.recorder.record(self.world.sim.state, time=self.world.time, traces=traces,
                              scalars=scalars if scalars is not None else {})
         self._status()
+        self._draw_time = time.perf_counter() - now
 
     def _status(self) -> None:
         from wmppi.episode import yaw_of
