@@ -81,7 +81,19 @@ def run_gui(args) -> dict:
                 page.wait_for_timeout(5)
             b.close()
 
-    thread = threading.Thread(target=browser, daemon=True)
+    def no_browser():  # the page's events put straight into the server's queue, as viser's thread does
+        ready.set()
+        pressed, value = 0, app.doc.get("objective.1.weight")
+        while not done.is_set():
+            if app.steps >= args.warmup + (pressed + 1) * args.change_every and pressed < args.changes:
+                value += 0.08 if pressed % 2 == 0 else -0.08
+                t = time.perf_counter()
+                presses.append(t)
+                app.events.put(("set", "objective.1.weight", value, t))
+                pressed += 1
+            time.sleep(0.005)
+
+    thread = threading.Thread(target=no_browser if args.no_browser else browser, daemon=True)
     thread.start()
     while not ready.is_set():  # serve the page while the browser loads it
         _drain(app)
@@ -127,6 +139,8 @@ def main(argv=None) -> int:
     parser.add_argument("--chromium", default="/usr/bin/chromium")
     parser.add_argument("--browser-nice", type=int, default=19,
                         help="run the browser at this nice level (0: as the planner; default 19)")
+    parser.add_argument("--no-browser", action="store_true",
+                        help="no page open: the server alone, its slider events put into its queue directly")
     parser.add_argument("--rounds", type=int, default=2, help="gui runs, each followed by a run alone (default 2)")
     args = parser.parse_args(argv)
     import warp as wp
@@ -135,7 +149,7 @@ def main(argv=None) -> int:
     device = wp.get_device(args.device)
     print(f"bench_gui: push_box pose 1 on {device.alias} ({device.name}), K={args.samples}, {args.steps} steps "
           f"after {args.warmup} warm-up steps, {args.traces} traces drawn", flush=True)
-    if args.browser_nice:  # the browser (software WebGL here) yields the cores to the planner, as on another machine
+    if args.browser_nice and not args.no_browser:  # the browser (software WebGL here) yields the cores to the planner, as on another machine
         wrapper = Path(tempfile.mkdtemp()) / "chromium"
         wrapper.write_text(f"#!/bin/sh\nexec nice -n {args.browser_nice} {args.chromium} \"$@\"\n")
         wrapper.chmod(0o755)
@@ -148,12 +162,13 @@ def main(argv=None) -> int:
     alone_loop = statistics.median([a[1] for a in alone])
     gui_plan = statistics.median([g["plan_rate"] for g in guis])
     gui_loop = statistics.median([g["loop_rate"] for g in guis])
+    what = "gui, no page" if args.no_browser else "gui + page "
     print("run alone   planning " + ", ".join(f"{a[0]:.1f}" for a in alone) + f" it/s (median {alone_plan:.1f}); "
           "closed loop " + ", ".join(f"{a[1]:.1f}" for a in alone) + f" steps/s (median {alone_loop:.1f})")
-    print("gui + page  planning " + ", ".join(f"{g['plan_rate']:.1f}" for g in guis) + f" it/s (median {gui_plan:.1f}, "
+    print(f"{what} planning " + ", ".join(f"{g['plan_rate']:.1f}" for g in guis) + f" it/s (median {gui_plan:.1f}, "
           f"{100 * (gui_plan / alone_plan - 1):+.1f} %); closed loop " + ", ".join(f"{g['loop_rate']:.1f}" for g in guis)
           + f" steps/s (median {gui_loop:.1f}, {100 * (gui_loop / alone_loop - 1):+.1f} %)")
-    for name in ("browser_ms", "server_ms"):
+    for name in ("server_ms",) if args.no_browser else ("browser_ms", "server_ms"):
         v = np.concatenate([np.asarray(g[name], dtype=np.float64) for g in guis])
         if v.size:
             print(f"latency from the {'key press in the browser' if name == 'browser_ms' else 'server receiving it'} "

@@ -41,15 +41,17 @@ def state(document):
     return SimulatedWorld(document.task, device="cpu").observe()
 
 
-def test_every_live_field_reaches_the_device_without_a_new_graph_and_plans_as_a_rebuilt_planner(document, state):
+def test_every_live_field_reaches_the_device_without_a_new_graph_and_plans_as_a_rebuilt_planner(document, state,
+                                                                                                 device):
     controls = [c for c in task_controls(document.task) if c.live]
     # the generated live controls: every weight, every control's sigma, the temperature and the discount
     assert {c.key for c in controls} >= {f"objective.{i}.weight" for i in range(len(document.task.objective))} | {
         "robots.0.controls.0.noise_sigma", "discount", "mppi.eta_lower", "mppi.eta_upper", "mppi.beta_min",
         "mppi.beta_max", "mppi.beta_step"}
     assert all(is_live(c.key) for c in controls)
-    live = Planner(document.task, device="cpu", seed=3)
+    live = Planner(document.task, device=device, seed=3)
     graph = live.mppi._graph
+    assert live.mppi.captured  # a captured graph (a CPU one too): its launch arguments are baked in
     changed = TaskDocument("push_box", {"mppi.samples": K})
     for c in controls:
         value = _new_value(c)
@@ -57,7 +59,7 @@ def test_every_live_field_reaches_the_device_without_a_new_graph_and_plans_as_a_
         assert apply_live(live, c.key, value) == pytest.approx(value, rel=1e-6), c.key
         changed.set(c.key, value)
     assert live.mppi._graph is graph  # no recapture
-    rebuilt = Planner(changed.task, device="cpu", seed=3)
+    rebuilt = Planner(changed.task, device=device, seed=3)
     for _ in range(3):
         u_live, u_rebuilt = live.compute_action(state), rebuilt.compute_action(state)
         np.testing.assert_allclose(u_live, u_rebuilt, rtol=1e-5, atol=1e-6)
