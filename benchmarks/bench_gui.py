@@ -96,7 +96,7 @@ def run_gui(args) -> dict:
     thread = threading.Thread(target=no_browser if args.no_browser else browser, daemon=True)
     thread.start()
     while not ready.is_set():  # serve the page while the browser loads it
-        _drain(app)
+        app.handle_events()
         app._draw(force=True)
         time.sleep(0.05)
     app.running = True
@@ -114,16 +114,6 @@ def run_gui(args) -> dict:
     browser_ms = [1e3 * (used - pressed) for pressed, (_, used) in zip(presses, app.changes, strict=False)]
     return {"plan_rate": len(plan_times) / sum(plan_times), "loop_rate": (app.steps - first) / wall,
             "server_ms": server_ms, "browser_ms": browser_ms, "presses": len(presses)}
-
-
-def _drain(app) -> None:
-    import queue
-
-    while True:
-        try:
-            app._handle(app.events.get_nowait())
-        except queue.Empty:
-            return
 
 
 def main(argv=None) -> int:

@@ -361,21 +361,25 @@ class GuiApp:
     def serve(self, *, max_steps: int | None = None) -> None:
         """Run until interrupted (Ctrl-C; or ``max_steps`` planning steps): apply the page's events between steps."""
         while self.viewer.is_running() and (max_steps is None or self.steps < max_steps):
-            while True:
-                try:
-                    event = self.events.get_nowait()
-                except queue.Empty:
-                    break
-                try:
-                    self._handle(event)
-                except Exception as e:  # noqa: BLE001 - one bad event must not stop the server
-                    self.message(f"{event[0]} failed: {type(e).__name__}: {e}", error=True)
+            self.handle_events()
             if self.running or self.step_requested:
                 self.step_requested = False
                 self.step()
             else:
                 self._draw()
                 time.sleep(0.02)
+
+    def handle_events(self) -> None:
+        """Apply the page's queued events (call it between planning steps)."""
+        while True:
+            try:
+                event = self.events.get_nowait()
+            except queue.Empty:
+                return
+            try:
+                self._handle(event)
+            except Exception as e:  # noqa: BLE001 - one bad event must not stop the server
+                self.message(f"{event[0]} failed: {type(e).__name__}: {e}", error=True)
 
     def close(self) -> None:
         if self.file_recorder is not None:
