@@ -139,7 +139,8 @@ def main(argv=None) -> int:
     device = wp.get_device(args.device)
     print(f"bench_gui: push_box pose 1 on {device.alias} ({device.name}), K={args.samples}, {args.steps} steps "
           f"after {args.warmup} warm-up steps, {args.traces} traces drawn", flush=True)
-    if args.browser_nice and not args.no_browser:  # the browser (software WebGL here) yields the cores to the planner, as on another machine
+    if args.browser_nice and not args.no_browser:
+        # the browser (software WebGL here) yields the cores to the planner, as if it ran on another machine
         wrapper = Path(tempfile.mkdtemp()) / "chromium"
         wrapper.write_text(f"#!/bin/sh\nexec nice -n {args.browser_nice} {args.chromium} \"$@\"\n")
         wrapper.chmod(0o755)
@@ -156,7 +157,8 @@ def main(argv=None) -> int:
     print("run alone   planning " + ", ".join(f"{a[0]:.1f}" for a in alone) + f" it/s (median {alone_plan:.1f}); "
           "closed loop " + ", ".join(f"{a[1]:.1f}" for a in alone) + f" steps/s (median {alone_loop:.1f})")
     print(f"{what} planning " + ", ".join(f"{g['plan_rate']:.1f}" for g in guis) + f" it/s (median {gui_plan:.1f}, "
-          f"{100 * (gui_plan / alone_plan - 1):+.1f} %); closed loop " + ", ".join(f"{g['loop_rate']:.1f}" for g in guis)
+          f"{100 * (gui_plan / alone_plan - 1):+.1f} %); closed loop "
+          + ", ".join(f"{g['loop_rate']:.1f}" for g in guis)
           + f" steps/s (median {gui_loop:.1f}, {100 * (gui_loop / alone_loop - 1):+.1f} %)")
     for name in ("server_ms",) if args.no_browser else ("browser_ms", "server_ms"):
         v = np.concatenate([np.asarray(g[name], dtype=np.float64) for g in guis])

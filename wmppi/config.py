@@ -7,7 +7,8 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-__all__ = ["MPPIConfig", "ConfigError", "LIVE", "live_fields", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32", "is_block_dim"]
+__all__ = ["MPPIConfig", "ConfigError", "LIVE", "live_fields", "NOISE_KINDS", "BETA_RULES", "FLOAT32_MAX", "finite32",
+           "is_block_dim"]
 
 FLOAT32_MAX = 3.4028234663852886e38
 """Values are stored in float32 on the device: larger magnitudes would become infinite there."""

@@ -313,7 +313,8 @@ class WeightedSumObjective(Objective):
             raise ValueError(f"{self.source}: field '{section}[{index}].weight': no such term "
                              f"({len(terms)} in {section})")
         if isinstance(value, bool) or not isinstance(value, (int, float, np.floating)) or not finite32(value):
-            raise ValueError(f"{self.source}: field '{section}[{index}].weight': must be a finite number, got {value!r}")
+            raise ValueError(f"{self.source}: field '{section}[{index}].weight': must be a finite number, "
+                             f"got {value!r}")
         weights = self.term_weights[section].numpy().copy()
         weights[index] = value
         self.term_weights[section].assign(weights)
