@@ -44,8 +44,10 @@ def test_mean_cost_averages_the_good_samples_only(device, rng):
     counts = wp.zeros(4, dtype=int, device=device)
     wp.launch_tiled(weighting.compute_weights, dim=[1],
                     inputs=[wp.array(costs.reshape(K, 1).astype(np.float32), device=device),
-                            wp.zeros(K, dtype=float, device=device), 1.0, weighting.BETA_BISECTION, 5.0, 10.0, 0.1,
-                            0.1, 1e-6, 1e6, 60, wp.array([1.0], dtype=float, device=device),
+                            wp.zeros(K, dtype=float, device=device),
+                            wp.array(np.array(weighting.weighting_params(1.0, 5.0, 10.0, 0.1, 0.1, 1e-6, 1e6),
+                                              dtype=np.float32), device=device),
+                            weighting.BETA_BISECTION, 60, wp.array([1.0], dtype=float, device=device),
                             wp.zeros(K, dtype=float, device=device), wp.zeros(K, dtype=float, device=device), stats,
                             counts, 1], block_dim=REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1, device=device)
     good = costs[np.isfinite(costs)]

@@ -103,8 +103,10 @@ def test_multiplicative_steps_down_and_up_apart(device, rng, eta_now, factor):
     outs = [wp.zeros(K, dtype=float, device=device) for _ in range(2)]
     wp.launch_tiled(weighting.compute_weights, dim=[1],
                     inputs=[wp.array(costs.reshape(K, 1).astype(np.float32), device=device),
-                            wp.zeros(K, dtype=float, device=device), 1.0, weighting.BETA_MULTIPLICATIVE, band[0],
-                            band[1], 0.1, 0.2, 1e-6, 1e6, 60, state, outs[0], outs[1],
+                            wp.zeros(K, dtype=float, device=device),
+                            wp.array(np.array(weighting.weighting_params(1.0, band[0], band[1], 0.1, 0.2, 1e-6, 1e6),
+                                              dtype=np.float32), device=device),
+                            weighting.BETA_MULTIPLICATIVE, 60, state, outs[0], outs[1],
                             wp.zeros(4, dtype=float, device=device), wp.zeros(4, dtype=int, device=device), 1],
                     block_dim=REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1, device=device)
     assert state.numpy()[0] == pytest.approx(beta * factor, rel=1e-6)

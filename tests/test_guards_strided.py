@@ -26,8 +26,10 @@ def _weights(device, costs, lanes, *, beta=1.0, eta=(5.0, 10.0)):
                stats=wp.zeros(4, dtype=float, device=device), counts=wp.zeros(4, dtype=int, device=device))
     wp.launch_tiled(weighting.compute_weights, dim=[1],
                     inputs=[wp.array(costs.reshape(K, 1).astype(np.float32), device=device),
-                            wp.zeros(K, dtype=float, device=device), 1.0, weighting.BETA_BISECTION, eta[0], eta[1],
-                            0.1, 0.1, 1e-6, 1e6, 60, out["beta_state"], out["costs"], out["weights"], out["stats"],
+                            wp.zeros(K, dtype=float, device=device),
+                            wp.array(np.array(weighting.weighting_params(1.0, eta[0], eta[1], 0.1, 0.1, 1e-6, 1e6),
+                                              dtype=np.float32), device=device),
+                            weighting.BETA_BISECTION, 60, out["beta_state"], out["costs"], out["weights"], out["stats"],
                             out["counts"], lanes], block_dim=_block(device), device=device)
     return {k: v.numpy().copy() for k, v in out.items()}
 

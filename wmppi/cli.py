@@ -55,6 +55,9 @@ def _parser() -> argparse.ArgumentParser:
     from wmppi.tune.cli import add_parser as add_tune_parser
 
     add_tune_parser(sub)
+    from wmppi.gui.command import add_parser as add_gui_parser
+
+    add_gui_parser(sub)
     return parser
 
 
@@ -159,6 +162,10 @@ def main(argv=None) -> int:
 
         wp.config.log_level = wp.LOG_WARNING  # Warp 1.19: no banner, no module-load lines (config.quiet is gone)
         return _eval(args)
+    if args.command == "gui":
+        from wmppi.gui.command import run as gui
+
+        return gui(args)
     if args.command == "replay":
         from wmppi.replay import run as replay
 

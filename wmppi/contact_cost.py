@@ -9,6 +9,7 @@ of the last substep where it reports them (XPBD, MuJoCo) and the rows' signed ga
 from __future__ import annotations
 
 import newton
+import numpy as np
 import warp as wp
 
 from wmppi.kernels import costs as cost_kernels
@@ -16,11 +17,14 @@ from wmppi.kernels import costs as cost_kernels
 __all__ = ["launch_contact_cost", "launch_contact_measure", "launch_contact_force"]
 
 
-def launch_contact_cost(sim, group_bit: int, costs: wp.array2d[float], column: int, *, weight: float = 1.0,
-                        margin: float = 0.0, stiffness: float = 0.0, forces: bool = False,
-                        fresh_distance: bool = True) -> None:
+def launch_contact_cost(sim, group_bit: int, costs: wp.array2d[float], column: int, *,
+                        weight: float | wp.array = 1.0, weight_index: int = 0, margin: float = 0.0,
+                        stiffness: float = 0.0, forces: bool = False, fresh_distance: bool = True) -> None:
     """Add ``weight * (|f| + stiffness * max(0, margin - d))`` over each world's contact rows on a group to
     ``costs[w, column]`` (``kernels.costs.cost_contact``).
+
+    ``weight`` is a number or a device array read at ``weight_index`` when the kernel runs (a captured graph
+    then uses whatever the host last wrote there).
 
     ``|f|`` is the solver's contact force of the last substep [N] when ``forces`` (see
     ``Simulator.has_contact_forces``); ``d`` the rows' signed gaps [m], recomputed from the current state when
@@ -34,10 +38,21 @@ def launch_contact_cost(sim, group_bit: int, costs: wp.array2d[float], column: i
     if fresh_distance:
         newton.eval_rigid_contact_kinematics(sim.model, sim.state, c, out_distance=sim.contact_distance)
     force = sim.observables.contact_f if forces else sim._no_contact_force
+    if not isinstance(weight, wp.array):
+        weight, weight_index = _constant_weight(sim, float(weight)), 0
     wp.launch(cost_kernels.cost_contact, dim=c.rigid_contact_max,
               inputs=[c.rigid_contact_count, c.rigid_contact_shape0, c.rigid_contact_shape1,
                       sim.contact_distance, force, sim.model.shape_world, sim.shape_groups, group_bit, margin,
-                      stiffness, weight, column, costs], device=sim.device)
+                      stiffness, weight, weight_index, column, costs], device=sim.device)
+
+
+def _constant_weight(sim, value: float) -> wp.array:
+    """A one-element device array on ``sim``'s device holding a constant weight, made once per value (a launch
+    captured in a graph keeps reading it)."""
+    cache = sim._constant_weights
+    if value not in cache:
+        cache[value] = wp.array(np.array([value], dtype=np.float32), device=sim.device)
+    return cache[value]
 
 
 def launch_contact_measure(sim, group_bit: int, out: wp.array[float], *, margin: float = 0.0,

@@ -105,6 +105,7 @@ class Simulator(SceneBuilder):
                                                            contacts=self.contacts)
             self.contact_distance = wp.zeros(self.contacts.rigid_contact_max, dtype=float)
             self._no_contact_force = wp.empty(0, dtype=wp.spatial_vector)
+            self._constant_weights = {1.0: wp.ones(1, dtype=float)}  # wmppi.contact_cost: constant weights
             self.observed_q = wp.array(self.initial_state.joint_q.astype(np.float32))
             self.observed_qd = wp.array(self.initial_state.joint_qd.astype(np.float32))
             self.coord_offsets = wp.zeros((world_count, self.coords_per_world), dtype=float)
@@ -255,12 +256,12 @@ class Simulator(SceneBuilder):
                       inputs=[self._compensated, self.bodies_per_world, self.model.body_mass, self._gravity],
                       outputs=[state.body_f], device=self.device)
 
-    def launch_contact_cost(self, group_bit: int, costs: wp.array2d[float], column: int, *, weight: float = 1.0,
-                            margin: float = 0.0, stiffness: float = 0.0, forces: bool = False,
-                            fresh_distance: bool = True) -> None:
+    def launch_contact_cost(self, group_bit: int, costs: wp.array2d[float], column: int, *,
+                            weight: float | wp.array = 1.0, weight_index: int = 0, margin: float = 0.0,
+                            stiffness: float = 0.0, forces: bool = False, fresh_distance: bool = True) -> None:
         """:func:`wmppi.contact_cost.launch_contact_cost` on this simulator."""
-        launch_contact_cost(self, group_bit, costs, column, weight=weight, margin=margin, stiffness=stiffness,
-                            forces=forces, fresh_distance=fresh_distance)
+        launch_contact_cost(self, group_bit, costs, column, weight=weight, weight_index=weight_index, margin=margin,
+                            stiffness=stiffness, forces=forces, fresh_distance=fresh_distance)
 
     def launch_contact_measure(self, group_bit: int, out: wp.array[float], *, margin: float = 0.0,
                                stiffness: float = 1.0, fresh_distance: bool = True) -> None:
