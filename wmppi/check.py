@@ -15,7 +15,7 @@ import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-__all__ = ["TaskCheck", "check_task", "add_parser", "run"]
+__all__ = ["TaskCheck", "check_task", "not_driven_error", "joint_types", "add_parser", "run"]
 
 _UNITS = {"revolute": ("rad", "rad/s", "N m"), "prismatic": ("m", "m/s", "N")}
 
@@ -73,6 +73,34 @@ def _control_limit(robot, types, control) -> tuple[float, float, str] | None:
     return -limit, limit, f"{control.mode} limit [{vel if control.mode == 'velocity' else eff}]"
 
 
+def not_driven_error(source, field: str, joint: str, *, types: dict[str, str], driven, base: str) -> str:
+    """The error for a control that names ``joint``, which is not a driven DOF of the robot: the one rule of
+    ``wmppi check`` and of the simulator's world building.
+
+    Args:
+        source: the task file.
+        field: the control's field (``robots[i].controls[j].joint``).
+        joint: the name the control gives.
+        types: the URDF's joints by name, their ``type`` attribute.
+        driven: the URDF joints that have a DOF, in chain order.
+        base: the robot's base kind.
+    """
+    from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS
+
+    why = "a fixed joint, which has no DOF" if types.get(joint) == "fixed" else \
+        "not a joint of the URDF" if joint not in types else f"a {types[joint]} joint"
+    base_dofs = {"omnidirectional": OMNI_DOFS, "differential": DIFFERENTIAL_COMMANDS}.get(base, ())
+    return (f"{source}: field '{field}': {joint!r} is not a driven DOF ({why}); "
+            f"driven joints of the URDF: {', '.join(driven) or 'none'}"
+            + (f"; of the {base} base: {', '.join(base_dofs)}" if base_dofs else
+               f"; base DOFs {', '.join(OMNI_DOFS)} need base: omnidirectional"))
+
+
+def joint_types(urdf) -> dict[str, str]:
+    """A URDF's joints by name: their ``type`` attribute (``revolute``, ``fixed``, ...)."""
+    return _joint_types(Path(urdf))
+
+
 def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
     from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS
     from wmppi.robot import RobotDescription
@@ -109,13 +137,8 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
         if c.joint in OMNI_DOFS or (robot_config.base == "differential" and c.joint in DIFFERENTIAL_COMMANDS):
             continue
         if c.joint not in driven:
-            why = "a fixed joint, which has no DOF" if types.get(c.joint) == "fixed" else \
-                "not a joint of the URDF" if c.joint not in types else f"a {types[c.joint]} joint"
-            base = {"omnidirectional": OMNI_DOFS, "differential": DIFFERENTIAL_COMMANDS}.get(robot_config.base, ())
-            report.errors.append(f"{task.source}: field '{field}': {c.joint!r} is not a driven DOF ({why}); "
-                                 f"driven joints of the URDF: {', '.join(robot.joint_names) or 'none'}"
-                                 + (f"; of the {robot_config.base} base: {', '.join(base)}" if base else
-                                    f"; base DOFs {', '.join(OMNI_DOFS)} need base: omnidirectional"))
+            report.errors.append(not_driven_error(task.source, field, c.joint, types=types,
+                                                  driven=robot.joint_names, base=robot_config.base))
     for name in robot_config.initial_joints:
         if name not in driven:
             report.errors.append(f"{task.source}: field '{where}.initial_joints.{name}': not a driven joint of "

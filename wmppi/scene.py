@@ -81,6 +81,10 @@ class SceneBuilder:
         self._actor_shapes[robot.name] = list(range(shapes0, b.shape_count))
         self._actor_root_joint[robot.name] = joints0
         self._robot_joints = {b.joint_label[j].split("/")[-1]: j for j in range(joints0, b.joint_count)}
+        # the URDF joints with a DOF: the base's own joint (its root) and fixed joints are not controls
+        self._driven_joints = [name for name, j in self._robot_joints.items()
+                               if j != joints0 and sum(b.joint_dof_dim[j]) > 0]
+        r = self.task.robots.index(robot)
         self._robot_links = {b.body_label[i].split("/")[-1]: i for i in range(bodies0, b.body_count)}
         for name in robot.link_friction:
             if name not in self._robot_links:
@@ -96,7 +100,7 @@ class SceneBuilder:
         for i, c in enumerate(robot.controls):
             if c.joint in OMNI_DOFS or c.joint in DIFFERENTIAL_COMMANDS:
                 continue
-            j = self._joint_index(c.joint, f"robots.controls[{i}].joint")
+            j = self._control_joint(path, robot, c.joint, f"robots[{r}].controls[{i}].joint")
             dof = b.joint_qd_start[j]
             b.joint_target_ke[dof] = c.gain if c.mode == "position" else 0.0
             b.joint_target_kd[dof] = c.gain if c.mode == "velocity" else (c.damping if c.mode == "position" else 0.0)
@@ -111,6 +115,15 @@ class SceneBuilder:
                 b.joint_target_kd[b.joint_qd_start[j]] = d.gain
                 b.joint_target_mode[b.joint_qd_start[j]] = int(newton.JointTargetMode.VELOCITY)
                 align_axis_with_x(b, j)
+
+    def _control_joint(self, path, robot: RobotConfig, name: str, field: str) -> int:
+        """The joint of a control: a URDF joint with a DOF (the rule and the message of ``wmppi check``)."""
+        if name not in self._driven_joints:
+            from wmppi.check import joint_types, not_driven_error
+
+            raise ConfigError(not_driven_error(self.task.source, field, name, types=joint_types(path),
+                                               driven=self._driven_joints, base=robot.base))
+        return self._robot_joints[name]
 
     def _joint_index(self, name: str, field: str) -> int:
         if name not in self._robot_joints:
@@ -198,7 +211,7 @@ class SceneBuilder:
             elif c.joint in DIFFERENTIAL_COMMANDS:
                 continue
             else:
-                jj = self._joint_index(c.joint, f"robots.controls[{i}].joint")
+                jj = self._robot_joints[c.joint]  # checked when the world was built
                 dof, coord = world.joint_qd_start[jj], world.joint_q_start[jj]
             row[i] = 1.0
             rows_dof.append(dof)
