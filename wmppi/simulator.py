@@ -18,6 +18,7 @@ from wmppi.config import ConfigError, finite32
 from wmppi.contact_cost import launch_contact_cost, launch_contact_force, launch_contact_measure
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels import world_state
+from wmppi.memory import check_memory
 from wmppi.randomization import randomize_worlds
 from wmppi.scene import SceneBuilder
 from wmppi.task import PoseConfig, TaskConfig
@@ -75,6 +76,7 @@ class Simulator(SceneBuilder):
         self.maximal_coordinates = sim.solver in _MAXIMAL
         with wp.ScopedDevice(self.device):
             world = self._build_world()
+            check_memory(task, world, world_count, self.device)
             scene = newton.ModelBuilder()
             scene.rigid_gap = sim.contact_gap
             scene.replicate(world, world_count)
