@@ -45,3 +45,70 @@ def test_the_estimate_is_checked_against_the_free_memory(tmp_path, monkeypatch):
     with pytest.raises(ConfigError, match=r"field 'mppi.samples': 64 worlds need at least .* at most about \d+ "):
         Simulator(task, 64, device="cpu")
     Simulator(task, 8, device="cpu")  # what fits is built
+
+
+# an arm whose forearm hangs to the height of the base, 0.6 m long: a half turn of the elbow sweeps it through
+# the base (0.4 m wide), which it first meets near 2.36 rad (its corner at (0.2, 0.2) seen from the elbow)
+_FOLDING_ARM = """<?xml version="1.0"?>
+<robot name="folding_arm">
+  <link name="base"><inertial><mass value="5"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/>
+    </inertial><collision><geometry><box size="0.4 0.4 0.1"/></geometry></collision></link>
+  <link name="upper"><inertial><origin xyz="0.2 0 0"/><mass value="1"/>
+    <inertia ixx="0.002" iyy="0.015" izz="0.015" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.2 0 0"/><geometry><box size="0.4 0.05 0.05"/></geometry></collision></link>
+  <link name="fore"><inertial><origin xyz="0.3 0 -0.1"/><mass value="0.5"/>
+    <inertia ixx="0.001" iyy="0.015" izz="0.015" ixy="0" ixz="0" iyz="0"/></inertial>
+    <collision><origin xyz="0.3 0 -0.1"/><geometry><box size="0.6 0.04 0.04"/></geometry></collision></link>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><origin xyz="0 0 0.1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="50" velocity="2"/></joint>
+  <joint name="elbow" type="revolute"><parent link="upper"/><child link="fore"/><origin xyz="0.4 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="30" velocity="2"/></joint>
+</robot>
+"""
+
+
+def _folding_task(tmp_path, extra):
+    (tmp_path / "folding_arm.urdf").write_text(_FOLDING_ARM)
+    path = tmp_path / "fold.yaml"
+    path.write_text(f"""
+name: fold
+simulation: {{solver: xpbd, dt: 0.04, substeps: 4, solver_options: {{}}}}
+robots:
+  - name: arm
+    urdf: folding_arm.urdf
+    base: fixed
+    base_height: 0.06
+    gravity_compensation: true
+{extra}    controls:
+      - {{joint: shoulder, mode: velocity, lower: -1.5, upper: 1.5, gain: 50.0}}
+      - {{joint: elbow, mode: velocity, lower: -1.5, upper: 1.5, gain: 20.0}}
+objects:
+  - {{name: target, shape: sphere, size: [0.03], goal_marker: true}}
+poses:
+  "1": {{actors: {{arm: [0, 0, 0]}}, goal: [0.2, 0.45, 0.0]}}
+objective:
+  - {{type: goal_distance, actor: arm/fore, weight: 1.0}}
+mppi: {{samples: 8, horizon: 4, n_knots: 4}}
+success: {{actor: arm/fore, position_tolerance: 0.03, max_time: 10.0}}
+""")
+    return load_task(path)
+
+
+def _elbow_after_folding(task):
+    from wmppi.world import SimulatedWorld
+
+    world = SimulatedWorld(task, device="cpu")
+    elbow = world.sim.joint_index("elbow")
+    q = int(world.sim.model.joint_q_start.numpy()[elbow])
+    for _ in range(75):  # 3 s at 1.5 rad/s: past the base, into the limit
+        world.apply([0.0, 1.5])
+        world.advance()
+    return float(world.observe().joint_q[q])
+
+
+def test_self_collision_is_off_by_default_and_a_robot_option(tmp_path):
+    assert _folding_task(tmp_path, "").robot.self_collision is False
+    through = _elbow_after_folding(_folding_task(tmp_path, ""))
+    stopped = _elbow_after_folding(_folding_task(tmp_path, "    self_collision: true\n"))
+    assert through > 2.6, through  # the forearm passes through its own base, on towards the joint limit
+    assert 2.0 < stopped < 2.45, stopped  # the base stops it

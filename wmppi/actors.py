@@ -128,7 +128,10 @@ class RobotConfig:
         friction: friction coefficient of the robot's collision shapes.
         link_friction: friction coefficients of the shapes of named links, overriding ``friction`` (0 for
             the passive casters of a differential drive, which roll freely on the real robot).
-        collapse_fixed_joints: merge links joined by fixed joints.
+        collapse_fixed_joints: merge links joined by fixed joints (a tool link on a fixed joint then has no
+            body of its own: set false to name it in a term or the success criterion).
+        self_collision: the robot's links collide with each other (not a link with its parent, which its
+            joint holds); off, a link passes through the robot's own base and other links.
         initial_joints: start positions of URDF joints by name [rad or m] (others start at 0).
         gravity_compensation: cancel gravity on the robot's bodies (an arm's controller does; XPBD's soft
             drives would otherwise let the arm sag).
@@ -147,6 +150,7 @@ class RobotConfig:
     friction: float = 0.5
     link_friction: dict[str, float] = dataclasses.field(default_factory=dict)
     collapse_fixed_joints: bool = True
+    self_collision: bool = False
     initial_joints: dict[str, float] = dataclasses.field(default_factory=dict)
     gravity_compensation: bool = False
     randomize: RandomizeConfig = RandomizeConfig()

@@ -58,7 +58,7 @@ class SceneBuilder:
         bodies0, shapes0, joints0 = b.body_count, b.shape_count, b.joint_count
         Dof = newton.ModelBuilder.JointDofConfig
         kwargs = dict(xform=wp.transform((0.0, 0.0, robot.base_height), wp.quat_identity()),
-                      collapse_fixed_joints=robot.collapse_fixed_joints, enable_self_collisions=False)
+                      collapse_fixed_joints=robot.collapse_fixed_joints, enable_self_collisions=robot.self_collision)
         if robot.base == "omnidirectional":
             kd = robot.base_gain
             kwargs["base_joint"] = {
@@ -81,9 +81,13 @@ class SceneBuilder:
         self._actor_shapes[robot.name] = list(range(shapes0, b.shape_count))
         self._actor_root_joint[robot.name] = joints0
         self._robot_joints = {b.joint_label[j].split("/")[-1]: j for j in range(joints0, b.joint_count)}
-        # the URDF joints with a DOF: the base's own joint (its root) and fixed joints are not controls
+        # the URDF's joints with a DOF: the base's own joint (fixed_base, the planar or free joint) is not the
+        # URDF's, and a fixed joint has no DOF
+        from wmppi.check import joint_types
+
+        self._urdf_joint_types = joint_types(path)
         self._driven_joints = [name for name, j in self._robot_joints.items()
-                               if j != joints0 and sum(b.joint_dof_dim[j]) > 0]
+                               if name in self._urdf_joint_types and sum(b.joint_dof_dim[j]) > 0]
         r = self.task.robots.index(robot)
         self._robot_links = {b.body_label[i].split("/")[-1]: i for i in range(bodies0, b.body_count)}
         for name in robot.link_friction:
@@ -119,9 +123,9 @@ class SceneBuilder:
     def _control_joint(self, path, robot: RobotConfig, name: str, field: str) -> int:
         """The joint of a control: a URDF joint with a DOF (the rule and the message of ``wmppi check``)."""
         if name not in self._driven_joints:
-            from wmppi.check import joint_types, not_driven_error
+            from wmppi.check import not_driven_error
 
-            raise ConfigError(not_driven_error(self.task.source, field, name, types=joint_types(path),
+            raise ConfigError(not_driven_error(self.task.source, field, name, types=self._urdf_joint_types,
                                                driven=self._driven_joints, base=robot.base))
         return self._robot_joints[name]
 
