@@ -28,6 +28,7 @@ robots:
     urdf: planar_arm.urdf
     base: fixed
     collapse_fixed_joints: false
+    gravity_compensation: true
     controls:
       - {joint: shoulder, mode: velocity, lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 50.0}
       - {joint: ELBOW, mode: velocity, lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 20.0}

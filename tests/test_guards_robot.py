@@ -112,3 +112,81 @@ def test_self_collision_is_off_by_default_and_a_robot_option(tmp_path):
     stopped = _elbow_after_folding(_folding_task(tmp_path, "    self_collision: true\n"))
     assert through > 2.6, through  # the forearm passes through its own base, on towards the joint limit
     assert 2.0 < stopped < 2.45, stopped  # the base stops it
+
+
+def _edited(tmp_path, old, new):
+    path = write_arm_task(tmp_path)
+    text = path.read_text()
+    assert old in text
+    path.write_text(text.replace(old, new))
+    return path
+
+
+_ELBOW = "      - {joint: elbow, mode: velocity, lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 20.0}\n"
+
+
+def test_an_arm_under_velocity_drives_without_gravity_compensation_is_warned_of(tmp_path, recwarn):
+    path = _edited(tmp_path, "    gravity_compensation: true\n", "")
+    with pytest.warns(UserWarning, match=r"field 'robots\[0\].gravity_compensation': not set, so off, while "
+                                         r"'shoulder', 'elbow' are velocity-driven: .* the arm sags"):
+        load_task(path)
+    for setting in ("true", "false"):  # set either way, it is what the user chose
+        path.write_text(write_arm_task(tmp_path).read_text().replace("gravity_compensation: true",
+                                                                     f"gravity_compensation: {setting}"))
+        recwarn.clear()
+        load_task(path)
+        assert not [w for w in recwarn if "gravity_compensation" in str(w.message)]
+    load_task("push_box")  # a base's velocity drives carry no arm
+    assert not [w for w in recwarn if "gravity_compensation" in str(w.message)]
+
+
+@pytest.mark.parametrize("mode, bounds", [("velocity", (-2.0, 2.0)), ("effort", (-30.0, 30.0)),
+                                          ("position", (-2.5, 2.5))])
+def test_a_control_without_bounds_takes_the_urdf_limit(tmp_path, capsys, mode, bounds):
+    path = _edited(tmp_path, _ELBOW, f"      - {{joint: elbow, mode: {mode}, noise_sigma: 0.8, gain: 20.0}}\n")
+    task = load_task(path)
+    c = task.robot.controls[1]
+    assert (c.lower, c.upper) == bounds
+    assert (task.robot.controls[0].lower, task.robot.controls[0].upper) == (-1.5, 1.5)  # set: kept
+    assert task.mppi_config().u_max[1] == pytest.approx(bounds[1])
+    from wmppi.cli import main
+
+    assert main(["check", str(path)]) == 0
+    what = {"velocity": "velocity limit [rad/s]", "effort": "effort limit [N m]", "position": "position limits [rad]"}
+    assert f"(lower and upper from the URDF's {what[mode]}: the file does not set them)" in capsys.readouterr().out
+
+
+def test_one_bound_left_out_is_taken_from_the_urdf(tmp_path):
+    task = load_task(_edited(tmp_path, "lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 20.0",
+                             "upper: 1.0, noise_sigma: 0.8, gain: 20.0"))
+    assert (task.robot.controls[1].lower, task.robot.controls[1].upper) == (-2.0, 1.0)
+
+
+def test_a_control_wider_than_the_urdf_limit_is_warned_of_when_the_task_is_read(tmp_path):
+    path = _edited(tmp_path, "lower: -1.5, upper: 1.5, noise_sigma: 0.8, gain: 20.0",
+                   "lower: -1.5, upper: 2.5, noise_sigma: 0.8, gain: 20.0")
+    with pytest.warns(UserWarning, match=r"field 'robots\[0\].controls\[1\]': the range \[-1.5, 2.5\] of 'elbow' is "
+                                         r"wider than the URDF's velocity limit \[rad/s\] \[-2, 2\]"):
+        load_task(path)
+
+
+def test_a_pose_sets_the_starting_joints_over_the_robots(tmp_path):
+    path = _edited(tmp_path, "    gravity_compensation: true\n",
+                   "    gravity_compensation: true\n    initial_joints: {shoulder: 0.1, elbow: 0.2}\n")
+    path.write_text(path.read_text().replace('goal_height: 0.1}', 'goal_height: 0.1, joints: {elbow: 0.5}}\n'
+                                             '  "2": {actors: {arm: [0, 0, 0]}, goal: [0.2, 0.45, 0.0]}'))
+    task = load_task(path)
+    for pose, expected in (("1", (0.1, 0.5)), ("2", (0.1, 0.2))):
+        sim = Simulator(task, 1, pose=pose, device="cpu")
+        q = sim.initial_state.joint_q
+        starts = sim.model.joint_q_start.numpy()
+        assert (q[starts[sim.joint_index("shoulder")]], q[starts[sim.joint_index("elbow")]]) == \
+            pytest.approx(expected), pose
+
+
+@pytest.mark.parametrize("name, why", [("elbw", "no such joint"), ("tip_joint", "a fixed joint, which has no DOF")])
+def test_a_pose_naming_what_is_not_a_driven_joint_is_refused(tmp_path, name, why):
+    path = _edited(tmp_path, 'goal_height: 0.1}', f'goal_height: 0.1, joints: {{{name}: 0.5}}}}')
+    with pytest.raises(ConfigError, match=rf"field 'poses.1.joints.{name}': '{name}' is not a driven joint of "
+                                          rf"planar_arm.urdf \({why}; driven joints: shoulder, elbow\)"):
+        load_task(path)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -57,22 +58,6 @@ def _leaves(urdf: Path) -> list[str]:
     return [link.get("name") for link in root.findall("link") if link.get("name") not in parents]
 
 
-def _control_limit(robot, types, control) -> tuple[float, float, str] | None:
-    """The URDF's bound on a control's command: ``(lower, upper, what)``, or None where it gives none."""
-    if control.joint not in robot.joint_names:
-        return None
-    i = robot.joint_names.index(control.joint)
-    kind = "prismatic" if types.get(control.joint) == "prismatic" else "revolute"
-    pos, vel, eff = _UNITS[kind]
-    if control.mode == "position":
-        lower, upper = robot.joint_limits
-        return float(lower[i]), float(upper[i]), f"position limits [{pos}]"
-    limit = float(robot.velocity_limits[i] if control.mode == "velocity" else robot.effort_limits[i])
-    if math.isinf(limit):
-        return None
-    return -limit, limit, f"{control.mode} limit [{vel if control.mode == 'velocity' else eff}]"
-
-
 def not_driven_error(source, field: str, joint: str, *, types: dict[str, str], driven, base: str) -> str:
     """The error for a control that names ``joint``, which is not a driven DOF of the robot: the one rule of
     ``wmppi check`` and of the simulator's world building.
@@ -101,9 +86,10 @@ def joint_types(urdf) -> dict[str, str]:
     return _joint_types(Path(urdf))
 
 
-def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
+def _check_robot(task, r: int, robot_config, report: TaskCheck, filled: dict[str, str]) -> None:
     from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS
-    from wmppi.robot import RobotDescription
+    from wmppi.control_limits import control_limit
+    from wmppi.robot import RobotDescription, read_joint_limits
 
     path = task.resolve_urdf(robot_config.urdf)
     where = f"robots[{r}]"
@@ -113,6 +99,7 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
         report.errors.append(f"{task.source}: field '{where}.urdf': {e}")
         return
     types = _joint_types(path)
+    limits = read_joint_limits(path)
     out = report.lines
     out.append(f"robot {robot_config.name!r}: {path} (URDF robot {robot.name!r}), base {robot_config.base}, "
                f"root link {robot.root_link!r}")
@@ -162,14 +149,12 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
     for i, c in enumerate(robot_config.controls):
         line = (f"    [{i}] {c.joint}: {c.mode}, [{_fmt(c.lower)}, {_fmt(c.upper)}], noise sigma {_fmt(c.noise_sigma)}"
                 + (f", gain {_fmt(c.gain)}" if c.joint not in OMNI_DOFS else ""))
-        limit = _control_limit(robot, types, c)
+        limit = control_limit(limits, c.joint, c.mode)
         if limit is not None:
             lo, hi, what = limit
             line += f"; URDF {what}: [{_fmt(lo)}, {_fmt(hi)}]"
-            if c.lower < lo - 1e-9 or c.upper > hi + 1e-9:
-                report.warnings.append(f"{task.source}: field '{where}.controls[{i}]': the range "
-                                       f"[{_fmt(c.lower)}, {_fmt(c.upper)}] of {c.joint!r} is wider than the "
-                                       f"URDF's {what} [{_fmt(lo)}, {_fmt(hi)}]")
+        if f"{where}.controls[{i}]" in filled:
+            line += f" ({filled[f'{where}.controls[{i}]']}: the file does not set them)"
         out.append(line)
 
 
@@ -255,12 +240,19 @@ def check_task(name_or_path, *, device: str = "cpu") -> TaskCheck:
         return TaskCheck(str(name_or_path), errors=[str(e)])
     report = TaskCheck(source)
     try:
-        task = load_task(source)
+        with warnings.catch_warnings(record=True) as caught:  # what reading the file warns of
+            warnings.simplefilter("always")
+            task = load_task(source)
     except ConfigError as e:
         report.errors.append(str(e))
         return report
+    report.warnings.extend(str(w.message) for w in caught if issubclass(w.category, UserWarning))
+    from wmppi.control_limits import fill_control_bounds
+    from wmppi.schema import load_yaml
+
+    filled = fill_control_bounds(load_yaml(source), folder=task.folder)
     for r, robot in enumerate(task.robots):
-        _check_robot(task, r, robot, report)
+        _check_robot(task, r, robot, report, filled)
     _describe_task(task, report)
     _check_term_fields(task, report)
     if report.errors:  # the simulator would stop at the first of them, less clearly

@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["RobotDescription"]
+__all__ = ["RobotDescription", "JointLimit", "read_joint_limits"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -262,3 +262,37 @@ def _link_tree(robot) -> dict[str, _Link]:
         if n in parent:
             tree[n] = _Link(*parent[n])
     return tree
+
+
+@dataclasses.dataclass(frozen=True)
+class JointLimit:
+    """One URDF joint's type and ``<limit>``: position [rad or m], velocity [rad/s or m/s], effort [N m or N];
+    ``inf`` where the URDF gives none (a continuous joint has no position limits)."""
+
+    type: str
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+
+
+def read_joint_limits(path: str | Path) -> dict[str, JointLimit]:
+    """The joints of a URDF file by name, with their limits, read without building a kinematic chain (no torch):
+    what :class:`RobotDescription`'s ``joint_limits``, ``velocity_limits`` and ``effort_limits`` give for its
+    actuated joints, and the type of every joint (``fixed`` ones too). Reading a task file uses it."""
+    import xml.etree.ElementTree as ET
+
+    def number(element, name, default):
+        value = None if element is None else element.get(name)
+        return default if value is None else float(value)
+
+    out = {}
+    for joint in ET.parse(path).getroot().findall("joint"):
+        kind = joint.get("type", "")
+        limit = joint.find("limit")
+        bounded = kind in ("revolute", "prismatic") and limit is not None
+        out[joint.get("name")] = JointLimit(
+            type=kind, lower=number(limit, "lower", 0.0) if bounded else -math.inf,
+            upper=number(limit, "upper", 0.0) if bounded else math.inf,
+            velocity=number(limit, "velocity", math.inf), effort=number(limit, "effort", math.inf))
+    return out

@@ -188,8 +188,10 @@ class SceneBuilder:
         q = np.array(world.joint_q, dtype=np.float64)
         qd = np.zeros(self.dofs_per_world)
         robot = self.task.robot
-        for name, value in robot.initial_joints.items():
-            jj = self._joint_index(name, f"robots.initial_joints.{name}")
+        starts = [(f"robots.initial_joints.{n}", n, v) for n, v in robot.initial_joints.items()]
+        starts += [(f"poses.{self.pose_name}.joints.{n}", n, v) for n, v in self.pose.joints.items()]  # over them
+        for field, name, value in starts:
+            jj = self._joint_index(name, field)
             q[world.joint_q_start[jj]] = value
         x, y, yaw = self.pose.actors.get(robot.name, (0.0, 0.0, 0.0))
         j = self._actor_root_joint[robot.name]

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -38,12 +39,15 @@ class PoseConfig:
         goal_height: height of the goal [m] (for 3D goals).
         heights: height of an object's bottom above the ground at the start [m], by name (0: on the ground;
             for an object on a table, the table's height).
+        joints: start positions of the robot's URDF joints in this pose [rad or m], by name, over the robot's
+            ``initial_joints``.
     """
 
     actors: dict[str, tuple[float, float, float]]
     goal: tuple[float, float, float]
     goal_height: float = 0.0
     heights: dict[str, float] = dataclasses.field(default_factory=dict)
+    joints: dict[str, float] = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -283,11 +287,20 @@ def load_task(name_or_path: str | Path) -> TaskConfig:
     path = task_path(name_or_path)
     data = load_yaml(path)
     data = dict(data, source=str(path), folder=str(path.resolve().parent))
+    from wmppi.control_limits import check_pose_joints, fill_control_bounds, load_warnings
+
+    if isinstance(data.get("robots"), list):  # the controls' bounds filled in a copy, from the URDF's limits
+        data["robots"] = [dict(r, controls=list(r["controls"])) if isinstance(r, dict) and
+                          isinstance(r.get("controls"), list) else r for r in data["robots"]]
+    fill_control_bounds(data, folder=data["folder"])
     task = from_mapping(TaskConfig, data, str(path))
     from wmppi.urdf_file import check_urdf
 
     for i, robot in enumerate(task.robots):
         check_urdf(task.resolve_urdf(robot.urdf), str(path), f"robots[{i}].urdf")
+    check_pose_joints(task)
+    for message in load_warnings(task, data):
+        warnings.warn(message, UserWarning, stacklevel=2)
     return task
 
 
