@@ -190,3 +190,18 @@ def test_a_pose_naming_what_is_not_a_driven_joint_is_refused(tmp_path, name, why
     with pytest.raises(ConfigError, match=rf"field 'poses.1.joints.{name}': '{name}' is not a driven joint of "
                                           rf"planar_arm.urdf \({why}; driven joints: shoulder, elbow\)"):
         load_task(path)
+
+
+def test_the_progress_line_prints_what_the_success_criterion_measures(tmp_path, capsys):
+    from wmppi.cli import main
+    from wmppi.progress import goal_error_text
+    from wmppi.task import SuccessConfig
+
+    assert goal_error_text(SuccessConfig(actor="box"), 0.25, 0.5) == "distance  0.250 m"
+    assert goal_error_text(SuccessConfig(actor="box", yaw_tolerance=0.2), 0.25, 0.5) == \
+        "distance  0.250 m  yaw error 0.500 rad"
+    main(["run", str(write_arm_task(tmp_path)), "--max-time", "1.0", "--device", "cpu"])  # no yaw tolerance
+    out = capsys.readouterr().out
+    lines = [line for line in out.splitlines() if line.startswith("t=")]
+    assert lines and all("arm/tip distance" in line for line in lines), out
+    assert "yaw error" not in out, out

@@ -121,6 +121,7 @@ def main(argv=None) -> int:
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.config import ConfigError
     from wmppi.episode import run_episode, within_tolerance
+    from wmppi.progress import goal_error_text
     from wmppi.task import load_task
 
     from wmppi.evaluation import check_arguments
@@ -143,7 +144,7 @@ def main(argv=None) -> int:
     def progress(t, dist, yaw, hz):
         if tty or t - last[0] >= 1.0 - 1e-9:
             last[0] = t
-            line = (f"t={t:6.2f} s  {task.success.actor} distance {dist:6.3f} m  yaw error {yaw:5.3f} rad  "
+            line = (f"t={t:6.2f} s  {task.success.actor} {goal_error_text(task.success, dist, yaw)}  "
                     f"planning {hz:6.1f} Hz")
             print(("\r" + line) if tty else line, end="" if tty else "\n", flush=True)
 
@@ -158,8 +159,9 @@ def main(argv=None) -> int:
     outcome = "success" if r.success else "failure"
     held = task.success.hold_time > 0.0 and within_tolerance(task, r.final_distance, r.final_yaw_error)
     reached = f"time to goal {r.time_to_goal:.2f} s" if r.success else \
-        f"not reached in {r.steps * task.simulation.dt:.2f} s (distance {r.final_distance:.3f} m, " \
-        f"yaw error {r.final_yaw_error:.3f} rad{', touched an obstacle' if r.touched_forbidden else ''}" \
+        f"not reached in {r.steps * task.simulation.dt:.2f} s (distance {r.final_distance:.3f} m" \
+        f"{f', yaw error {r.final_yaw_error:.3f} rad' if task.success.yaw_tolerance is not None else ''}" \
+        f"{', touched an obstacle' if r.touched_forbidden else ''}" \
         f"{f', not held for {task.success.hold_time:g} s' if held else ''})"
     print(f"{outcome}: {reached}; mean planning time {r.plan_time_mean * 1e3:.2f} ms per step", flush=True)
     return 0 if r.success else 1

@@ -10,7 +10,16 @@ from typing import TextIO
 
 from wmppi.evaluation import EpisodeRecord
 
-__all__ = ["ProgressBar"]
+__all__ = ["ProgressBar", "goal_error_text"]
+
+
+def goal_error_text(success, distance: float, yaw_error: float) -> str:
+    """What a task's success criterion (``success``, a :class:`~wmppi.task.SuccessConfig`) measures, for a progress
+    line: the distance to the goal [m], and the yaw error [rad] only where the criterion has a yaw tolerance."""
+    text = f"distance {distance:6.3f} m"
+    if success.yaw_tolerance is not None:
+        text += f"  yaw error {yaw_error:5.3f} rad"
+    return text
 
 
 class ProgressBar:
