@@ -1,6 +1,6 @@
 """A long run must not drift: N planning steps on the CPU over randomized episodes of every pushing task.
 
-    python benchmarks/bench_soak.py [--steps 10000] [--samples 64] [--episode-steps 100] [--device cpu]
+    python benchmarks/bench_soak.py [--steps 10000] [--samples 64] [--episode-steps 100] [--tasks push_box ...]
 
 The tasks take turns, episode by episode (push_box, push_box_diffdrive, push_sphere), each episode in one of the
 task's poses with its own seed: a fresh world (its own randomization), the planner's rollout worlds randomized
@@ -49,12 +49,19 @@ def commit() -> str:
 
 
 def main(argv=None) -> int:
+    with warnings.catch_warnings():  # restores the warning filters and showwarning afterwards
+        return _soak(argv)
+
+
+def _soak(argv) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=10_000, help="planning steps in all (default 10000)")
     p.add_argument("--samples", type=int, default=64, help="K for every task (default 64)")
     p.add_argument("--episode-steps", type=int, default=100, help="steps per episode at most (default 100)")
     p.add_argument("--device", default="cpu")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--tasks", nargs="+", default=list(PUSHING), choices=PUSHING,
+                   help="the pushing tasks (default: every one)")
     args = p.parse_args(argv)
     if args.steps < 1 or args.samples < 2 or args.episode_steps < 1:
         p.error("--steps and --episode-steps must be >= 1, --samples >= 2")
@@ -76,14 +83,14 @@ def main(argv=None) -> int:
     warnings.showwarning = record
     warnings.simplefilter("always")
 
-    tasks = {name: load_task(name) for name in PUSHING}
+    tasks = {name: load_task(name) for name in args.tasks}
     planners = {}
     for name, task in tasks.items():
         for pose in task.poses:
             planner = Planner(task, pose=pose, samples=args.samples, seed=args.seed, device=args.device)
             planner.compute_action(SimulatedWorld(task, pose=pose, device=args.device).observe())
             planners[name, pose] = planner
-    episodes = [(name, pose) for name in PUSHING for pose in tasks[name].poses]
+    episodes = [(name, pose) for name in args.tasks for pose in tasks[name].poses]
     rss_start = rss_mib()
     print(f"soak: {args.steps} steps, K={args.samples}, episodes of at most {args.episode_steps} steps over "
           f"{', '.join(f'{n} pose {p}' for n, p in episodes)}; device {args.device}, {platform.processor() or '?'}, "
@@ -110,8 +117,11 @@ def main(argv=None) -> int:
             except FloatingPointError:
                 nan += 1
                 break
+            if not np.all(np.isfinite(command)):
+                nan += 1
+                break
             d = planner.diagnostics()
-            nan += int(not np.all(np.isfinite(command))) + int(not math.isfinite(d.min_cost))
+            nan += int(not math.isfinite(d.min_cost))
             all_bad += int(d.all_bad)
             world.apply(command)
             world.advance()
