@@ -128,7 +128,8 @@ def test_unknown_link_and_joint_names_are_named(tmp_path):
     with pytest.raises(ConfigError, match=re.escape(str(path)) + r": field 'objective\[0\].actor': no link 'wheel'"):
         Planner(task, samples=8, capture=False)
     path = _write(tmp_path, lambda d: d["robots"][0]["controls"].append({"joint": "elbow"}))
-    with pytest.raises(ConfigError, match=r"'robots\[0\].controls\[3\].joint': 'elbow' is not a driven DOF \(not a joint of the URDF\)"):
+    with pytest.raises(ConfigError, match=r"'robots\[0\].controls\[3\].joint': 'elbow' is not a driven DOF "
+                                          r"\(not a joint of the URDF\)"):
         Simulator(load_task(path), 1)
 
 

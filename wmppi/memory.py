@@ -62,7 +62,9 @@ def check_memory(task, world, world_count: int, device) -> None:
     need = world_count * (per_world + per_sample)
     if need > free:
         raise ConfigError(
-            f"{task.source}: field 'mppi.samples': {world_count} worlds need at least {_gib(need)} on {device} "
-            f"({(per_world + per_sample) / 1024:.3g} KiB per world: {world.body_count} bodies, {world.shape_count} shapes, "
+            f"{task.source}: field 'mppi.samples': {world_count} worlds need at least {_gib(need)} "
+            f"on {device} "
+            f"({(per_world + per_sample) / 1024:.3g} KiB per world: {world.body_count} bodies, "
+            f"{world.shape_count} shapes, "
             f"{world.joint_count} joints, {contacts} contact rows, T = {horizon} x nu = {nu}), but only "
             f"{_gib(free)} is free; at most about {free // (per_world + per_sample)} worlds fit")
