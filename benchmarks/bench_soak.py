@@ -143,7 +143,7 @@ def _soak(argv) -> int:
     print(f"NaN count: {nan}")
     print(f"iterations with every sample bad: {all_bad}")
     print(f"RSS: start {rss_start:.1f} MiB, end {rss_end:.1f} MiB, change {rss_end - rss_start:+.1f} MiB; "
-          f"trace {', '.join(f'{s}: {r:.1f}' for s, r in rss_trace + [(steps, rss_end)])}")
+          f"trace {', '.join(f'{s}: {r:.1f}' for s, r in rss_trace + [(steps, rss_end)] * (rss_trace[-1][0] != steps))}")
     print(f"warnings: {sum(caught.values())}" + "".join(f"\n  {n} x {m}" for m, n in caught.items()))
     return 1 if nan else 0
 
