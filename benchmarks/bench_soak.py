@@ -137,13 +137,14 @@ def _soak(argv) -> int:
                 break
         episode += 1
     rss_end = rss_mib()
+    trace = rss_trace + [(steps, rss_end)] * (rss_trace[-1][0] != steps)
     wall = time.perf_counter() - t0
     print(f"steps {steps}, episodes {episode} ({', '.join(f'{n} {c}' for n, c in count.items())}), "
           f"reached the goal {successes}, {wall:.0f} s ({1e3 * wall / steps:.1f} ms per step)")
     print(f"NaN count: {nan}")
     print(f"iterations with every sample bad: {all_bad}")
     print(f"RSS: start {rss_start:.1f} MiB, end {rss_end:.1f} MiB, change {rss_end - rss_start:+.1f} MiB; "
-          f"trace {', '.join(f'{s}: {r:.1f}' for s, r in rss_trace + [(steps, rss_end)] * (rss_trace[-1][0] != steps))}")
+          f"trace {', '.join(f'{s}: {r:.1f}' for s, r in trace)}")
     print(f"warnings: {sum(caught.values())}" + "".join(f"\n  {n} x {m}" for m, n in caught.items()))
     return 1 if nan else 0
 
