@@ -60,8 +60,11 @@ class ControlConfig:
         joint: the joint name in the URDF, one of :data:`OMNI_DOFS`, or one of :data:`DIFFERENTIAL_COMMANDS`.
         mode: one of :data:`CONTROL_MODES`: a velocity target [m/s or rad/s], an effort [N or N m] or
             a position target [m or rad].
-        lower: the lower limit of the command.
-        upper: the upper limit of the command.
+        lower: the lower limit of the command. Left out of a task file, the URDF's limit on the command: the
+            joint's velocity limit for a velocity control, its effort limit for an effort control, its position
+            limits for a position control (:func:`wmppi.control_limits.fill_control_bounds`); -1 where the URDF
+            has none (a base DOF, a joint without that limit).
+        upper: the upper limit of the command (likewise; 1 where the URDF has none).
         noise_sigma: standard deviation of the MPPI noise on this command, in its units.
         gain: the drive gain: damping [N s/m or N m s/rad] for velocity, stiffness [N/m or N m/rad] for position.
         damping: the damping of a position drive [N s/m or N m s/rad].
@@ -134,7 +137,8 @@ class RobotConfig:
             joint holds); off, a link passes through the robot's own base and other links.
         initial_joints: start positions of URDF joints by name [rad or m] (others start at 0).
         gravity_compensation: cancel gravity on the robot's bodies (an arm's controller does; XPBD's soft
-            drives would otherwise let the arm sag).
+            drives would otherwise let the arm sag). Reading a task file warns where it is not set and a URDF
+            joint is velocity-driven; set it false for a robot that carries its own weight.
         randomize: per-world randomization.
         color: RGB in [0, 1] for viewers.
     """
