@@ -61,8 +61,11 @@ class ControlConfig:
         joint: the joint name in the URDF, one of :data:`OMNI_DOFS`, or one of :data:`DIFFERENTIAL_COMMANDS`.
         mode: one of :data:`CONTROL_MODES`: a velocity target [m/s or rad/s], an effort [N or N m] or
             a position target [m or rad].
-        lower: the lower limit of the command.
-        upper: the upper limit of the command.
+        lower: the lower limit of the command. Left out of a task file, the URDF's limit on the command: the
+            joint's velocity limit for a velocity control, its effort limit for an effort control, its position
+            limits for a position control (:func:`wmppi.control_limits.fill_control_bounds`); -1 where the URDF
+            has none (a base DOF, a joint without that limit).
+        upper: the upper limit of the command (likewise; 1 where the URDF has none).
         noise_sigma: standard deviation of the MPPI noise on this command, in its units, >= 0 (live).
         gain: the drive gain: damping [N s/m or N m s/rad] for velocity, stiffness [N/m or N m/rad] for position.
         damping: the damping of a position drive [N s/m or N m s/rad].
@@ -129,10 +132,14 @@ class RobotConfig:
         friction: friction coefficient of the robot's collision shapes.
         link_friction: friction coefficients of the shapes of named links, overriding ``friction`` (0 for
             the passive casters of a differential drive, which roll freely on the real robot).
-        collapse_fixed_joints: merge links joined by fixed joints.
+        collapse_fixed_joints: merge links joined by fixed joints (a tool link on a fixed joint then has no
+            body of its own: set false to name it in a term or the success criterion).
+        self_collision: the robot's links collide with each other (not a link with its parent, which its
+            joint holds); off, a link passes through the robot's own base and other links.
         initial_joints: start positions of URDF joints by name [rad or m] (others start at 0).
         gravity_compensation: cancel gravity on the robot's bodies (an arm's controller does; XPBD's soft
-            drives would otherwise let the arm sag).
+            drives would otherwise let the arm sag). Reading a task file warns where it is not set and a URDF
+            joint is velocity-driven; set it false for a robot that carries its own weight.
         randomize: per-world randomization.
         color: RGB in [0, 1] for viewers.
     """
@@ -148,6 +155,7 @@ class RobotConfig:
     friction: float = 0.5
     link_friction: dict[str, float] = dataclasses.field(default_factory=dict)
     collapse_fixed_joints: bool = True
+    self_collision: bool = False
     initial_joints: dict[str, float] = dataclasses.field(default_factory=dict)
     gravity_compensation: bool = False
     randomize: RandomizeConfig = RandomizeConfig()

@@ -12,10 +12,11 @@ from __future__ import annotations
 import dataclasses
 import math
 import sys
+import warnings
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-__all__ = ["TaskCheck", "check_task", "add_parser", "run"]
+__all__ = ["TaskCheck", "check_task", "not_driven_error", "joint_types", "add_parser", "run"]
 
 _UNITS = {"revolute": ("rad", "rad/s", "N m"), "prismatic": ("m", "m/s", "N")}
 
@@ -57,25 +58,38 @@ def _leaves(urdf: Path) -> list[str]:
     return [link.get("name") for link in root.findall("link") if link.get("name") not in parents]
 
 
-def _control_limit(robot, types, control) -> tuple[float, float, str] | None:
-    """The URDF's bound on a control's command: ``(lower, upper, what)``, or None where it gives none."""
-    if control.joint not in robot.joint_names:
-        return None
-    i = robot.joint_names.index(control.joint)
-    kind = "prismatic" if types.get(control.joint) == "prismatic" else "revolute"
-    pos, vel, eff = _UNITS[kind]
-    if control.mode == "position":
-        lower, upper = robot.joint_limits
-        return float(lower[i]), float(upper[i]), f"position limits [{pos}]"
-    limit = float(robot.velocity_limits[i] if control.mode == "velocity" else robot.effort_limits[i])
-    if math.isinf(limit):
-        return None
-    return -limit, limit, f"{control.mode} limit [{vel if control.mode == 'velocity' else eff}]"
+def not_driven_error(source, field: str, joint: str, *, types: dict[str, str], driven, base: str) -> str:
+    """The error for a control that names ``joint``, which is not a driven DOF of the robot: the one rule of
+    ``wmppi check`` and of the simulator's world building.
 
-
-def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
+    Args:
+        source: the task file.
+        field: the control's field (``robots[i].controls[j].joint``).
+        joint: the name the control gives.
+        types: the URDF's joints by name, their ``type`` attribute.
+        driven: the URDF joints that have a DOF, in chain order.
+        base: the robot's base kind.
+    """
     from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS
-    from wmppi.robot import RobotDescription
+
+    why = "a fixed joint, which has no DOF" if types.get(joint) == "fixed" else \
+        "not a joint of the URDF" if joint not in types else f"a {types[joint]} joint"
+    base_dofs = {"omnidirectional": OMNI_DOFS, "differential": DIFFERENTIAL_COMMANDS}.get(base, ())
+    return (f"{source}: field '{field}': {joint!r} is not a driven DOF ({why}); "
+            f"driven joints of the URDF: {', '.join(driven) or 'none'}"
+            + (f"; of the {base} base: {', '.join(base_dofs)}" if base_dofs else
+               f"; base DOFs {', '.join(OMNI_DOFS)} need base: omnidirectional"))
+
+
+def joint_types(urdf) -> dict[str, str]:
+    """A URDF's joints by name: their ``type`` attribute (``revolute``, ``fixed``, ...)."""
+    return _joint_types(Path(urdf))
+
+
+def _check_robot(task, r: int, robot_config, report: TaskCheck, filled: dict[str, str]) -> None:
+    from wmppi.actors import DIFFERENTIAL_COMMANDS, OMNI_DOFS
+    from wmppi.control_limits import control_limit
+    from wmppi.robot import RobotDescription, read_joint_limits
 
     path = task.resolve_urdf(robot_config.urdf)
     where = f"robots[{r}]"
@@ -85,6 +99,7 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
         report.errors.append(f"{task.source}: field '{where}.urdf': {e}")
         return
     types = _joint_types(path)
+    limits = read_joint_limits(path)
     out = report.lines
     out.append(f"robot {robot_config.name!r}: {path} (URDF robot {robot.name!r}), base {robot_config.base}, "
                f"root link {robot.root_link!r}")
@@ -109,13 +124,8 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
         if c.joint in OMNI_DOFS or (robot_config.base == "differential" and c.joint in DIFFERENTIAL_COMMANDS):
             continue
         if c.joint not in driven:
-            why = "a fixed joint, which has no DOF" if types.get(c.joint) == "fixed" else \
-                "not a joint of the URDF" if c.joint not in types else f"a {types[c.joint]} joint"
-            base = {"omnidirectional": OMNI_DOFS, "differential": DIFFERENTIAL_COMMANDS}.get(robot_config.base, ())
-            report.errors.append(f"{task.source}: field '{field}': {c.joint!r} is not a driven DOF ({why}); "
-                                 f"driven joints of the URDF: {', '.join(robot.joint_names) or 'none'}"
-                                 + (f"; of the {robot_config.base} base: {', '.join(base)}" if base else
-                                    f"; base DOFs {', '.join(OMNI_DOFS)} need base: omnidirectional"))
+            report.errors.append(not_driven_error(task.source, field, c.joint, types=types,
+                                                  driven=robot.joint_names, base=robot_config.base))
     for name in robot_config.initial_joints:
         if name not in driven:
             report.errors.append(f"{task.source}: field '{where}.initial_joints.{name}': not a driven joint of "
@@ -139,14 +149,12 @@ def _check_robot(task, r: int, robot_config, report: TaskCheck) -> None:
     for i, c in enumerate(robot_config.controls):
         line = (f"    [{i}] {c.joint}: {c.mode}, [{_fmt(c.lower)}, {_fmt(c.upper)}], noise sigma {_fmt(c.noise_sigma)}"
                 + (f", gain {_fmt(c.gain)}" if c.joint not in OMNI_DOFS else ""))
-        limit = _control_limit(robot, types, c)
+        limit = control_limit(limits, c.joint, c.mode)
         if limit is not None:
             lo, hi, what = limit
             line += f"; URDF {what}: [{_fmt(lo)}, {_fmt(hi)}]"
-            if c.lower < lo - 1e-9 or c.upper > hi + 1e-9:
-                report.warnings.append(f"{task.source}: field '{where}.controls[{i}]': the range "
-                                       f"[{_fmt(c.lower)}, {_fmt(c.upper)}] of {c.joint!r} is wider than the "
-                                       f"URDF's {what} [{_fmt(lo)}, {_fmt(hi)}]")
+        if f"{where}.controls[{i}]" in filled:
+            line += f" ({filled[f'{where}.controls[{i}]']}: the file does not set them)"
         out.append(line)
 
 
@@ -232,12 +240,19 @@ def check_task(name_or_path, *, device: str = "cpu") -> TaskCheck:
         return TaskCheck(str(name_or_path), errors=[str(e)])
     report = TaskCheck(source)
     try:
-        task = load_task(source)
+        with warnings.catch_warnings(record=True) as caught:  # what reading the file warns of
+            warnings.simplefilter("always")
+            task = load_task(source)
     except ConfigError as e:
         report.errors.append(str(e))
         return report
+    report.warnings.extend(str(w.message) for w in caught if issubclass(w.category, UserWarning))
+    from wmppi.control_limits import fill_control_bounds
+    from wmppi.schema import load_yaml
+
+    filled = fill_control_bounds(load_yaml(source), folder=task.folder)
     for r, robot in enumerate(task.robots):
-        _check_robot(task, r, robot, report)
+        _check_robot(task, r, robot, report, filled)
     _describe_task(task, report)
     _check_term_fields(task, report)
     if report.errors:  # the simulator would stop at the first of them, less clearly

@@ -58,7 +58,7 @@ class SceneBuilder:
         bodies0, shapes0, joints0 = b.body_count, b.shape_count, b.joint_count
         Dof = newton.ModelBuilder.JointDofConfig
         kwargs = dict(xform=wp.transform((0.0, 0.0, robot.base_height), wp.quat_identity()),
-                      collapse_fixed_joints=robot.collapse_fixed_joints, enable_self_collisions=False)
+                      collapse_fixed_joints=robot.collapse_fixed_joints, enable_self_collisions=robot.self_collision)
         if robot.base == "omnidirectional":
             kd = robot.base_gain
             kwargs["base_joint"] = {
@@ -81,6 +81,14 @@ class SceneBuilder:
         self._actor_shapes[robot.name] = list(range(shapes0, b.shape_count))
         self._actor_root_joint[robot.name] = joints0
         self._robot_joints = {b.joint_label[j].split("/")[-1]: j for j in range(joints0, b.joint_count)}
+        # the URDF's joints with a DOF: the base's own joint (fixed_base, the planar or free joint) is not the
+        # URDF's, and a fixed joint has no DOF
+        from wmppi.check import joint_types
+
+        self._urdf_joint_types = joint_types(path)
+        self._driven_joints = [name for name, j in self._robot_joints.items()
+                               if name in self._urdf_joint_types and sum(b.joint_dof_dim[j]) > 0]
+        r = self.task.robots.index(robot)
         self._robot_links = {b.body_label[i].split("/")[-1]: i for i in range(bodies0, b.body_count)}
         for name in robot.link_friction:
             if name not in self._robot_links:
@@ -96,7 +104,7 @@ class SceneBuilder:
         for i, c in enumerate(robot.controls):
             if c.joint in OMNI_DOFS or c.joint in DIFFERENTIAL_COMMANDS:
                 continue
-            j = self._joint_index(c.joint, f"robots.controls[{i}].joint")
+            j = self._control_joint(path, robot, c.joint, f"robots[{r}].controls[{i}].joint")
             dof = b.joint_qd_start[j]
             b.joint_target_ke[dof] = c.gain if c.mode == "position" else 0.0
             b.joint_target_kd[dof] = c.gain if c.mode == "velocity" else (c.damping if c.mode == "position" else 0.0)
@@ -111,6 +119,15 @@ class SceneBuilder:
                 b.joint_target_kd[b.joint_qd_start[j]] = d.gain
                 b.joint_target_mode[b.joint_qd_start[j]] = int(newton.JointTargetMode.VELOCITY)
                 align_axis_with_x(b, j)
+
+    def _control_joint(self, path, robot: RobotConfig, name: str, field: str) -> int:
+        """The joint of a control: a URDF joint with a DOF (the rule and the message of ``wmppi check``)."""
+        if name not in self._driven_joints:
+            from wmppi.check import not_driven_error
+
+            raise ConfigError(not_driven_error(self.task.source, field, name, types=self._urdf_joint_types,
+                                               driven=self._driven_joints, base=robot.base))
+        return self._robot_joints[name]
 
     def _joint_index(self, name: str, field: str) -> int:
         if name not in self._robot_joints:
@@ -171,8 +188,10 @@ class SceneBuilder:
         q = np.array(world.joint_q, dtype=np.float64)
         qd = np.zeros(self.dofs_per_world)
         robot = self.task.robot
-        for name, value in robot.initial_joints.items():
-            jj = self._joint_index(name, f"robots.initial_joints.{name}")
+        starts = [(f"robots.initial_joints.{n}", n, v) for n, v in robot.initial_joints.items()]
+        starts += [(f"poses.{self.pose_name}.joints.{n}", n, v) for n, v in self.pose.joints.items()]  # over them
+        for field, name, value in starts:
+            jj = self._joint_index(name, field)
             q[world.joint_q_start[jj]] = value
         x, y, yaw = self.pose.actors.get(robot.name, (0.0, 0.0, 0.0))
         j = self._actor_root_joint[robot.name]
@@ -198,7 +217,7 @@ class SceneBuilder:
             elif c.joint in DIFFERENTIAL_COMMANDS:
                 continue
             else:
-                jj = self._joint_index(c.joint, f"robots.controls[{i}].joint")
+                jj = self._robot_joints[c.joint]  # checked when the world was built
                 dof, coord = world.joint_qd_start[jj], world.joint_q_start[jj]
             row[i] = 1.0
             rows_dof.append(dof)

@@ -18,7 +18,8 @@ from typing import Any
 
 from wmppi.actors import ControlConfig
 from wmppi.config import BETA_RULES, NOISE_KINDS, MPPIConfig
-from wmppi.task import SOLVERS, SimulationConfig, TaskConfig, TermConfig
+from wmppi.simulation_config import SOLVERS, SimulationConfig
+from wmppi.task import TaskConfig, TermConfig
 
 __all__ = ["Control", "field_docs", "task_controls", "REBUILD_MPPI_FIELDS"]
 
