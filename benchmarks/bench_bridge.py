@@ -147,8 +147,8 @@ def main() -> int:
     over = lat - plan
     print(f"\nclosed loop: {successes}/{args.runs} reached the goal"
           + (f", time to goal {np.mean(ttg):.2f} +- {np.std(ttg):.2f} s" if ttg else ""))
-    print(f"| K | commands | latency p50 | latency p99 | planning p50 | planning p99 | overhead p50 | overhead p99 |")
-    print(f"|---|---|---|---|---|---|---|---|")
+    print("| K | commands | latency p50 | latency p99 | planning p50 | planning p99 | overhead p50 | overhead p99 |")
+    print("|---|---|---|---|---|---|---|---|")
     print(f"| {args.samples} | {lat.size} | {np.percentile(lat, 50):.2f} ms | {np.percentile(lat, 99):.2f} ms | "
           f"{np.percentile(plan, 50):.2f} ms | {np.percentile(plan, 99):.2f} ms | {np.percentile(over, 50):.2f} ms | "
           f"{np.percentile(over, 99):.2f} ms |")

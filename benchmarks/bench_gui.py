@@ -17,11 +17,10 @@ from __future__ import annotations
 
 import argparse
 import socket
-import tempfile
 import statistics
+import tempfile
 import threading
 import time
-
 from pathlib import Path
 
 import numpy as np

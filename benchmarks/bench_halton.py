@@ -53,7 +53,8 @@ def main(argv=None) -> int:
     wp.config.log_level = wp.LOG_WARNING
     device = wp.get_device(args.device)
     primes = first_primes(args.dims)
-    print(f"K = {args.samples} ({args.samples - 1} non-reserved points), {args.dims} dimensions (bases {primes[0]}..{primes[-1]}), "
+    print(f"K = {args.samples} ({args.samples - 1} non-reserved points), {args.dims} dimensions "
+          f"(bases {primes[0]}..{primes[-1]}), "
           f"{args.iterations} iterations x {args.seeds} seeds, kernels on {device.alias}")
     print("| sampler | corr(last two dims), unshifted | max abs corr per iteration: mean / worst "
           "| CL2 discrepancy: mean / worst |")

@@ -96,7 +96,6 @@ def bench_case(device, K, T, nu, *, repeats, with_torch, with_numpy):
                                  max(1, repeats // 5), lambda: None)
     if with_torch:
         import torch
-
         from torch_mppi import TorchMPPI
 
         tdev = "cuda" if wp.get_device(device).is_cuda else "cpu"
@@ -117,7 +116,8 @@ def main(argv=None):
     wp.config.log_level = wp.LOG_WARNING
     wp.init()
     device = wp.get_device(args.device)
-    name = device.name if device.is_cuda else f"CPU ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)"
+    cpu = f"CPU ({platform.processor() or platform.machine()}, {os.cpu_count()} cores)"
+    name = device.name if device.is_cuda else cpu
     with_torch = not args.no_torch
     try:
         import torch  # noqa: F401

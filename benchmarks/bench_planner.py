@@ -242,7 +242,8 @@ def main(argv=None):
                         planner.rollout.rollout(m.controls, m.step_costs, m.terminal_costs)
                 rollout = replay_ms(device, cap.graph, args.replays)
                 iteration = replay_ms(device, m._graph, args.replays)
-                print(f"| {task_name} | {solver} | {variant} | {K} | {planner.config.horizon} | {rollout:.3f} | {iteration:.3f} | "
+                print(f"| {task_name} | {solver} | {variant} | {K} | {planner.config.horizon} | {rollout:.3f} | "
+                      f"{iteration:.3f} | "
                       f"{iteration / rollout:.3f} | {1e3 / iteration:.0f} | {held:.0f} |", flush=True)
                 planner = cap = None  # free the worlds before the next K
                 gc.collect()

@@ -39,7 +39,8 @@ def main(argv=None):
     p.add_argument("--poses", nargs="+", default=["1"])
     p.add_argument("--runs", type=int, default=5)
     p.add_argument("--max-time", type=float, default=None)
-    p.add_argument("--planners", nargs="+", choices=["plain", "refined", "equal"], default=["plain", "refined", "equal"],
+    p.add_argument("--planners", nargs="+", choices=["plain", "refined", "equal"],
+                   default=["plain", "refined", "equal"],
                    help="which of the three planners to run (default: all)")
     p.add_argument("--equal-samples", type=int, default=None,
                    help="K of plain MPPI at equal time, measured earlier (skips the timing search)")
@@ -75,7 +76,8 @@ def main(argv=None):
           "refinement: accepted steps per iteration, mean over every step |")
     print("|---|---|---|---|---|---|---|")
     variants = [(key, name, K, ref) for key, name, K, ref in
-                (("plain", "plain", args.samples, None), ("refined", f"refined ({args.steps} steps)", args.samples, refine),
+                (("plain", "plain", args.samples, None),
+                 ("refined", f"refined ({args.steps} steps)", args.samples, refine),
                  ("equal", "plain, equal time", matched, None)) if key in args.planners]
     for _, name, K, ref in variants:
         for pose in args.poses:

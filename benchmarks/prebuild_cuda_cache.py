@@ -4,7 +4,8 @@
 
 A thin wrapper of ``wmppi prebuild TASK ... --arch ARCH --pack OUT`` (see :mod:`wmppi.prebuild`): the modules
 one CPU planning step and world step of each task load, compiled with NVRTC for ``--arch`` in parallel threads,
-their CUDA files packed into ``--out``; on the GPU machine ``wmppi prebuild --unpack OUT`` puts them in its kernel cache.
+their CUDA files packed into ``--out``; on the GPU machine ``wmppi prebuild --unpack OUT`` puts them in its kernel
+cache.
 """
 
 from __future__ import annotations

@@ -1,7 +1,8 @@
 """Where one planning iteration's time goes on a GPU: every kernel and memset, grouped by who launches it.
 
     python benchmarks/profile_iteration.py --device cuda:0 --task push_box --samples 1024 [--variants ...]
-    python benchmarks/profile_iteration.py --count --device cpu --tasks push_box pick --variants default newton:xpbd.fused=false
+    python benchmarks/profile_iteration.py --count --device cpu --tasks push_box pick \
+        --variants default newton:xpbd.fused=false
 
 One iteration is launched eagerly under Warp's CUDA activity timer (``wp.ScopedTimer(cuda_filter=
 wp.TIMING_ALL)``), which records the device time of each kernel and memset. The same iteration replayed
@@ -43,6 +44,7 @@ def kernel_owners() -> dict[str, str]:
     import pkgutil
 
     import newton._src.geometry as collision
+
     import wmppi
     import wmppi.kernels
 

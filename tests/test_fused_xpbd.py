@@ -10,13 +10,12 @@ import pytest
 import warp as wp
 
 from wmppi.fused_xpbd import FusedXPBD
-from wmppi.simulator import Simulator
 from wmppi.simulation_config import XPBDConfig
+from wmppi.simulator import Simulator
 from wmppi.task import load_task
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
 from profile_iteration import count_launches  # noqa: E402  (the node count the benchmark publishes)
-
 
 _XPBD_FIELDS = {f.name for f in dataclasses.fields(XPBDConfig)}
 

@@ -1,11 +1,10 @@
 """``wmppi check``: a task file validated completely (names, URDF, world, terms) without planning."""
 
 import pytest
+from guard_arm import write_arm_task
 
 from wmppi.check import check_task
 from wmppi.cli import main
-
-from guard_arm import write_arm_task
 
 
 def _task(tmp_path, joint="elbow", tip="arm/tip"):

@@ -3,12 +3,11 @@
 import numpy as np
 import pytest
 import warp as wp
+from guard_arm import write_arm_task
 
 from wmppi.objective import WeightedSumObjective
 from wmppi.simulator import Simulator
 from wmppi.task import TermConfig, load_task
-
-from guard_arm import write_arm_task
 
 
 def _costs(sim, terms, state, controls=None, step=0, steps=1):

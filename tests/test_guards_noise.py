@@ -49,7 +49,8 @@ def test_mean_cost_averages_the_good_samples_only(device, rng):
                                               dtype=np.float32), device=device),
                             weighting.BETA_BISECTION, 60, wp.array([1.0], dtype=float, device=device),
                             wp.zeros(K, dtype=float, device=device), wp.zeros(K, dtype=float, device=device), stats,
-                            counts, 1], block_dim=REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1, device=device)
+                            counts, 1],
+                    block_dim=REDUCTION_BLOCK if wp.get_device(device).is_cuda else 1, device=device)
     good = costs[np.isfinite(costs)]
     assert stats.numpy()[weighting.STAT_MEAN_COST] == pytest.approx(good.mean(), rel=1e-5)
     assert stats.numpy()[weighting.STAT_MIN_COST] == pytest.approx(good.min(), rel=1e-6)

@@ -2,12 +2,11 @@
 gravity compensation and a pose's starting joints."""
 
 import pytest
+from guard_arm import write_arm_task
 
 from wmppi.config import ConfigError
 from wmppi.simulator import Simulator
 from wmppi.task import load_task
-
-from guard_arm import write_arm_task
 
 
 @pytest.mark.parametrize("joint, why", [

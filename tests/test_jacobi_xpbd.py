@@ -13,8 +13,8 @@ from wmppi.config import ConfigError
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels.xpbd import apply_contact_and_joint_deltas_and_clear
 from wmppi.planner import Planner
-from wmppi.simulator import Simulator
 from wmppi.simulation_config import XPBDConfig
+from wmppi.simulator import Simulator
 from wmppi.task import TASKS_DIR, load_task
 from wmppi.world import SimulatedWorld
 

@@ -9,8 +9,15 @@ import pytest
 import warp as wp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "benchmarks"))
-from kernel_resources import (EIATTR_FRAME_SIZE, EIATTR_REGCOUNT, kernel_name, kernel_resources,  # noqa: E402
-                              main, nv_info_values, warps_per_sm)
+from kernel_resources import (  # noqa: E402
+    EIATTR_FRAME_SIZE,
+    EIATTR_REGCOUNT,
+    kernel_name,
+    kernel_resources,
+    main,
+    nv_info_values,
+    warps_per_sm,
+)
 
 
 @wp.kernel

@@ -137,16 +137,19 @@ def test_shift_is_uniform_changes_per_iteration_and_is_applied(device):
     shift = wp.zeros(D, dtype=float, device=device)
     knots = wp.zeros((K, D), dtype=float, device=device)
     it = wp.zeros(1, dtype=int, device=device)
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, ident, 1, 0, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, ident, 1, 0, shift, knots],
+              device=device)
     a = shift.numpy().copy()
     assert 0.0 <= a.min() and a.max() < 1.0 and abs(a.mean() - 0.5) < 0.02
     h = ref.halton_points([1, 2], first_primes(D))
     np.testing.assert_allclose(knots.numpy()[1:], ref.normal_quantile(np.mod(h + a, 1.0)), rtol=1e-3, atol=1e-3)
     assert np.all(knots.numpy()[0] == 0.0)  # the reserved row is untouched
     it.fill_(1)
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, ident, 1, 0, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 1, primes, ident, 1, 0, shift, knots],
+              device=device)
     assert not np.allclose(a, shift.numpy())
-    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 0, primes, ident, 1, 0, shift, knots], device=device)
+    wp.launch(sampling.sample_halton_knots, dim=(K, D), inputs=[7, it, 0, primes, ident, 1, 0, shift, knots],
+              device=device)
     assert np.all(shift.numpy() == 0.0)
 
 

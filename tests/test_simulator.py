@@ -285,8 +285,9 @@ def test_armature_is_added_to_the_driven_joints_only():
 
 def test_differential_wheels_roll_past_pi_under_xpbd():
     """The wheel joints turn about their frame's X (XPBD's twist), the casters ride on ball joints."""
-    import newton
     from pathlib import Path
+
+    import newton
 
     task = load_task(Path(__file__).resolve().parents[1] / "tasks" / "push_box_diffdrive.yaml")
     assert task.simulation.solver == "xpbd"

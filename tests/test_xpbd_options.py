@@ -8,8 +8,8 @@ import warp as wp
 
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.planner import Planner
-from wmppi.simulator import Simulator
 from wmppi.simulation_config import XPBDConfig
+from wmppi.simulator import Simulator
 from wmppi.task import load_task
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))

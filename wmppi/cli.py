@@ -89,7 +89,6 @@ def _check_seed(task, seed: int, runs: int) -> None:
 
 
 def _eval(args) -> int:
-    import warp as wp
 
     from wmppi.config import ConfigError
     from wmppi.evaluation import check_arguments, evaluate
@@ -175,11 +174,10 @@ def main(argv=None) -> int:
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.config import ConfigError
     from wmppi.episode import run_episode, within_tolerance
+    from wmppi.evaluation import check_arguments
     from wmppi.progress import goal_error_text
     from wmppi.task import load_task
     from wmppi.watch import check_run_arguments
-
-    from wmppi.evaluation import check_arguments
 
     try:
         task = load_task(args.task)

@@ -15,8 +15,8 @@ from wmppi.refine_config import RefineConfig
 from wmppi.schema import check, from_mapping, load_yaml
 from wmppi.simulation_config import SimulationConfig
 
-__all__ = ["PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task", "task_path", "TASKS_DIR", "ROBOTS_DIR",
-           "wrap_angle"]
+__all__ = ["PoseConfig", "TermConfig", "SuccessConfig", "TaskConfig", "load_task", "task_path", "TASKS_DIR",
+           "ROBOTS_DIR", "wrap_angle"]
 
 TASKS_DIR = Path(__file__).resolve().parent.parent / "tasks"
 ROBOTS_DIR = Path(__file__).resolve().parent.parent / "robots"

@@ -66,7 +66,8 @@ def split_ball_casters(path, links, task_source):
         casters.append({
             "link": name, "joint": joint.get("name"), "parent": joint.find("parent").get("link"),
             "origin": _origin(joint), "mass": mass, "com": wp.transform_get_translation(_origin(inertial)),
-            "inertia": wp.mat33(g["ixx"], g["ixy"], g["ixz"], g["ixy"], g["iyy"], g["iyz"], g["ixz"], g["iyz"], g["izz"]),
+            "inertia": wp.mat33(g["ixx"], g["ixy"], g["ixz"], g["ixy"], g["iyy"], g["iyz"], g["ixz"], g["iyz"],
+                                g["izz"]),
             "radius": float(sphere.get("radius")), "shape_origin": _origin(link.find("collision")),
         })
         root.remove(link)

@@ -68,9 +68,9 @@ def run(args) -> int:
 
     from wmppi.config import ConfigError
     from wmppi.evaluation import evaluate
+    from wmppi.layouts import expand_poses
     from wmppi.progress import ProgressBar
     from wmppi.report import markdown_table
-    from wmppi.layouts import expand_poses
     from wmppi.task import load_task
     from wmppi.tune.study import run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
