@@ -104,7 +104,7 @@ class MPPIConfig:
     eta_lower: float = dataclasses.field(default=5.0, metadata=LIVE)
     eta_upper: float = dataclasses.field(default=10.0, metadata=LIVE)
     beta_step: float = dataclasses.field(default=0.1, metadata=LIVE)
-    beta_step_up: float | None = dataclasses.field(default=None, metadata=LIVE)
+    beta_step_up: float | None = None
     beta_min: float = dataclasses.field(default=1.0e-6, metadata=LIVE)
     beta_max: float = dataclasses.field(default=1.0e6, metadata=LIVE)
     bisection_steps: int = 60

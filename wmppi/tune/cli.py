@@ -131,7 +131,7 @@ def run(args) -> int:
         tuned, confirm = expand_poses(load_task(path), spec, seed=seed, name="--confirm-poses")
         result = evaluate(tuned, poses=confirm, runs=args.confirm_runs, samples=args.samples, seed=seed,
                           device=device, max_time=args.max_time,
-                          progress=ProgressBar(len(confirm) * args.confirm_runs))
+                          progress=ProgressBar(len(confirm or tuned.poses) * args.confirm_runs))
     except (ConfigError, ValueError) as e:
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2
