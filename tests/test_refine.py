@@ -185,6 +185,7 @@ robots:
     urdf: planar_arm.urdf
     base: fixed
     collapse_fixed_joints: false
+    gravity_compensation: false
     initial_joints: {elbow: 0.8}
     controls:
       - {joint: shoulder, mode: velocity, lower: -1.5, upper: 1.5, gain: 5.0}
