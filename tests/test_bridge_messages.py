@@ -168,6 +168,20 @@ def test_cli_rejects_bad_topics_before_planning(capsys):
     assert "--command" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("argv, named", [
+    (["serve", "push_box", "--samples", "1"], "--samples"),
+    (["serve", "push_box", "--pose", "9"], "--pose"),
+    (["serve", "push_box", "--device", "tpu"], "--device"),
+    (["sim-robot", "push_box", "--max-time", "nan"], "--max-time"),
+    (["sim-robot", "push_box", "--max-time", "-1"], "--max-time"),
+])
+def test_the_bridge_commands_check_their_arguments_as_run_does(capsys, argv, named):
+    from wmppi.cli import main
+
+    assert main(argv) == 2
+    assert named in capsys.readouterr().err
+
+
 def test_a_connecting_session_rejoins_a_restarted_listener():
     """The default config retries connecting: a sim-robot (or robot) rejoins a node that restarted."""
     import socket

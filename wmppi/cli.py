@@ -64,7 +64,7 @@ def _parser() -> argparse.ArgumentParser:
 _EVAL_NAMES = {"runs": "--runs", "samples": "--samples", "max_time": "--max-time", "poses": "--pose"}
 
 
-def _device(name):
+def device_argument(name):
     """``--device``: the Warp device, or a :class:`ConfigError` that names the argument and the devices there are."""
     import warp as wp
 
@@ -105,7 +105,7 @@ def _eval(args) -> int:
         poses = check_arguments(task, args.pose, args.runs, args.samples, args.max_time, _EVAL_NAMES)
         _check_seed(task, args.seed, args.runs)
         samples = task.mppi_config(**({} if args.samples is None else {"samples": args.samples})).samples
-        device = _device(args.device)
+        device = device_argument(args.device)
     except (ConfigError, ValueError, RuntimeError, ImportError) as e:  # ImportError: a missing extra, named
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
@@ -185,7 +185,7 @@ def main(argv=None) -> int:
         check_arguments(task, None if args.pose is None else [args.pose], 1, args.samples, args.max_time, _EVAL_NAMES)
         _check_seed(task, args.seed, 1)
         check_run_arguments(args)
-        device = _device(args.device)
+        device = device_argument(args.device)
     except (ConfigError, ValueError, RuntimeError, ImportError) as e:  # ImportError: a missing extra, named
         print(f"wmppi: {e}", file=sys.stderr)
         return 2

@@ -202,6 +202,10 @@ def mapping_of(args, task) -> BridgeMapping:
     return BridgeMapping.for_task(task, state=args.state, command=args.command, domain_id=args.domain_id or 0)
 
 
+_ARGUMENT_NAMES = {"runs": "--runs", "samples": "--samples", "max_time": "--max-time", "poses": "--pose"}
+"""The command-line names of :func:`wmppi.evaluation.check_arguments`' arguments (``wmppi serve``, ``sim-robot``)."""
+
+
 def install_stop_handlers(stop) -> None:
     """SIGINT and SIGTERM call ``stop()`` (the loop then ends cleanly) instead of raising mid-step."""
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -216,20 +220,20 @@ def run(args) -> int:
     except ImportError as e:
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
-    import warp as wp
-
     from wmppi.bridge.rmw_zenoh import open_session
+    from wmppi.cli import device_argument
     from wmppi.config import ConfigError
+    from wmppi.evaluation import check_arguments
     from wmppi.planner import Planner
     from wmppi.task import load_task
 
     try:
         task = load_task(args.task)
         mapping = mapping_of(args, task)
-        if args.samples is not None and args.samples < 2:
-            raise ConfigError(f"--samples: must be >= 2, got {args.samples}")
+        # the same rules as wmppi run's: --samples >= 2, a known --pose, a device that exists
+        check_arguments(task, None if args.pose is None else [args.pose], 1, args.samples, None, _ARGUMENT_NAMES)
         rate = args.rate if args.rate is not None else 1.0 / task.simulation.dt
-        device = wp.get_device(args.device)
+        device = device_argument(args.device)
         listen = args.listen if args.listen is not None else (None if args.zenoh else [DEFAULT_ENDPOINT])
         session = open_session(config_file=args.zenoh, listen=listen, connect=args.connect)
     except (ConfigError, ValueError, RuntimeError) as e:

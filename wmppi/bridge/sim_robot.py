@@ -168,19 +168,22 @@ def run(args) -> int:
     except ImportError as e:
         print(f"wmppi: {e}", file=sys.stderr)
         return 2
-    import warp as wp
-
-    from wmppi.bridge.node import install_stop_handlers, mapping_of
+    from wmppi.bridge.node import _ARGUMENT_NAMES, install_stop_handlers, mapping_of
     from wmppi.bridge.rmw_zenoh import open_session
+    from wmppi.cli import device_argument
     from wmppi.config import ConfigError
+    from wmppi.evaluation import check_arguments
+    from wmppi.progress import goal_error_text
     from wmppi.task import load_task
     from wmppi.world import SimulatedWorld
 
     try:
         task = load_task(args.task)
         mapping = mapping_of(args, task)
+        # the same rules as wmppi run's: a known --pose, a finite --max-time of at least one control period
+        check_arguments(task, None if args.pose is None else [args.pose], 1, None, args.max_time, _ARGUMENT_NAMES)
         rate = args.rate if args.rate is not None else 1.0 / task.simulation.dt
-        device = wp.get_device(args.device)
+        device = device_argument(args.device)
         connect = args.connect if args.connect is not None else (None if args.zenoh else [DEFAULT_ENDPOINT])
         session = open_session(config_file=args.zenoh, listen=args.listen, connect=connect)
     except (ConfigError, ValueError, RuntimeError) as e:
@@ -200,8 +203,7 @@ def run(args) -> int:
         def progress(t, dist, yaw):
             if t - last[0] >= 1.0 - 1e-9:
                 last[0] = t
-                print(f"t={t:6.2f} s  {task.success.actor} distance {dist:6.3f} m  yaw error {yaw:5.3f} rad",
-                      flush=True)
+                print(f"t={t:6.2f} s  {task.success.actor} {goal_error_text(task.success, dist, yaw)}", flush=True)
 
         max_time = task.success.max_time if args.max_time is None else args.max_time
         r = robot.run(max_time=max_time, stop_on_success=not args.keep_going, progress=progress)
