@@ -1,6 +1,6 @@
-"""Start-up time: from process start to the first action of push_box, with a warm and a cold kernel cache.
+"""Start-up time: from process start to the first action of a task, with a warm and a cold kernel cache.
 
-    python benchmarks/bench_startup.py [--device cuda] [--samples 300]
+    python benchmarks/bench_startup.py [--tasks push_box ...] [--device cuda] [--samples K] [--no-cold]
 
 Runs a fresh Python process that builds the planner and the world and computes one action, and times it
 from the outside (interpreter start included). The cold run points Warp at an empty kernel cache.
@@ -23,7 +23,7 @@ if {cache!r}:
 from wmppi.planner import Planner
 from wmppi.task import load_task
 from wmppi.world import SimulatedWorld
-task = load_task("push_box")
+task = load_task({task!r})
 planner = Planner(task, samples={samples}, device={device!r})
 world = SimulatedWorld(task, device={device!r})
 u = planner.compute_action(world.observe())
@@ -31,8 +31,8 @@ print("first action", u)
 """
 
 
-def run(device, samples, cache):
-    code = CHILD.format(device=device, samples=samples, cache=cache)
+def run(task, device, samples, cache):
+    code = CHILD.format(task=task, device=device, samples=samples, cache=cache)
     t0 = time.perf_counter()
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     elapsed = time.perf_counter() - t0
@@ -42,16 +42,20 @@ def run(device, samples, cache):
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--tasks", nargs="+", default=["push_box"])
     p.add_argument("--device", default=None)
-    p.add_argument("--samples", type=int, default=300)
+    p.add_argument("--samples", type=int, default=None, help="K (default: each task's)")
+    p.add_argument("--no-cold", action="store_true", help="time the warm cache only")
     args = p.parse_args(argv)
-    label = f"push_box, K={args.samples}, device {args.device or 'default'}: first action after"
-    run(args.device, args.samples, "")  # fill the default cache
-    warm_s = min(run(args.device, args.samples, "") for _ in range(2))
-    print(f"{label} {warm_s:.2f} s with a warm kernel cache", flush=True)
-    with tempfile.TemporaryDirectory() as cold:
-        cold_s = run(args.device, args.samples, os.path.join(cold, "cache"))
-    print(f"{label} {cold_s:.2f} s with a cold one", flush=True)
+    for task in args.tasks:
+        label = f"{task}, K={args.samples or 'the task'}'s, device {args.device or 'default'}: first action after"
+        first = run(task, args.device, args.samples, "")  # fills the default cache where it lacks a module
+        warm_s = min(run(task, args.device, args.samples, "") for _ in range(2))
+        print(f"{label} {warm_s:.2f} s with a warm kernel cache (the first of three runs: {first:.2f} s)", flush=True)
+        if not args.no_cold:
+            with tempfile.TemporaryDirectory() as cold:
+                cold_s = run(task, args.device, args.samples, os.path.join(cold, "cache"))
+            print(f"{label} {cold_s:.2f} s with a cold one", flush=True)
 
 
 if __name__ == "__main__":

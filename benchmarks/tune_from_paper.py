@@ -1,7 +1,8 @@
 """wmppi tune from the paper's weights: push_box and push_box_diffdrive, and push_box over random layouts.
 
     python benchmarks/tune_from_paper.py --device cuda [--trials 60] [--episodes 4] [--workers 1]
-        [--cases push_box push_box_diffdrive push_box_random] [--confirm-runs 20] [--out out/tune_from_paper]
+        [--cases push_box push_box_diffdrive push_box_random] [--confirm-runs 20] [--confirm-workers 1]
+        [--out out/tune_from_paper]
 
 Each case writes a copy of the shipped task with the paper's weights (push_box: omega_t 0.2, omega_Op 2,
 omega_Or 3, omega_a 0.6, omega_c 10, no fades and no clearance terms; push_box_diffdrive: omega_t 0.1,
@@ -10,6 +11,7 @@ omega_Op 2, omega_Or 3, omega_a 0.6, omega_c 100 with the shipped 1 cm margin), 
 seeds the study never saw (``--confirm-runs`` per pose, seeds from ``--episodes`` on): the tuned task, the
 paper's weights and the shipped hand-tuned task, on the same seeds. ``push_box_random`` tunes push_box (the
 paper's weights) over ``--layouts`` random layouts and confirms on 20 other layouts, one episode each.
+``--confirm-workers N`` runs the confirmations (a weight set and pose each) in N processes at once.
 
 Prints, per case: the trials (complete, pruned), the study's wall time, and a success table. ``--samples`` and
 ``--max-time`` shrink the problem for a CPU (say so when quoting such a run).
@@ -57,6 +59,34 @@ def paper_task(shipped: str, folder: Path, name: str) -> Path:
     return path
 
 
+def confirm(source: str, spec, seed: int, runs: int, samples, device: str, max_time, pose=None) -> list[tuple]:
+    """One confirmation: ``runs`` episodes a pose of ``source`` (or of ``pose`` alone) from ``seed``, with the
+    layouts of ``spec`` drawn from ``seed``; returns ``(pose, successes, runs, mean, std)`` per pose."""
+    import warp as wp
+
+    from wmppi.evaluation import evaluate
+    from wmppi.layouts import expand_poses
+    from wmppi.task import load_task
+
+    wp.config.log_level = wp.LOG_WARNING
+    task, poses = expand_poses(load_task(source), spec, seed=seed, name="--confirm-poses")
+    if pose is not None:
+        poses = [pose]
+    r = evaluate(task, poses=poses, runs=runs, samples=samples, seed=seed, device=device, max_time=max_time)
+    return [(s.pose, s.successes, s.runs, s.time_to_goal_mean, s.time_to_goal_std) for s in r.summaries()]
+
+
+def confirm_all(jobs: list[tuple], workers: int) -> list[list[tuple]]:
+    """:func:`confirm` for each job's arguments, ``workers`` processes at a time (1: in this process)."""
+    if workers <= 1:
+        return [confirm(*job) for job in jobs]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(confirm, *zip(*jobs)))
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--device", default=None)
@@ -68,6 +98,7 @@ def main(argv=None) -> int:
     p.add_argument("--samples", type=int, default=None)
     p.add_argument("--max-time", type=float, default=None)
     p.add_argument("--confirm-runs", type=int, default=20)
+    p.add_argument("--confirm-workers", type=int, default=1, help="confirmation processes at once")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/tune_from_paper")
     args = p.parse_args(argv)
@@ -77,8 +108,6 @@ def main(argv=None) -> int:
     wp.config.log_level = wp.LOG_WARNING
     from optuna.trial import TrialState
 
-    from wmppi.evaluation import evaluate
-    from wmppi.layouts import expand_poses
     from wmppi.task import load_task
     from wmppi.tune.study import run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
@@ -111,18 +140,22 @@ def main(argv=None) -> int:
         seed = args.seed + args.episodes
         spec = ["random:20"] if layouts else None
         runs = 1 if layouts else args.confirm_runs
-        for label, source in (("tuned", tuned), ("paper", path), ("hand-tuned", shipped)):
-            task, confirm = expand_poses(load_task(source), spec, seed=seed, name="--confirm-poses")
-            r = evaluate(task, poses=confirm, runs=runs, samples=args.samples, seed=seed, device=device,
-                         max_time=args.max_time)
-            summaries = r.summaries()
+        labels = (("tuned", str(tuned)), ("paper", str(path)), ("hand-tuned", shipped))
+        poses = [None] if layouts else list(load_task(path).poses)
+        jobs = [(source, spec, seed, runs, args.samples, str(device.alias), args.max_time, pose)
+                for _, source in labels for pose in poses]
+        t0 = time.perf_counter()
+        done = iter(confirm_all(jobs, args.confirm_workers))
+        for label, _ in labels:
+            summaries = [s for _ in poses for s in next(done)]
             if layouts:
-                successes = sum(s.successes for s in summaries)
+                successes = sum(s[1] for s in summaries)
                 rows.append((case, label, "20 random layouts", f"{successes}/{len(summaries)}", "-"))
-            for s in ([] if layouts else summaries):
-                ttg = "-" if s.time_to_goal_mean is None else f"{s.time_to_goal_mean:.2f} +- {s.time_to_goal_std:.2f}"
-                rows.append((case, label, s.pose, f"{s.successes}/{s.runs}", ttg))
-            print(f"  {label}: " + ", ".join(f"pose {s.pose} {s.successes}/{s.runs}" for s in summaries), flush=True)
+            for pose, successes, n, mean, std in ([] if layouts else summaries):
+                ttg = "-" if mean is None else f"{mean:.2f} +- {std:.2f}"
+                rows.append((case, label, pose, f"{successes}/{n}", ttg))
+            print(f"  {label}: " + ", ".join(f"pose {s[0]} {s[1]}/{s[2]}" for s in summaries), flush=True)
+        print(f"  confirmation: {time.perf_counter() - t0:.0f} s", flush=True)
     first = args.seed + args.episodes
     print(f"\nConfirmation ({device.alias}, {device.name}), seeds from {first}: a named pose {args.confirm_runs} "
           f"episodes, a random layout (drawn from seed {first}) one:")
