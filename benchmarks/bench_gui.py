@@ -3,14 +3,16 @@ slider change to the first planning step that uses it.
 
     python benchmarks/bench_gui.py --device cpu --samples 128 --steps 150
 
-Both loops plan push_box pose 1 from the same seed on the same device. "run alone" is :func:`wmppi.episode.run_episode`
-(what ``wmppi run`` calls); "gui" is :class:`wmppi.gui.server.GuiApp` with headless Chromium connected (Debian's
-``chromium``, driven by Playwright in a thread), which presses the goal_distance weight slider's arrow key every
-``--change-every`` steps; the browser runs at nice 19 (``--browser-nice``), as if it were on another machine:
-here its WebGL is software rendering on the planner's cores. Runs alone and with the page interleave
-(``--rounds``). Printed: the planning rate (iterations per second of ``compute_action``'s time) and the
-closed loop's steps per wall second of each, and the latency from the key press in the browser (and from the
-server's receipt of the change) to the end of the first planning step that uses the new weight [ms].
+Both loops plan push_box pose 1 from the same seed on the same device. "run alone" is
+:func:`wmppi.episode.run_episode` (what ``wmppi run`` calls); "gui" is :class:`wmppi.gui.server.GuiApp` with
+headless Chromium connected (Debian's ``chromium``, driven by Playwright from a process of its own), which presses
+the goal_distance weight slider's arrow key every ``--change-every`` steps; the browser runs at nice 19
+(``--browser-nice``), as if it were on another machine: here its WebGL is software rendering on the planner's
+cores. Runs alone and with the page interleave (``--rounds``); each gui round is also compared with the runs alone
+just before and after it, as the machine's speed drifts. Printed: the planning rate (iterations per second of
+``compute_action``'s time) and the closed loop's steps per wall second of each, and the latency from the key press
+in the browser (and from the server's receipt of the change) to the end of the first planning step that uses the
+new weight [ms].
 """
 
 from __future__ import annotations
@@ -51,34 +53,54 @@ def run_alone(args) -> tuple[float, float]:
     return 1.0 / r.plan_time_mean, r.steps / wall
 
 
-def run_gui(args) -> dict:
+def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, ready, done, core=None) -> None:
+    """The browser's side, in a process of its own as a user's browser would be: opens the page, then presses the
+    goal_distance weight slider's arrow key every ``change_every`` planning steps (``steps``: the server's count,
+    shared), putting each press's time into ``presses``. ``core``: the one core it runs on (None: any)."""
+    import os
+
     from playwright.sync_api import sync_playwright
+
+    if core is not None:
+        os.sched_setaffinity(0, {core})
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=chromium,
+                              args=["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
+        page = b.new_page(viewport={"width": 1280, "height": 800})
+        page.goto(url)
+        page.get_by_role("button", name="Start").wait_for(timeout=60000)
+        title = page.get_by_text("Objective: 1 goal_distance").first
+        thumb = title.locator("xpath=..").get_by_role("slider").first
+        ready.set()
+        pressed = 0
+        while not done.is_set():
+            if steps.value >= warmup + (pressed + 1) * change_every and pressed < changes:
+                presses.put(time.perf_counter())  # CLOCK_MONOTONIC: the server's clock too
+                thumb.press("ArrowRight" if pressed % 2 == 0 else "ArrowLeft")
+                pressed += 1
+            time.sleep(0.005)
+        b.close()
+
+
+def run_gui(args) -> dict:
+    import multiprocessing
 
     from wmppi.gui.server import GuiApp
 
     app = GuiApp("push_box", device=args.device, port=_free_port(), samples=args.samples, seed=args.seed,
                  traces=args.traces)
     presses: list[float] = []
-    ready, done = threading.Event(), threading.Event()
+    ctx = multiprocessing.get_context("spawn")
+    steps, queue = ctx.Value("i", 0), ctx.Queue()
+    ready, done = ctx.Event(), ctx.Event()
+    step = app.step
 
-    def browser():
-        with sync_playwright() as p:
-            b = p.chromium.launch(executable_path=args.chromium,
-                                  args=["--no-sandbox", "--enable-unsafe-swiftshader", "--use-angle=swiftshader"])
-            page = b.new_page(viewport={"width": 1280, "height": 800})
-            page.goto(app.url)
-            page.get_by_role("button", name="Start").wait_for(timeout=60000)
-            title = page.get_by_text("Objective: 1 goal_distance").first
-            thumb = title.locator("xpath=..").get_by_role("slider").first
-            ready.set()
-            pressed = 0
-            while not done.is_set():
-                if app.steps >= args.warmup + (pressed + 1) * args.change_every and pressed < args.changes:
-                    presses.append(time.perf_counter())
-                    thumb.press("ArrowRight" if pressed % 2 == 0 else "ArrowLeft")
-                    pressed += 1
-                page.wait_for_timeout(5)
-            b.close()
+    def counted_step():
+        step()
+        steps.value = app.steps
+
+    app.step = counted_step
 
     def no_browser():  # the page's events put straight into the server's queue, as viser's thread does
         ready.set()
@@ -92,8 +114,13 @@ def run_gui(args) -> dict:
                 pressed += 1
             time.sleep(0.005)
 
-    thread = threading.Thread(target=no_browser if args.no_browser else browser, daemon=True)
-    thread.start()
+    if args.no_browser:
+        worker = threading.Thread(target=no_browser, daemon=True)
+    else:
+        worker = ctx.Process(target=drive_browser, args=(app.url, args.chromium, steps, args.warmup,
+                                                         args.change_every, args.changes, queue, ready, done,
+                                                         args.browser_core))
+    worker.start()
     while not ready.is_set():  # serve the page while the browser loads it
         app.handle_events()
         app._draw(force=True)
@@ -107,7 +134,9 @@ def run_gui(args) -> dict:
     wall = time.perf_counter() - t0
     plan_times = list(app._plan_times)
     done.set()
-    thread.join(timeout=30)
+    worker.join(timeout=30)
+    while not queue.empty():
+        presses.append(queue.get())
     app.close()
     server_ms = [1e3 * (used - arrived) for arrived, used in app.changes]
     browser_ms = [1e3 * (used - pressed) for pressed, (_, used) in zip(presses, app.changes, strict=False)]
@@ -128,6 +157,8 @@ def main(argv=None) -> int:
     parser.add_argument("--chromium", default="/usr/bin/chromium")
     parser.add_argument("--browser-nice", type=int, default=19,
                         help="run the browser at this nice level (0: as the planner; default 19)")
+    parser.add_argument("--pin", action="store_true",
+                        help="the browser on the last core, this process (planner and server) on the others")
     parser.add_argument("--no-browser", action="store_true",
                         help="no page open: the server alone, its slider events put into its queue directly")
     parser.add_argument("--rounds", type=int, default=2, help="gui runs, each followed by a run alone (default 2)")
@@ -138,10 +169,21 @@ def main(argv=None) -> int:
     device = wp.get_device(args.device)
     print(f"bench_gui: push_box pose 1 on {device.alias} ({device.name}), K={args.samples}, {args.steps} steps "
           f"after {args.warmup} warm-up steps, {args.traces} traces drawn", flush=True)
-    if args.browser_nice and not args.no_browser:
+    pin, args.browser_core = "", None
+    if args.pin and not args.no_browser:
+        import os
+
+        cores = sorted(os.sched_getaffinity(0))
+        if len(cores) < 2:
+            parser.error("--pin needs at least two cores")
+        os.sched_setaffinity(0, cores[:-1])
+        args.browser_core = cores[-1]
+        pin = f"taskset -c {cores[-1]} "
+        print(f"the browser on core {cores[-1]}, the planner and the server on {cores[:-1]}", flush=True)
+    if (args.browser_nice or pin) and not args.no_browser:
         # the browser (software WebGL here) yields the cores to the planner, as if it ran on another machine
         wrapper = Path(tempfile.mkdtemp()) / "chromium"
-        wrapper.write_text(f"#!/bin/sh\nexec nice -n {args.browser_nice} {args.chromium} \"$@\"\n")
+        wrapper.write_text(f"#!/bin/sh\nexec {pin}nice -n {args.browser_nice} {args.chromium} \"$@\"\n")
         wrapper.chmod(0o755)
         args.chromium = str(wrapper)
     alone, guis = [run_alone(args)], []
@@ -159,6 +201,10 @@ def main(argv=None) -> int:
           f"{100 * (gui_plan / alone_plan - 1):+.1f} %); closed loop "
           + ", ".join(f"{g['loop_rate']:.1f}" for g in guis)
           + f" steps/s (median {gui_loop:.1f}, {100 * (gui_loop / alone_loop - 1):+.1f} %)")
+    # the machine's speed drifts between rounds: each gui round against the runs alone just before and after it
+    pairs = [g["plan_rate"] / a[0] for i, g in enumerate(guis) for a in (alone[i], alone[i + 1])]
+    print(f"{what} planning against the runs alone on either side: " + ", ".join(f"{r:.3f}" for r in pairs)
+          + f" (median {statistics.median(pairs):.3f})")
     for name in ("server_ms",) if args.no_browser else ("browser_ms", "server_ms"):
         v = np.concatenate([np.asarray(g[name], dtype=np.float64) for g in guis])
         if v.size:

@@ -3,7 +3,8 @@
     python benchmarks/bench_startup.py [--tasks push_box ...] [--device cuda] [--samples K] [--no-cold]
 
 Runs a fresh Python process that builds the planner and the world and computes one action, and times it
-from the outside (interpreter start included). The cold run points Warp at an empty kernel cache.
+from the outside (interpreter start included) to the line that prints the action, and to the process's exit.
+The cold run points Warp at an empty kernel cache.
 """
 
 from __future__ import annotations
@@ -27,17 +28,25 @@ task = load_task({task!r})
 planner = Planner(task, samples={samples}, device={device!r})
 world = SimulatedWorld(task, device={device!r})
 u = planner.compute_action(world.observe())
-print("first action", u)
+print("first action", u, flush=True)
 """
 
 
-def run(task, device, samples, cache):
+def run(task, device, samples, cache) -> tuple[float, float]:
+    """Seconds from process start to the first action's line on its output, and to the process's exit."""
     code = CHILD.format(task=task, device=device, samples=samples, cache=cache)
     t0 = time.perf_counter()
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    elapsed = time.perf_counter() - t0
-    assert "first action" in out.stdout, out.stdout + out.stderr
-    return elapsed
+    child = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    first = None
+    for line in child.stdout:
+        if line.startswith("first action") and first is None:
+            first = time.perf_counter() - t0
+    err = child.stderr.read()
+    child.wait()
+    exit_s = time.perf_counter() - t0
+    if child.returncode or first is None:
+        raise RuntimeError(f"{task}: the child failed (exit {child.returncode}):\n{err}")
+    return first, exit_s
 
 
 def main(argv=None):
@@ -50,12 +59,13 @@ def main(argv=None):
     for task in args.tasks:
         label = f"{task}, K={args.samples or 'the task'}'s, device {args.device or 'default'}: first action after"
         first = run(task, args.device, args.samples, "")  # fills the default cache where it lacks a module
-        warm_s = min(run(task, args.device, args.samples, "") for _ in range(2))
-        print(f"{label} {warm_s:.2f} s with a warm kernel cache (the first of three runs: {first:.2f} s)", flush=True)
+        warm = min(run(task, args.device, args.samples, "") for _ in range(2))
+        print(f"{label} {warm[0]:.2f} s with a warm kernel cache ({warm[1]:.2f} s to the process's exit; the first "
+              f"of three runs: {first[0]:.2f} s)", flush=True)
         if not args.no_cold:
             with tempfile.TemporaryDirectory() as cold:
                 cold_s = run(task, args.device, args.samples, os.path.join(cold, "cache"))
-            print(f"{label} {cold_s:.2f} s with a cold one", flush=True)
+            print(f"{label} {cold_s[0]:.2f} s with a cold one ({cold_s[1]:.2f} s to the process's exit)", flush=True)
 
 
 if __name__ == "__main__":

@@ -2,6 +2,8 @@
 
 import io
 import os
+import subprocess
+import sys
 import tarfile
 import threading
 import time
@@ -69,6 +71,22 @@ def test_pack_and_unpack_carry_the_cuda_files(tmp_path, monkeypatch):
     assert unpack(tmp_path / "pack.tar.gz") == 3
     assert sorted(os.listdir(other / "wp_mod_abcdef0")) == ["wp_mod_abcdef0.cu", "wp_mod_abcdef0.sm90.cubin",
                                                            "wp_mod_abcdef0.sm90.meta"]
+
+
+def test_unpack_in_a_fresh_process_fills_the_cache_that_warp_path_names(tmp_path):
+    module = tmp_path / "wp_mod_abcdef0"
+    module.mkdir()
+    (module / "wp_mod_abcdef0.sm90.cubin").write_text("cubin")
+    with tarfile.open(tmp_path / "pack.tar.gz", "w:gz") as tar:
+        tar.add(module / "wp_mod_abcdef0.sm90.cubin",
+                arcname=f"{wp.config.version}/wp_mod_abcdef0/wp_mod_abcdef0.sm90.cubin")
+    fresh = tmp_path / "fresh"  # as on a new machine: Warp not yet initialized when the command starts
+    env = dict(os.environ, WARP_CACHE_PATH=str(fresh))
+    out = subprocess.run([sys.executable, "-m", "wmppi.cli", "prebuild", "--unpack", str(tmp_path / "pack.tar.gz")],
+                         env=env, capture_output=True, text=True, check=False)
+    assert out.returncode == 0, out.stderr
+    unpacked = fresh / wp.config.version / "wp_mod_abcdef0" / "wp_mod_abcdef0.sm90.cubin"
+    assert unpacked.read_text() == "cubin", out.stdout
 
 
 def test_unpack_refuses_a_path_out_of_the_cache(tmp_path, monkeypatch):

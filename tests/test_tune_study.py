@@ -78,8 +78,9 @@ def test_two_worker_processes_run_distinct_trials_of_one_study(tmp_path):
     task = write_tiny_task(tmp_path, max_time=0.6, tune={"fix": FIXED})
     settings = TrialSettings(task=str(task), episodes=1, seed=0, device="cpu", prune_after=0)
     url = f"sqlite:///{tmp_path / 'workers.db'}"
-    study = run_workers(settings, prepare(settings), url=url, name="two", trials=4, workers=2, progress=False)
+    study = run_workers(settings, prepare(settings), url=url, name="two", trials=3, workers=2, progress=False)
+    assert len(study.trials) == 3  # no more than asked for, although two workers run at once
     trials = study.get_trials(states=(TrialState.COMPLETE,))
-    assert len(trials) == 4 and sorted(t.number for t in trials) == [0, 1, 2, 3]
+    assert len(trials) == 3 and sorted(t.number for t in trials) == [0, 1, 2]
     assert len({t.user_attrs["worker"] for t in trials}) == 2
-    assert len({tuple(sorted(t.params.items())) for t in trials}) == 4
+    assert len({tuple(sorted(t.params.items())) for t in trials}) == 3

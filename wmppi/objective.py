@@ -359,10 +359,10 @@ class WeightedSumObjective(Objective):
                       inputs=[sim.state.body_q, sim.bodies_per_world, *table, self.goal_position, self.goal_yaw,
                               column, costs], device=sim.device)
         if self._needs_ik[section]:  # once for every joint term of the section
-            import newton
+            from wmppi.kinematics import eval_ik
 
             s = sim.state
-            newton.eval_ik(sim.model, s, s.joint_q, s.joint_qd)
+            eval_ik(sim.model, s, s.joint_q, s.joint_qd)
         for term in terms:
             launch = TERMS[term.type].launch
             if launch is not None:

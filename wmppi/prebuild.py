@@ -92,6 +92,7 @@ def unpack(archive: str | os.PathLike) -> int:
     """Unpack a :func:`pack` file into Warp's kernel cache; returns the number of files."""
     import warp as wp
 
+    wp.init()  # Warp sets its kernel cache's folder when it initializes
     root = Path(wp.config.kernel_cache_dir).parent
     with tarfile.open(archive, "r:gz") as tar:
         members = tar.getmembers()

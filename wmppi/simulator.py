@@ -18,6 +18,7 @@ from wmppi.config import ConfigError, finite32
 from wmppi.contact_cost import launch_contact_cost, launch_contact_force, launch_contact_measure
 from wmppi.fused_xpbd import FusedXPBD
 from wmppi.kernels import world_state
+from wmppi.kinematics import eval_fk, eval_ik
 from wmppi.memory import check_memory
 from wmppi.randomization import randomize_worlds
 from wmppi.scene import SceneBuilder
@@ -196,7 +197,7 @@ class Simulator(SceneBuilder):
         wp.launch(world_state.broadcast_joint_state, dim=(self.world_count, n),
                   inputs=[self.observed_q, self.observed_qd, self.coord_offsets, self.coords_per_world,
                           self.dofs_per_world], outputs=[s.joint_q, s.joint_qd], device=self.device)
-        newton.eval_fk(self.model, s.joint_q, s.joint_qd, s)
+        eval_fk(self.model, s.joint_q, s.joint_qd, s)
 
     def apply_controls(self, controls: wp.array3d[float], step: int) -> None:
         """Write step ``step`` of the ``(K, T, nu)`` controls into the worlds' drives."""
@@ -284,7 +285,7 @@ class Simulator(SceneBuilder):
         """A host copy of one world's state (synchronises); consistent for every solver."""
         s = self.state
         if self.maximal_coordinates:
-            newton.eval_ik(self.model, s, s.joint_q, s.joint_qd)
+            eval_ik(self.model, s, s.joint_q, s.joint_qd)
         q = s.joint_q.numpy().reshape(self.world_count, -1)[world].astype(np.float64)
         qd = s.joint_qd.numpy().reshape(self.world_count, -1)[world].astype(np.float64)
         return WorldState(q.copy(), qd.copy())

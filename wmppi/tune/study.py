@@ -251,9 +251,10 @@ def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: 
                       (lambda s, t: bar.update(s)) if bar is not None else None)
         else:
             ctx = multiprocessing.get_context("spawn")
-            share = math.ceil(remaining / workers)
+            # exact shares: a worker's stop at the total cannot stop a trial another worker is running
+            shares = [remaining // workers + (i < remaining % workers) for i in range(workers)]
             procs = [ctx.Process(target=_worker_main, args=(*args, share, None, True, pruner_startup), daemon=False)
-                     for _ in range(workers)]
+                     for share in shares if share > 0]
             for p in procs:
                 p.start()
             try:
