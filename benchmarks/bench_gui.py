@@ -83,6 +83,24 @@ def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, 
         b.close()
 
 
+def _other_threads_cpu() -> float:
+    """CPU time [s] of this process's threads but the calling one, from /proc (0 where there is none)."""
+    import os
+
+    me, total = threading.get_native_id(), 0.0
+    tasks = "/proc/self/task"
+    for tid in os.listdir(tasks) if os.path.isdir(tasks) else []:
+        if int(tid) == me:
+            continue
+        try:
+            with open(f"{tasks}/{tid}/stat") as f:
+                fields = f.read().rsplit(")", 1)[1].split()
+        except OSError:  # the thread ended
+            continue
+        total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
 def run_gui(args) -> dict:
     import multiprocessing
 
@@ -94,13 +112,21 @@ def run_gui(args) -> dict:
     ctx = multiprocessing.get_context("spawn")
     steps, queue = ctx.Value("i", 0), ctx.Queue()
     ready, done = ctx.Event(), ctx.Event()
-    step = app.step
+    step, plan = app.step, app.planner.compute_action
+    plan_clock = [0.0, 0.0]  # compute_action's wall and thread CPU time [s] over the measured steps
 
     def counted_step():
         step()
         steps.value = app.steps
 
-    app.step = counted_step
+    def timed_plan(*a, **k):
+        wall, cpu = time.perf_counter(), time.thread_time()
+        out = plan(*a, **k)
+        plan_clock[0] += time.perf_counter() - wall
+        plan_clock[1] += time.thread_time() - cpu
+        return out
+
+    app.step, app.planner.compute_action = counted_step, timed_plan
 
     def no_browser():  # the page's events put straight into the server's queue, as viser's thread does
         ready.set()
@@ -129,9 +155,12 @@ def run_gui(args) -> dict:
     app.serve(max_steps=args.warmup)
     app._plan_times.clear()
     first = app.steps
+    plan_clock[:] = [0.0, 0.0]
+    others = _other_threads_cpu()
     t0 = time.perf_counter()
     app.serve(max_steps=args.warmup + args.steps)
     wall = time.perf_counter() - t0
+    others = _other_threads_cpu() - others
     plan_times = list(app._plan_times)
     done.set()
     worker.join(timeout=30)
@@ -141,7 +170,8 @@ def run_gui(args) -> dict:
     server_ms = [1e3 * (used - arrived) for arrived, used in app.changes]
     browser_ms = [1e3 * (used - pressed) for pressed, (_, used) in zip(presses, app.changes, strict=False)]
     return {"plan_rate": len(plan_times) / sum(plan_times), "loop_rate": (app.steps - first) / wall,
-            "server_ms": server_ms, "browser_ms": browser_ms, "presses": len(presses)}
+            "server_ms": server_ms, "browser_ms": browser_ms, "presses": len(presses),
+            "plan_on_cpu": plan_clock[1] / plan_clock[0], "other_threads": others / wall}
 
 
 def main(argv=None) -> int:
@@ -205,6 +235,9 @@ def main(argv=None) -> int:
     pairs = [g["plan_rate"] / a[0] for i, g in enumerate(guis) for a in (alone[i], alone[i + 1])]
     print(f"{what} planning against the runs alone on either side: " + ", ".join(f"{r:.3f}" for r in pairs)
           + f" (median {statistics.median(pairs):.3f})")
+    print(f"{what} planning thread on the CPU for " + ", ".join(f"{g['plan_on_cpu']:.2f}" for g in guis)
+          + " of compute_action's wall time; the process's other threads used "
+          + ", ".join(f"{g['other_threads']:.3f}" for g in guis) + " of a core")
     for name in ("server_ms",) if args.no_browser else ("browser_ms", "server_ms"):
         v = np.concatenate([np.asarray(g[name], dtype=np.float64) for g in guis])
         if v.size:
