@@ -53,6 +53,22 @@ def run_alone(args) -> tuple[float, float]:
     return 1.0 / r.plan_time_mean, r.steps / wall
 
 
+def _pin_browser_threads(chromium: str, core: int) -> None:
+    """Every thread of every browser process onto ``core``. SwiftShader's worker threads (Chromium's software
+    WebGL) set their own affinity, which would put them on the planner's core despite ``taskset``."""
+    import os
+
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            with open(f"/proc/{pid}/cmdline", "rb") as f:
+                if b"chrom" not in f.read().split(b"\0")[0]:
+                    continue
+            for tid in os.listdir(f"/proc/{pid}/task"):
+                os.sched_setaffinity(int(tid), {core})
+        except OSError:  # gone, or not ours
+            continue
+
+
 def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, ready, done, core=None) -> None:
     """The browser's side, in a process of its own as a user's browser would be: opens the page, then presses the
     goal_distance weight slider's arrow key every ``change_every`` planning steps (``steps``: the server's count,
@@ -63,6 +79,7 @@ def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, 
 
     if core is not None:
         os.sched_setaffinity(0, {core})
+    last_pin = 0.0
 
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=chromium,
@@ -79,6 +96,9 @@ def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, 
                 presses.put(time.perf_counter())  # CLOCK_MONOTONIC: the server's clock too
                 thumb.press("ArrowRight" if pressed % 2 == 0 else "ArrowLeft")
                 pressed += 1
+            if core is not None and time.perf_counter() - last_pin > 0.5:
+                _pin_browser_threads(chromium, core)  # its software renderer's workers pin themselves anew
+                last_pin = time.perf_counter()
             time.sleep(0.005)
         b.close()
 
@@ -188,7 +208,8 @@ def main(argv=None) -> int:
     parser.add_argument("--browser-nice", type=int, default=19,
                         help="run the browser at this nice level (0: as the planner; default 19)")
     parser.add_argument("--pin", action="store_true",
-                        help="the browser on the last core, this process (planner and server) on the others")
+                        help="the browser on the last core (its threads re-pinned every 0.5 s), this process "
+                             "(planner and server) on the others")
     parser.add_argument("--no-browser", action="store_true",
                         help="no page open: the server alone, its slider events put into its queue directly")
     parser.add_argument("--rounds", type=int, default=2, help="gui runs, each followed by a run alone (default 2)")
