@@ -1,18 +1,24 @@
-"""Planning rate with ``wmppi gui``'s page open in a browser against ``wmppi run`` alone, and the latency from a
-slider change to the first planning step that uses it.
+"""Planning rate with ``wmppi gui``'s page open against ``wmppi run`` alone, and the latency from a slider change
+to the first planning step that uses it.
 
-    python benchmarks/bench_gui.py --device cpu --samples 128 --steps 150
+    python benchmarks/bench_gui.py --device cpu --samples 128 --steps 150 [--page browser|socket|none] [--pin]
 
 Both loops plan push_box pose 1 from the same seed on the same device. "run alone" is
-:func:`wmppi.episode.run_episode` (what ``wmppi run`` calls); "gui" is :class:`wmppi.gui.server.GuiApp` with
-headless Chromium connected (Debian's ``chromium``, driven by Playwright from a process of its own), which presses
-the goal_distance weight slider's arrow key every ``--change-every`` steps; the browser runs at nice 19
-(``--browser-nice``), as if it were on another machine: here its WebGL is software rendering on the planner's
-cores. Runs alone and with the page interleave (``--rounds``); each gui round is also compared with the runs alone
-just before and after it, as the machine's speed drifts. Printed: the planning rate (iterations per second of
-``compute_action``'s time) and the closed loop's steps per wall second of each, and the latency from the key press
-in the browser (and from the server's receipt of the change) to the end of the first planning step that uses the
-new weight [ms].
+:func:`wmppi.episode.run_episode` (what ``wmppi run`` calls); "gui" is :class:`wmppi.gui.server.GuiApp` with a page
+connected, which moves the goal_distance weight slider every ``--change-every`` steps. ``--page``:
+
+- ``browser`` (default): headless Chromium (Debian's ``chromium``, driven by Playwright from a process of its own)
+  on this machine, pressing the slider's arrow key; its WebGL is software rendering on the planner's cores. It
+  runs at nice 19 (``--browser-nice``); ``--pin`` puts it on the last core and the planner on the others.
+- ``socket``: a page on another machine, as the server sees it: a websocket client in a process of its own
+  (on the last core with ``--pin``) that receives every message the page would and sends the slider's updates
+  as the page does, and draws nothing.
+- ``none``: no page; the slider's updates put straight into the server's queue.
+
+Runs alone and with the page interleave (``--rounds``); each gui round is also compared with the runs alone just
+before and after it, as the machine's speed drifts. Printed: the planning rate (iterations per second of
+``compute_action``'s time) and the closed loop's steps per wall second of each, and the latency from the change
+leaving the page (and from the server's receipt of it) to the end of the first planning step that uses it [ms].
 """
 
 from __future__ import annotations
@@ -103,6 +109,55 @@ def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, 
         b.close()
 
 
+def drive_socket(url, uuid, value, step, steps, warmup, change_every, changes, presses, ready, done,
+                 core=None) -> None:
+    """A page on another machine, in a process of its own: receives every message the server sends a page, and
+    sends the slider ``uuid``'s new value (``value`` +- ``step`` in turn) every ``change_every`` planning steps as
+    the page does, putting each send's time into ``presses``; draws nothing."""
+    import os
+
+    import msgspec
+    import viser
+    from websockets.exceptions import ConnectionClosed
+    from websockets.sync.client import connect
+
+    if core is not None:
+        os.sched_setaffinity(0, {core})
+    received = [0, 0]  # messages, bytes
+
+    def receive(ws):
+        try:
+            while True:
+                m = ws.recv()
+                received[0] += 1
+                received[1] += len(m)
+        except ConnectionClosed:
+            return
+
+    with connect(url.replace("http://", "ws://"), subprotocols=[f"viser-v{viser.__version__}"],
+                 max_size=None) as ws:
+        reader = threading.Thread(target=receive, args=(ws,), daemon=True)
+        reader.start()
+        # a page counts as connected once it has sent its camera, as the browser's page does on load
+        ws.send(msgspec.msgpack.encode({"type": "ViewerCameraMessage", "wxyz": [1.0, 0.0, 0.0, 0.0],
+                                        "position": [3.0, 3.0, 3.0], "fov": 1.0, "image_height": 800,
+                                        "image_width": 1280, "near": 0.01, "far": 100.0,
+                                        "look_at": [0.0, 0.0, 0.0], "up_direction": [0.0, 0.0, 1.0]}))
+        while received[0] == 0:
+            time.sleep(0.01)
+        ready.set()
+        pressed = 0
+        while not done.is_set():
+            if steps.value >= warmup + (pressed + 1) * change_every and pressed < changes:
+                value += step if pressed % 2 == 0 else -step
+                presses.put(time.perf_counter())
+                ws.send(msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": uuid,
+                                                "updates": {"value": value}}))
+                pressed += 1
+            time.sleep(0.005)
+    print(f"socket page: received {received[0]} messages, {received[1] / 1e6:.1f} MB", flush=True)
+
+
 def _other_threads_cpu() -> float:
     """CPU time [s] of this process's threads but the calling one, from /proc (0 where there is none)."""
     import os
@@ -127,7 +182,7 @@ def run_gui(args) -> dict:
     from wmppi.gui.server import GuiApp
 
     app = GuiApp("push_box", device=args.device, port=_free_port(), samples=args.samples, seed=args.seed,
-                 traces=args.traces)
+                 traces=args.traces, draw_rate=args.draw_rate)
     presses: list[float] = []
     ctx = multiprocessing.get_context("spawn")
     steps, queue = ctx.Value("i", 0), ctx.Queue()
@@ -160,8 +215,13 @@ def run_gui(args) -> dict:
                 pressed += 1
             time.sleep(0.005)
 
-    if args.no_browser:
+    if args.page == "none":
         worker = threading.Thread(target=no_browser, daemon=True)
+    elif args.page == "socket":
+        slider = app.handles["objective.1.weight"]
+        worker = ctx.Process(target=drive_socket, args=(app.url, slider._impl.uuid, float(slider.value), 0.08, steps,
+                                                        args.warmup, args.change_every, args.changes, queue, ready,
+                                                        done, args.browser_core))
     else:
         worker = ctx.Process(target=drive_browser, args=(app.url, args.chromium, steps, args.warmup,
                                                          args.change_every, args.changes, queue, ready, done,
@@ -201,6 +261,8 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=150, help="measured closed-loop steps of each loop")
     parser.add_argument("--warmup", type=int, default=10)
     parser.add_argument("--traces", type=int, default=32)
+    parser.add_argument("--draw-rate", type=float, default=20.0,
+                        help="the page's draw rate [Hz] (wmppi gui's default: 20)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--change-every", type=int, default=15, help="steps between two slider key presses")
     parser.add_argument("--changes", type=int, default=8)
@@ -210,8 +272,9 @@ def main(argv=None) -> int:
     parser.add_argument("--pin", action="store_true",
                         help="the browser on the last core (its threads re-pinned every 0.5 s), this process "
                              "(planner and server) on the others")
-    parser.add_argument("--no-browser", action="store_true",
-                        help="no page open: the server alone, its slider events put into its queue directly")
+    parser.add_argument("--page", choices=("browser", "socket", "none"), default="browser",
+                        help="browser: headless Chromium here; socket: a page elsewhere, as the server sees it "
+                             "(a websocket client that draws nothing); none: no page (the module docstring)")
     parser.add_argument("--rounds", type=int, default=2, help="gui runs, each followed by a run alone (default 2)")
     args = parser.parse_args(argv)
     import warp as wp
@@ -219,9 +282,9 @@ def main(argv=None) -> int:
     wp.config.log_level = wp.LOG_WARNING
     device = wp.get_device(args.device)
     print(f"bench_gui: push_box pose 1 on {device.alias} ({device.name}), K={args.samples}, {args.steps} steps "
-          f"after {args.warmup} warm-up steps, {args.traces} traces drawn", flush=True)
+          f"after {args.warmup} warm-up steps, {args.traces} traces drawn at most {args.draw_rate:g} Hz", flush=True)
     pin, args.browser_core = "", None
-    if args.pin and not args.no_browser:
+    if args.pin and args.page != "none":
         import os
 
         cores = sorted(os.sched_getaffinity(0))
@@ -230,8 +293,8 @@ def main(argv=None) -> int:
         os.sched_setaffinity(0, cores[:-1])
         args.browser_core = cores[-1]
         pin = f"taskset -c {cores[-1]} "
-        print(f"the browser on core {cores[-1]}, the planner and the server on {cores[:-1]}", flush=True)
-    if (args.browser_nice or pin) and not args.no_browser:
+        print(f"the page on core {cores[-1]}, the planner and the server on {cores[:-1]}", flush=True)
+    if (args.browser_nice or pin) and args.page == "browser":
         # the browser (software WebGL here) yields the cores to the planner, as if it ran on another machine
         wrapper = Path(tempfile.mkdtemp()) / "chromium"
         wrapper.write_text(f"#!/bin/sh\nexec {pin}nice -n {args.browser_nice} {args.chromium} \"$@\"\n")
@@ -245,7 +308,7 @@ def main(argv=None) -> int:
     alone_loop = statistics.median([a[1] for a in alone])
     gui_plan = statistics.median([g["plan_rate"] for g in guis])
     gui_loop = statistics.median([g["loop_rate"] for g in guis])
-    what = "gui, no page" if args.no_browser else "gui + page "
+    what = {"none": "gui, no page", "socket": "gui + socket", "browser": "gui + page "}[args.page]
     print("run alone   planning " + ", ".join(f"{a[0]:.1f}" for a in alone) + f" it/s (median {alone_plan:.1f}); "
           "closed loop " + ", ".join(f"{a[1]:.1f}" for a in alone) + f" steps/s (median {alone_loop:.1f})")
     print(f"{what} planning " + ", ".join(f"{g['plan_rate']:.1f}" for g in guis) + f" it/s (median {gui_plan:.1f}, "
@@ -259,10 +322,10 @@ def main(argv=None) -> int:
     print(f"{what} planning thread on the CPU for " + ", ".join(f"{g['plan_on_cpu']:.2f}" for g in guis)
           + " of compute_action's wall time; the process's other threads used "
           + ", ".join(f"{g['other_threads']:.3f}" for g in guis) + " of a core")
-    for name in ("server_ms",) if args.no_browser else ("browser_ms", "server_ms"):
+    for name in ("server_ms",) if args.page == "none" else ("browser_ms", "server_ms"):
         v = np.concatenate([np.asarray(g[name], dtype=np.float64) for g in guis])
         if v.size:
-            print(f"latency from the {'key press in the browser' if name == 'browser_ms' else 'server receiving it'} "
+            print(f"latency from the {'change leaving the page' if name == 'browser_ms' else 'server receiving it'} "
                   f"to the end of the first planning step using it: median {np.median(v):.1f} ms, max {v.max():.1f} ms "
                   f"({v.size} changes)")
         else:

@@ -1,13 +1,15 @@
 """wmppi tune from the paper's weights: push_box and push_box_diffdrive, and push_box over random layouts.
 
     python benchmarks/tune_from_paper.py --device cuda [--trials 60] [--episodes 4] [--workers 1]
-        [--cases push_box push_box_diffdrive push_box_random] [--confirm-runs 20] [--confirm-workers 1]
-        [--out out/tune_from_paper]
+        [--cases push_box push_box_diffdrive push_box_random] [--timeout S] [--trial-max-time S]
+        [--confirm-runs 20] [--confirm-workers 1] [--out out/tune_from_paper]
 
 Each case writes a copy of the shipped task with the paper's weights (push_box: omega_t 0.2, omega_Op 2,
 omega_Or 3, omega_a 0.6, omega_c 10, no fades and no clearance terms; push_box_diffdrive: omega_t 0.1,
 omega_Op 2, omega_Or 3, omega_a 0.6, omega_c 100 with the shipped 1 cm margin), runs ``wmppi tune`` on it
-(the default search space: the weights, the contact margin, the noise sigmas, the eta band), and confirms on
+(the default search space: the weights, the contact margin, the noise sigmas, the eta band; for push_box also the
+fade-out radius of the alignment term, 0.01 to 0.5 m, an option of the paper's term that its weights leave off, through
+the task's ``tune: add``), and confirms on
 seeds the study never saw (``--confirm-runs`` per pose, seeds from ``--episodes`` on): the tuned task, the
 paper's weights and the shipped hand-tuned task, on the same seeds. ``push_box_random`` tunes push_box (the
 paper's weights) over ``--layouts`` random layouts and confirms on 20 other layouts, one episode each.
@@ -42,6 +44,8 @@ PAPER = {
         {"type": "contact", "actors": ["obstacle_1", "obstacle_2"], "margin": 0.01, "weight": 100.0},
     ],
 }
+ADD = {"push_box": {"objective[3].radius": [0.01, 0.5]}}
+"""Term options of the paper's terms that a study may also tune (``tune: add``)."""
 CASES = {"push_box": ("push_box", None), "push_box_diffdrive": ("push_box_diffdrive", None),
          "push_box_random": ("push_box", "random")}
 
@@ -54,6 +58,8 @@ def paper_task(shipped: str, folder: Path, name: str) -> Path:
     data = load_yaml(task_path(shipped))
     data.update(name=name, objective=PAPER[shipped], notes=f"{shipped} with the paper's weights.")
     data.pop("tune", None)
+    if shipped in ADD:
+        data["tune"] = {"add": ADD[shipped]}
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
     return path
@@ -96,8 +102,11 @@ def main(argv=None) -> int:
     p.add_argument("--layouts", type=int, default=8, help="random layouts of push_box_random's trials")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--samples", type=int, default=None)
-    p.add_argument("--max-time", type=float, default=None)
-    p.add_argument("--confirm-runs", type=int, default=20)
+    p.add_argument("--max-time", type=float, default=None, help="an episode's limit [s], trials and confirmations")
+    p.add_argument("--trial-max-time", type=float, default=None,
+                   help="a trial's episodes' limit [s] (default: --max-time); confirmations keep --max-time")
+    p.add_argument("--timeout", type=float, default=None, help="start no trial of a case after S seconds")
+    p.add_argument("--confirm-runs", type=int, default=20, help="episodes a pose of each confirmation (0: none)")
     p.add_argument("--confirm-workers", type=int, default=1, help="confirmation processes at once")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/tune_from_paper")
@@ -123,20 +132,26 @@ def main(argv=None) -> int:
         path = paper_task(shipped, out, f"{case}_paper")
         poses = (f"random:{args.layouts}",) if layouts else None
         settings = TrialSettings(task=str(path), poses=poses, episodes=args.episodes, samples=args.samples,
-                                 max_time=args.max_time, seed=args.seed, device=str(device.alias),
+                                 max_time=args.max_time if args.trial_max_time is None else args.trial_max_time,
+                                 seed=args.seed, device=str(device.alias),
                                  prune_after=args.layouts if layouts else 2)
         prepared = prepare(settings)
         url = f"sqlite:///{out / f'{case}.db'}"
         t0 = time.perf_counter()
         study = run_workers(settings, prepared, url=url, name=case, trials=args.trials, workers=args.workers,
-                            progress=True)
+                            progress=True, timeout=args.timeout)
         wall = time.perf_counter() - t0
+        if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+            print(f"{case}: no trial completed in {wall:.0f} s ({len(study.trials)} ran)", flush=True)
+            continue
         tuned = write_best(study, prepared, out / f"{case}_tuned.yaml", settings=settings)
         pruned = len(study.get_trials(deepcopy=False, states=(TrialState.PRUNED,)))
         complete = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
         print(f"{case}: {len(study.trials)} trials ({complete} complete, {pruned} pruned) in {wall:.0f} s "
               f"(this run); best trial {study.best_trial.number}, score {study.best_value:.4f}; wrote {tuned}",
               flush=True)
+        if args.confirm_runs == 0:
+            continue
         seed = args.seed + args.episodes
         spec = ["random:20"] if layouts else None
         runs = 1 if layouts else args.confirm_runs

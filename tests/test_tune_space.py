@@ -72,6 +72,23 @@ def test_values_are_written_into_the_task_files_mapping():
     assert apply_values(data, {"mppi.eta_lower": 8.0})["mppi"]["eta_upper"] == pytest.approx(16.0)
 
 
+def test_a_trial_of_an_added_term_option_loads_with_the_same_search_space(tmp_path):
+    from wmppi.tune.trial import TrialSettings, prepare, task_with_values
+
+    tune = {"add": {"mppi.horizon": {"low": 4, "high": 12}, "objective[0].radius": [0.1, 0.5]}}
+    path = write_tiny_task(tmp_path, tune=tune)
+    prepared = prepare(TrialSettings(task=str(path), episodes=1, device="cpu"))
+    before = {p.name: (p.low, p.high, p.log) for p in prepared.space}
+    values = {**start_values(prepared.task, prepared.space), "objective[0].radius": 0.3}
+    task = task_with_values(prepared, values)  # the radius, now > 0, is in the default space: bound, not add
+    assert task.objective[0].radius == 0.3
+    assert task.tune == {"add": {"mppi.horizon": {"low": 4, "high": 12}}, "bound": {"objective[0].radius": [0.1, 0.5]}}
+    assert {p.name: (p.low, p.high, p.log) for p in search_space(task)} == before
+    # the study's first trial (the radius clipped into its bounds) loads too; the file's own mapping is unchanged
+    assert task_with_values(prepared, start_values(prepared.task, prepared.space)).objective[0].radius == 0.1
+    assert prepared.data["tune"] == tune
+
+
 def test_the_score_ranks_success_rate_first_then_time_then_distance():
     n = 4
     # 2 slow successes beat 1 fast success and three failures that came close

@@ -84,3 +84,16 @@ def test_two_worker_processes_run_distinct_trials_of_one_study(tmp_path):
     assert len(trials) == 3 and sorted(t.number for t in trials) == [0, 1, 2]
     assert len({t.user_attrs["worker"] for t in trials}) == 2
     assert len({tuple(sorted(t.params.items())) for t in trials}) == 3
+
+
+def test_a_timeout_stops_the_study_after_the_trial_running_then(tmp_path, capsys):
+    task = write_tiny_task(tmp_path, max_time=0.6, tune={"fix": FIXED})
+    url = f"sqlite:///{tmp_path / 'timeout.db'}"
+    common = [str(task), "--episodes", "1", "--storage", url, "--study", "t", "--confirm-runs", "0",
+              "--out", str(tmp_path / "best.yaml")]
+    # every trial takes longer than the timeout: the first one finishes and no other starts
+    assert main(["tune", *common, "--trials", "20", "--timeout", "0.01"]) == 0
+    assert len(_study(url, "t").trials) == 1 and (tmp_path / "best.yaml").is_file()
+    for bad in ("0", "-1", "nan", "inf"):
+        assert main(["tune", *common, "--trials", "20", "--timeout", bad]) == 2
+        assert "--timeout: must be a finite number of seconds > 0" in capsys.readouterr().err

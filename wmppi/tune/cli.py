@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import sys
 from pathlib import Path
 
@@ -24,6 +25,8 @@ def add_parser(sub) -> None:
                    help="an Optuna storage URL (default: sqlite:///out/tune/TASK.db, resumed if it exists)")
     p.add_argument("--study", default=None, metavar="NAME", help="the study's name (default: the task's)")
     p.add_argument("--workers", type=int, default=1, help="processes on this machine sharing the study (default: 1)")
+    p.add_argument("--timeout", type=float, default=None, metavar="S",
+                   help="start no trial after S seconds [s] (the running ones finish; the same command resumes)")
     p.add_argument("--device", default=None, help="cpu or cuda (default: Warp's default device)")
     p.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     p.add_argument("--max-time", type=float, default=None, help="an episode's time limit [s] (default: the task's)")
@@ -53,6 +56,8 @@ def _check(args) -> None:
                                ("--workers", args.workers, 1), ("--confirm-runs", args.confirm_runs, 0)):
         if value < least:
             raise ValueError(f"{name}: must be >= {least}, got {value}")
+    if args.timeout is not None and not (math.isfinite(args.timeout) and args.timeout > 0.0):
+        raise ValueError(f"--timeout: must be a finite number of seconds > 0, got {args.timeout}")
     if args.prune_after is not None and args.prune_after < 0:
         raise ValueError(f"--prune-after: must be >= 0, got {args.prune_after}")
 
@@ -98,7 +103,7 @@ def run(args) -> int:
           f"{args.workers} worker(s) on {device.alias} ({device.name}); study {study_name!r} in {where}", flush=True)
     try:
         study = run_workers(settings, prepared, url=url, name=study_name, trials=args.trials, workers=args.workers,
-                            shared=args.storage is not None, progress=True)
+                            shared=args.storage is not None, progress=True, timeout=args.timeout)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2

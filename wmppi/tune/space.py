@@ -213,7 +213,9 @@ def apply_values(data: Mapping, values: Mapping[str, float], *, source: str = "t
 
     ``mppi.eta_ratio`` sets ``mppi.eta_upper`` to ``eta_lower * eta_ratio``, with the tuned or the file's
     ``eta_lower`` (MPPIConfig's default where the file has none); a tuned ``eta_lower`` without a tuned ratio
-    keeps the file's ratio.
+    keeps the file's ratio. A term option the ``tune`` section adds (one the task left at 0) that is now > 0 is
+    in the default space of the new values: its entry moves from ``tune.add`` to ``tune.bound``, so that the
+    search space stays the same and the file loads.
     """
     out = copy.deepcopy(dict(data))
     mppi = dict(out.get("mppi") or {})
@@ -226,4 +228,14 @@ def apply_values(data: Mapping, values: Mapping[str, float], *, source: str = "t
     if "mppi.eta_ratio" in values or "mppi.eta_lower" in values:  # the band keeps its ratio unless it is tuned
         mppi = out.setdefault("mppi", {})
         mppi["eta_upper"] = float(mppi.get("eta_lower", MPPIConfig.eta_lower)) * ratio
+    tune = out.get("tune")
+    if isinstance(tune, Mapping) and isinstance(tune.get("add"), Mapping):
+        moved = {name: spec for name, spec in tune["add"].items()
+                 if _TERM.match(str(name)) and name in values and float(values[name]) > 0.0}
+        if moved:
+            tune = out["tune"] = dict(tune)
+            tune["add"] = {k: v for k, v in tune["add"].items() if k not in moved}
+            tune["bound"] = {**dict(tune.get("bound") or {}), **moved}
+            if not tune["add"]:
+                del tune["add"]
     return out

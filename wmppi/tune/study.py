@@ -129,9 +129,10 @@ def _settings_attr(settings: TrialSettings) -> dict:
             "seed": settings.seed}
 
 
-def _optimize(settings: TrialSettings, url: str, name: str, total: int, n_trials: int, seed: int | None,
-              shared: bool, pruner_startup: int, callback=None) -> None:
-    """One worker: run trials until the study holds ``total`` finished ones or this worker ran ``n_trials``."""
+def _optimize(settings: TrialSettings, url: str, name: str, total: int, timeout: float | None, n_trials: int,
+              seed: int | None, shared: bool, pruner_startup: int, callback=None) -> None:
+    """One worker: run trials until the study holds ``total`` finished ones, this worker ran ``n_trials``, or
+    ``timeout`` seconds have passed (None: no limit; a trial running then finishes)."""
     import optuna
     import warp as wp
     from optuna.study import MaxTrialsCallback
@@ -148,8 +149,8 @@ def _optimize(settings: TrialSettings, url: str, name: str, total: int, n_trials
     if callback is not None:
         callbacks.append(callback)
     if finished(study) < total:
-        study.optimize(lambda t: run_trial(t, prepared, settings), n_trials=n_trials, callbacks=callbacks,
-                       catch=(ConfigError,))
+        study.optimize(lambda t: run_trial(t, prepared, settings), n_trials=n_trials, timeout=timeout,
+                       callbacks=callbacks, catch=(ConfigError,))
 
 
 def _worker_main(*args) -> None:  # a spawned process: its own Warp, its own storage connection
@@ -223,8 +224,11 @@ class TrialBar:
 
 
 def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: str, trials: int, workers: int = 1,
-                shared: bool = False, pruner_startup: int = 4, progress: bool | TextIO = True):
-    """Run the study until it holds ``trials`` finished trials, in ``workers`` processes (1: this one).
+                shared: bool = False, pruner_startup: int = 4, progress: bool | TextIO = True,
+                timeout: float | None = None):
+    """Run the study until it holds ``trials`` finished trials, in ``workers`` processes (1: this one), or until
+    ``timeout`` seconds have passed [s] (None: no limit): no trial starts after it, and the trials running then
+    finish.
 
     The TPE sampler is seeded with ``settings.seed`` only for one worker on a study of its own (``shared``
     false): workers that share a study draw their own seeds, so they do not propose the same values.
@@ -242,7 +246,7 @@ def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: 
     if progress and remaining > 0:
         bar = TrialBar(trials, trials - remaining, stream=None if progress is True else progress)
         bar.update(study)
-    args = (settings, url, name, trials)
+    args = (settings, url, name, trials, timeout)
     try:
         if remaining <= 0:
             pass
