@@ -150,3 +150,32 @@ def test_wmppi_tune_rejects_bad_arguments_before_any_trial(tmp_path, monkeypatch
     task = write_tiny_task(tmp_path)  # no layouts section: random:N is an error
     assert main(["tune", str(task), "--out", str(tmp_path / "t.yaml"), *args]) == 2
     assert words in capsys.readouterr().err
+
+
+def test_a_failure_is_scored_by_how_far_it_stayed_from_every_part_of_success():
+    import dataclasses
+
+    import numpy as np
+
+    from wmppi.episode import EpisodeResult
+    from wmppi.tune.trial import episode_penalty
+
+    task = load_task("push_box")  # position and yaw checked, yaw_symmetry 4
+    start = [0.6, 0.0, 0.15]  # the box in pose 1; the goal 1.43 m away
+    r = EpisodeResult(success=False, time_to_goal=None, steps=10, plan_time_mean=0.01, final_distance=0.0,
+                      final_yaw_error=0.0, touched_forbidden=False, path=np.array([start, start]), costs=np.zeros(10),
+                      etas=np.zeros(10), real_time_factor=1.0, peak_speed=0.0)
+    at_goal = episode_penalty(task, "1", r, 30.0)
+    wrong_yaw = episode_penalty(task, "1", dataclasses.replace(r, final_yaw_error=0.6), 30.0)
+    far = episode_penalty(task, "1", dataclasses.replace(r, final_distance=0.7), 30.0)
+    hit = episode_penalty(task, "1", dataclasses.replace(r, touched_forbidden=True), 30.0)
+    success = episode_penalty(task, "1", dataclasses.replace(r, success=True, time_to_goal=6.0), 30.0)
+    assert success == pytest.approx(0.1) and at_goal == pytest.approx(0.5)
+    # the yaw error counts as much as the distance: pi / 4 of yaw error is as bad as not moving the box
+    assert wrong_yaw == pytest.approx(0.5 + 0.25 * 0.6 / (math.pi / 4))
+    assert far == pytest.approx(0.5 + 0.25 * 0.7 / math.hypot(2.0 - 0.6, 0.3))
+    assert hit == 1.0 and success < at_goal < far < hit and at_goal < wrong_yaw < hit
+    # a task that does not check the yaw scores the distance alone
+    no_yaw = dataclasses.replace(task, success=dataclasses.replace(task.success, yaw_tolerance=None))
+    assert episode_penalty(no_yaw, "1", dataclasses.replace(r, final_distance=0.7, final_yaw_error=0.6), 30.0) == \
+        pytest.approx(0.5 + 0.5 * 0.7 / math.hypot(2.0 - 0.6, 0.3))

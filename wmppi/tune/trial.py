@@ -1,11 +1,13 @@
 """A trial of ``wmppi tune``: the task with the trial's values, its closed-loop episodes, its score, pruning.
 
 Score (maximised): ``success_rate - mean(penalty) / (n + 1)``, ``n`` the trial's episodes, each episode's
-penalty in [0, 1]: ``0.5 * time_to_goal / max_time`` for a success, ``0.5 + 0.5 * min(1, d_end / d_start)``
-for a failure (``d`` the object's distance to the goal). One success more is worth ``1 / n``, more than any
-change of the penalty term (less than ``1 / (n + 1)``): success rate first; then, at equal successes, the
-mean time to goal of the successes and how close the failures came (a study that starts where nothing
-succeeds still sees which trials come closer).
+penalty in [0, 1]: ``0.5 * time_to_goal / max_time`` for a success; for a failure, 1 where it touched a
+forbidden contact, else ``0.5 + 0.5 * miss`` with ``miss`` how far it stayed from what success asks:
+``min(1, d_end / d_start)`` (``d`` the object's distance to the goal), averaged with
+``min(1, yaw_error / (pi / yaw_symmetry))`` where the task checks the yaw. One success more is worth ``1 / n``,
+more than any change of the penalty term (less than ``1 / (n + 1)``): success rate first; then, at equal
+successes, the mean time to goal of the successes and how close the failures came (a study that starts where
+nothing succeeds still sees which trials come closer, in every part of the success criterion).
 """
 
 from __future__ import annotations
@@ -87,6 +89,8 @@ def episode_penalty(task, pose: str, result, max_time: float) -> float:
     """An episode's penalty in [0, 1] (the module docstring): lower is better."""
     if result.success and result.time_to_goal is not None:
         return 0.5 * min(float(result.time_to_goal) / max_time, 1.0)
+    if result.touched_forbidden:
+        return 1.0
     p = task.pose(pose)
     start = np.asarray(result.path[0], dtype=np.float64) if len(result.path) else None
     goal = np.array([p.goal[0], p.goal[1], p.goal_height])
@@ -96,7 +100,13 @@ def episode_penalty(task, pose: str, result, max_time: float) -> float:
     d = float(result.final_distance)
     if not (math.isfinite(d) and d0 > 0.0):
         return 1.0
-    return 0.5 + 0.5 * min(d / d0, 1.0)
+    miss = min(d / d0, 1.0)
+    if task.success.yaw_tolerance is not None:
+        yaw = float(result.final_yaw_error)
+        if not math.isfinite(yaw):
+            return 1.0
+        miss = 0.5 * (miss + min(abs(yaw) / (math.pi / task.success.yaw_symmetry), 1.0))
+    return 0.5 + 0.5 * miss
 
 
 def score(successes: int, penalties: list[float], total: int) -> float:
