@@ -182,7 +182,7 @@ def run_gui(args) -> dict:
     from wmppi.gui.server import GuiApp
 
     app = GuiApp("push_box", device=args.device, port=_free_port(), samples=args.samples, seed=args.seed,
-                 traces=args.traces, draw_rate=args.draw_rate)
+                 traces=args.traces)
     presses: list[float] = []
     ctx = multiprocessing.get_context("spawn")
     steps, queue = ctx.Value("i", 0), ctx.Queue()
@@ -261,8 +261,6 @@ def main(argv=None) -> int:
     parser.add_argument("--steps", type=int, default=150, help="measured closed-loop steps of each loop")
     parser.add_argument("--warmup", type=int, default=10)
     parser.add_argument("--traces", type=int, default=32)
-    parser.add_argument("--draw-rate", type=float, default=20.0,
-                        help="the page's draw rate [Hz] (wmppi gui's default: 20)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--change-every", type=int, default=15, help="steps between two slider key presses")
     parser.add_argument("--changes", type=int, default=8)
@@ -282,7 +280,7 @@ def main(argv=None) -> int:
     wp.config.log_level = wp.LOG_WARNING
     device = wp.get_device(args.device)
     print(f"bench_gui: push_box pose 1 on {device.alias} ({device.name}), K={args.samples}, {args.steps} steps "
-          f"after {args.warmup} warm-up steps, {args.traces} traces drawn at most {args.draw_rate:g} Hz", flush=True)
+          f"after {args.warmup} warm-up steps, {args.traces} traces drawn", flush=True)
     pin, args.browser_core = "", None
     if args.pin and args.page != "none":
         import os

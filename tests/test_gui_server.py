@@ -69,27 +69,11 @@ def test_steps_record_and_save(app, tmp_path):
     assert app.pose == "2" and app.steps == 0
 
 
-@pytest.mark.parametrize("rate", ["0", "-5", "nan", "inf"])
-def test_a_bad_draw_rate_is_refused_by_name(rate, capsys):
-    from wmppi.cli import main
-
-    assert main(["gui", "push_box", "--device", "cpu", "--draw-rate", rate]) == 2
-    assert "--draw-rate: must be a finite number > 0" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize("rate", [0.0, -1.0, float("nan"), True, "20"])
-def test_gui_app_refuses_a_bad_draw_rate(rate):
-    from wmppi.gui.server import GuiApp
-
-    with pytest.raises(ValueError, match="draw_rate"):
-        GuiApp("push_box", device="cpu", port=_free_port(), samples=16, draw_rate=rate)
-
-
 def test_the_page_is_drawn_at_most_draw_rate_times_a_second(app, monkeypatch):
     draws, clock = [], [0.0]
     monkeypatch.setattr(app.recorder, "record", lambda *a, **k: draws.append(clock[0]))
     monkeypatch.setattr("wmppi.gui.server.time.perf_counter", lambda: clock[0])
-    monkeypatch.setattr(app, "draw_rate", 4.0)
+    monkeypatch.setattr("wmppi.gui.server.DRAW_RATE", 4.0)
     app.running, app._last_draw, app._draw_time = True, -1.0, 0.0
     for _ in range(100):  # 1 s of draw requests, one every 10 ms
         app._draw()

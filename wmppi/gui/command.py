@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 
 __all__ = ["add_parser", "run"]
@@ -20,8 +19,6 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--samples", type=int, default=None, help="K, the number of samples (default: the task's)")
     p.add_argument("--seed", type=int, default=0, help="seed of the noise and of the randomization")
     p.add_argument("--traces", type=int, default=32, metavar="N", help="rollouts drawn per step (default 32)")
-    p.add_argument("--draw-rate", type=float, default=None, metavar="HZ",
-                   help="draw the page at most this often while planning (default 20 Hz; lower on a slow machine)")
     p.add_argument("--out", default="out/gui", metavar="DIR", help="folder of saved tasks and recordings")
     p.add_argument("--start", action="store_true", help="start planning at once (default: paused)")
     return p
@@ -47,16 +44,12 @@ def run(args) -> int:
     if args.traces < 0:
         print(f"wmppi: --traces: must be >= 0, got {args.traces}", file=sys.stderr)
         return 2
-    if args.draw_rate is not None and not (math.isfinite(args.draw_rate) and args.draw_rate > 0.0):
-        print(f"wmppi: --draw-rate: must be a finite number > 0 [Hz], got {args.draw_rate}", file=sys.stderr)
-        return 2
-    from wmppi.gui.server import DRAW_RATE, GuiApp
+    from wmppi.gui.server import GuiApp
 
     app = None
     try:
         app = GuiApp(args.task, device=args.device, host=args.host, port=args.port, samples=args.samples,
-                     seed=args.seed, traces=args.traces, out=args.out,
-                     draw_rate=DRAW_RATE if args.draw_rate is None else args.draw_rate)
+                     seed=args.seed, traces=args.traces, out=args.out)
         where = "this machine only (loopback); --host to listen elsewhere" if args.host in ("127.0.0.1", "localhost") \
             else f"{args.host}: reachable from other machines"
         print(f"wmppi gui: {app.doc.task.name} on {app.device.alias}; open {app.url} (listening on {where}); "

@@ -25,10 +25,10 @@ from wmppi.task import TASKS_DIR
 __all__ = ["GuiApp", "DRAW_RATE", "DRAW_SHARE"]
 
 DRAW_RATE = 20.0
-"""The default of how often the scene, traces and plots are drawn at most [Hz]; planning runs as fast as it can."""
+"""The scene, traces and plots are drawn at most this often [Hz]; planning runs as fast as it can."""
 DRAW_SHARE = 0.05
-"""Drawing takes at most this share of the loop's time while planning runs (a slow draw, as on a CPU at a large K,
-is drawn less often, so that the page costs planning little)."""
+"""...and drawing takes at most this share of the loop's time while planning runs (a slow draw, as on a CPU at a
+large K, is drawn less often, so that the page costs planning little)."""
 
 
 def _shipped_tasks() -> list[str]:
@@ -46,21 +46,12 @@ class GuiApp:
         seed: seed of the noise and of the randomization.
         traces: rollouts drawn after each planning step.
         out: folder of saved tasks and recordings.
-        draw_rate: the page is drawn at most this often while planning runs [Hz] (each draw is a frame the browser
-            renders: a browser rendering in software on the planner's machine costs it less at a lower rate).
-
-    Raises:
-        ValueError: ``draw_rate`` is not a finite number > 0.
     """
 
     def __init__(self, task: str, *, device=None, host: str = "127.0.0.1", port: int = 8080, samples: int | None = None,
-                 seed: int = 0, traces: int = 32, out: str | Path = "out/gui", draw_rate: float = DRAW_RATE):
+                 seed: int = 0, traces: int = 32, out: str | Path = "out/gui"):
         import warp as wp
 
-        if isinstance(draw_rate, bool) or not isinstance(draw_rate, (int, float)) or not math.isfinite(draw_rate) \
-                or draw_rate <= 0.0:
-            raise ValueError(f"GuiApp: draw_rate must be a finite number > 0 [Hz], got {draw_rate!r}")
-        self.draw_rate = float(draw_rate)
         from wmppi.viewers import open_live_viewer
 
         self.device = wp.get_device(device)
@@ -311,7 +302,7 @@ class GuiApp:
 
     # ------------------------------------------------------------------------------------------------------------
     def step(self) -> None:
-        """One closed-loop step: plan, apply the command, advance the world, draw (at most ``draw_rate``)."""
+        """One closed-loop step: plan, apply the command, advance the world, draw (at most :data:`DRAW_RATE`)."""
         t0 = time.perf_counter()
         command = self.planner.compute_action(self.world.observe())
         t1 = time.perf_counter()
@@ -337,7 +328,7 @@ class GuiApp:
 
     def _draw(self, *, scalars: dict | None = None, force: bool = False) -> None:
         now = time.perf_counter()
-        interval = max(1.0 / self.draw_rate, self._draw_time / DRAW_SHARE if self.running else 0.0)
+        interval = max(1.0 / DRAW_RATE, self._draw_time / DRAW_SHARE if self.running else 0.0)
         if not force and now - self._last_draw < interval:
             return
         self._last_draw = now
