@@ -97,3 +97,14 @@ def test_a_timeout_stops_the_study_after_the_trial_running_then(tmp_path, capsys
     for bad in ("0", "-1", "nan", "inf"):
         assert main(["tune", *common, "--trials", "20", "--timeout", bad]) == 2
         assert "--timeout: must be a finite number of seconds > 0" in capsys.readouterr().err
+
+
+def test_the_progress_line_counts_the_time_left_to_the_timeout():
+    import io
+
+    from wmppi.tune.study import TrialBar
+
+    for timeout, left in ((None, "left ~18m00s"), (600.0, "left ~8m00s"), (60.0, "left ~0m00s")):
+        bar = TrialBar(100, stream=io.StringIO(), timeout=timeout)
+        line = bar.line(10, 0.5, 3, now=bar.t0 + 120.0)  # 10 trials in 120 s: 90 more would take 1080 s
+        assert line.endswith(left) and "10/100 trials" in line and "elapsed 2m00s" in line

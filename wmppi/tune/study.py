@@ -167,10 +167,14 @@ class TrialBar:
         done: trials finished before this run.
         stream: where to write (default: ``sys.stderr``).
         width: characters of the bar.
+        timeout: the study stops starting trials after this long [s] (None: no limit); the time left is then at
+            most what remains of it.
     """
 
-    def __init__(self, total: int, done: int = 0, stream: TextIO | None = None, *, width: int = 20):
+    def __init__(self, total: int, done: int = 0, stream: TextIO | None = None, *, width: int = 20,
+                 timeout: float | None = None):
         self.total, self.start_done, self.done = total, done, done
+        self.timeout = timeout
         self.stream = stream if stream is not None else sys.stderr
         self.width = width
         self.t0 = time.monotonic()
@@ -192,6 +196,8 @@ class TrialBar:
         elapsed = (time.monotonic() if now is None else now) - self.t0
         ran = done - self.start_done
         left = elapsed / ran * max(self.total - done, 0) if ran > 0 else math.inf
+        if self.timeout is not None:
+            left = min(left, max(self.timeout - elapsed, 0.0))
         filled = int(round(self.width * min(done, self.total) / max(self.total, 1)))
         best_text = "-" if best is None else f"{best:.4f} (trial {best_number})"
         return (f"[{'#' * filled}{'.' * (self.width - filled)}] {done}/{self.total} trials  best score "
@@ -244,7 +250,7 @@ def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: 
     remaining = trials - finished(study)
     bar = None
     if progress and remaining > 0:
-        bar = TrialBar(trials, trials - remaining, stream=None if progress is True else progress)
+        bar = TrialBar(trials, trials - remaining, stream=None if progress is True else progress, timeout=timeout)
         bar.update(study)
     args = (settings, url, name, trials, timeout)
     try:
