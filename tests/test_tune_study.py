@@ -108,3 +108,20 @@ def test_the_progress_line_counts_the_time_left_to_the_timeout():
         bar = TrialBar(100, stream=io.StringIO(), timeout=timeout)
         line = bar.line(10, 0.5, 3, now=bar.t0 + 120.0)  # 10 trials in 120 s: 90 more would take 1080 s
         assert line.endswith(left) and "10/100 trials" in line and "elapsed 2m00s" in line
+
+
+def test_a_sqlite_study_takes_the_write_lock_when_a_transaction_begins(tmp_path):
+    import sqlite3
+
+    from wmppi.tune.study import open_storage
+
+    path = tmp_path / "lock.db"
+    storage = open_storage(f"sqlite:///{path}")
+    other = sqlite3.connect(path, timeout=0.05, isolation_level=None)
+    with storage.engine.begin() as connection:  # a transaction that has only read so far
+        connection.exec_driver_sql("SELECT count(*) FROM studies").scalar()
+        with pytest.raises(sqlite3.OperationalError, match="locked"):
+            other.execute("BEGIN IMMEDIATE")  # another worker cannot begin one until it ends
+    other.execute("BEGIN IMMEDIATE")
+    other.execute("ROLLBACK")
+    other.close()

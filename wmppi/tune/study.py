@@ -34,7 +34,8 @@ _NAMES = {"task": "TASK", "poses": "--poses", "episodes": "--episodes", "samples
 def open_storage(url: str):
     """An Optuna RDB storage for ``url``; a trial whose worker died is marked failed after two minutes.
 
-    SQLite waits up to 120 s for a lock, so several processes can share the file.
+    SQLite waits up to 120 s for a lock, so several processes can share the file, and each of its transactions takes
+    the write lock when it begins (:func:`_lock_sqlite_transactions`).
     """
     import warnings
 
@@ -47,7 +48,10 @@ def open_storage(url: str):
         kwargs["engine_kwargs"] = {"connect_args": {"timeout": 120}}
     for attempt in range(_OPEN_TRIES):
         try:
-            return optuna.storages.RDBStorage(url, **kwargs)
+            storage = optuna.storages.RDBStorage(url, **kwargs)
+            if url.startswith("sqlite"):
+                _lock_sqlite_transactions(storage.engine)
+            return storage
         except ModuleNotFoundError as e:
             raise ConfigError(f"--storage: {url.split('://')[0]} needs the Python module {e.name!r} "
                               f"(PostgreSQL: pip install 'wmppi[tune]')") from None
@@ -61,6 +65,26 @@ def open_storage(url: str):
 
 
 _OPEN_TRIES = 5
+
+
+def _lock_sqlite_transactions(engine) -> None:
+    """Begin every SQLite transaction of ``engine`` with ``BEGIN IMMEDIATE`` (the write lock at once).
+
+    Optuna starts an enqueued trial by reading that it is waiting and then marking it running in one transaction;
+    SQLite ignores the read's FOR UPDATE and takes its write lock only at the write, so two workers starting at
+    once could both read "waiting" and run the same trial (the second then fails to report it).
+    """
+    from sqlalchemy import event
+
+    @event.listens_for(engine, "connect")
+    def _no_implicit_begin(dbapi_connection, _record):
+        dbapi_connection.isolation_level = None  # the sqlite3 module begins no transaction of its own
+
+    @event.listens_for(engine, "begin")
+    def _begin_immediate(connection):
+        connection.exec_driver_sql("BEGIN IMMEDIATE")
+
+    engine.dispose()  # the connections opened before the listeners (creating the tables) go
 
 
 def _is_schema_race(error: Exception) -> bool:
