@@ -75,6 +75,24 @@ def _pin_browser_threads(chromium: str, core: int) -> None:
             continue
 
 
+SLIDER_STEP = 0.08
+"""How far the socket page and the queue move the goal_distance weight a change: the browser slider's arrow-key
+step (its range 0 to 4 times the task's weight 4.0, in 200 steps)."""
+
+
+def _move_slider(step_count, warmup, change_every, changes, done, move, tick=None) -> None:
+    """Until ``done`` is set, call ``move(i)`` for the i-th change once ``step_count()`` (the server's planning
+    steps) reaches ``warmup + (i + 1) * change_every``, at most ``changes`` times; ``tick()`` after every poll."""
+    moved = 0
+    while not done.is_set():
+        if moved < changes and step_count() >= warmup + (moved + 1) * change_every:
+            move(moved)
+            moved += 1
+        if tick is not None:
+            tick()
+        time.sleep(0.005)
+
+
 def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, ready, done, core=None) -> None:
     """The browser's side, in a process of its own as a user's browser would be: opens the page, then presses the
     goal_distance weight slider's arrow key every ``change_every`` planning steps (``steps``: the server's count,
@@ -85,7 +103,12 @@ def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, 
 
     if core is not None:
         os.sched_setaffinity(0, {core})
-    last_pin = 0.0
+    last_pin = [0.0]
+
+    def repin():
+        if core is not None and time.perf_counter() - last_pin[0] > 0.5:
+            _pin_browser_threads(chromium, core)  # its software renderer's workers pin themselves anew
+            last_pin[0] = time.perf_counter()
 
     with sync_playwright() as p:
         b = p.chromium.launch(executable_path=chromium,
@@ -96,24 +119,19 @@ def drive_browser(url, chromium, steps, warmup, change_every, changes, presses, 
         title = page.get_by_text("Objective: 1 goal_distance").first
         thumb = title.locator("xpath=..").get_by_role("slider").first
         ready.set()
-        pressed = 0
-        while not done.is_set():
-            if steps.value >= warmup + (pressed + 1) * change_every and pressed < changes:
-                presses.put(time.perf_counter())  # CLOCK_MONOTONIC: the server's clock too
-                thumb.press("ArrowRight" if pressed % 2 == 0 else "ArrowLeft")
-                pressed += 1
-            if core is not None and time.perf_counter() - last_pin > 0.5:
-                _pin_browser_threads(chromium, core)  # its software renderer's workers pin themselves anew
-                last_pin = time.perf_counter()
-            time.sleep(0.005)
+
+        def press(i):
+            presses.put(time.perf_counter())  # CLOCK_MONOTONIC: the server's clock too
+            thumb.press("ArrowRight" if i % 2 == 0 else "ArrowLeft")
+
+        _move_slider(lambda: steps.value, warmup, change_every, changes, done, press, repin)
         b.close()
 
 
-def drive_socket(url, uuid, value, step, steps, warmup, change_every, changes, presses, ready, done,
-                 core=None) -> None:
+def drive_socket(url, uuid, value, steps, warmup, change_every, changes, presses, ready, done, core=None) -> None:
     """A page on another machine, in a process of its own: receives every message the server sends a page, and
-    sends the slider ``uuid``'s new value (``value`` +- ``step`` in turn) every ``change_every`` planning steps as
-    the page does, putting each send's time into ``presses``; draws nothing."""
+    sends the slider ``uuid``'s new value (``value`` +- :data:`SLIDER_STEP` in turn) every ``change_every`` planning
+    steps as the page does, putting each send's time into ``presses``; draws nothing."""
     import os
 
     import msgspec
@@ -146,15 +164,13 @@ def drive_socket(url, uuid, value, step, steps, warmup, change_every, changes, p
         while received[0] == 0:
             time.sleep(0.01)
         ready.set()
-        pressed = 0
-        while not done.is_set():
-            if steps.value >= warmup + (pressed + 1) * change_every and pressed < changes:
-                value += step if pressed % 2 == 0 else -step
-                presses.put(time.perf_counter())
-                ws.send(msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": uuid,
-                                                "updates": {"value": value}}))
-                pressed += 1
-            time.sleep(0.005)
+
+        def send(i):
+            presses.put(time.perf_counter())
+            update = {"value": value + (SLIDER_STEP if i % 2 == 0 else 0.0)}
+            ws.send(msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": uuid, "updates": update}))
+
+        _move_slider(lambda: steps.value, warmup, change_every, changes, done, send)
     print(f"socket page: received {received[0]} messages, {received[1] / 1e6:.1f} MB", flush=True)
 
 
@@ -205,21 +221,20 @@ def run_gui(args) -> dict:
 
     def no_browser():  # the page's events put straight into the server's queue, as viser's thread does
         ready.set()
-        pressed, value = 0, app.doc.get("objective.1.weight")
-        while not done.is_set():
-            if app.steps >= args.warmup + (pressed + 1) * args.change_every and pressed < args.changes:
-                value += 0.08 if pressed % 2 == 0 else -0.08
-                t = time.perf_counter()
-                presses.append(t)
-                app.events.put(("set", "objective.1.weight", value, t))
-                pressed += 1
-            time.sleep(0.005)
+        value = app.doc.get("objective.1.weight")
+
+        def put(i):
+            t = time.perf_counter()
+            presses.append(t)
+            app.events.put(("set", "objective.1.weight", value + (SLIDER_STEP if i % 2 == 0 else 0.0), t))
+
+        _move_slider(lambda: app.steps, args.warmup, args.change_every, args.changes, done, put)
 
     if args.page == "none":
         worker = threading.Thread(target=no_browser, daemon=True)
     elif args.page == "socket":
         slider = app.handles["objective.1.weight"]
-        worker = ctx.Process(target=drive_socket, args=(app.url, slider._impl.uuid, float(slider.value), 0.08, steps,
+        worker = ctx.Process(target=drive_socket, args=(app.url, slider._impl.uuid, float(slider.value), steps,
                                                         args.warmup, args.change_every, args.changes, queue, ready,
                                                         done, args.browser_core))
     else:
