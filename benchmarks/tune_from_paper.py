@@ -1,18 +1,19 @@
 """wmppi tune from the paper's weights: push_box and push_box_diffdrive, and push_box over random layouts.
 
-    python benchmarks/tune_from_paper.py --device cuda [--trials 60] [--episodes 4] [--workers 1]
+    python benchmarks/tune_from_paper.py --device cuda [--trials 60] [--episodes 9] [--workers 1]
         [--cases push_box push_box_diffdrive push_box_random] [--timeout S] [--trial-max-time S]
         [--confirm-runs 20] [--confirm-workers 1] [--out out/tune_from_paper]
 
 Each case writes a copy of the shipped task with the paper's weights (push_box: omega_t 0.2, omega_Op 2,
-omega_Or 3, omega_a 0.6, omega_c 10, no fades and no clearance terms; push_box_diffdrive: omega_t 0.1,
-omega_Op 2, omega_Or 3, omega_a 0.6, omega_c 100 with the shipped 1 cm margin), runs ``wmppi tune`` on it
-(the default search space: the weights, the contact margin, the noise sigmas, the eta band; for push_box also the
-fade-out radius of the alignment term, 0.01 to 0.5 m, an option of the paper's term that its weights leave off, through
-the task's ``tune: add``), and confirms on
+omega_Or 3, omega_a 0.6, omega_c 10, no fades; push_box_diffdrive: omega_t 0.1, omega_Op 2, omega_Or 3,
+omega_a 0.6, omega_c 100 with the shipped 1 cm margin), runs ``wmppi tune`` on it (the default search space: the
+weights, the contact margin, the noise sigmas, the eta band), and confirms on
 seeds the study never saw (``--confirm-runs`` per pose, seeds from ``--episodes`` on): the tuned task, the
-paper's weights and the shipped hand-tuned task, on the same seeds. ``push_box_random`` tunes push_box (the
-paper's weights) over ``--layouts`` random layouts and confirms on 20 other layouts, one episode each.
+paper's weights and the shipped hand-tuned task, on the same seeds. push_box's copy also holds two candidate terms at
+weight 0, clearances of the box from each obstacle (0.55 m): the paper's cost is unchanged, and the study may weigh
+them (0 to 20, linear) and fade the yaw and alignment terms (radius 0.01 to 0.5 m), through the task's ``tune: add``,
+as a user who suspects a term would write it. ``push_box_random`` tunes that push_box copy over ``--layouts``
+random layouts and confirms on 20 other layouts, one episode each.
 ``--confirm-workers N`` runs the confirmations (a weight set and pose each) in N processes at once.
 
 Prints, per case: the trials (complete, pruned), the study's wall time, and a success table. ``--samples`` and
@@ -44,8 +45,16 @@ PAPER = {
         {"type": "contact", "actors": ["obstacle_1", "obstacle_2"], "margin": 0.01, "weight": 100.0},
     ],
 }
-ADD = {"push_box": {"objective[3].radius": [0.01, 0.5]}}
-"""Term options of the paper's terms that a study may also tune (``tune: add``)."""
+CANDIDATES = {"push_box": [
+    {"type": "clearance", "actor": "box", "target": "obstacle_1", "planar": True, "radius": 0.55, "weight": 0.0},
+    {"type": "clearance", "actor": "box", "target": "obstacle_2", "planar": True, "radius": 0.55, "weight": 0.0},
+]}
+"""Terms beyond the paper's, at weight 0 (the paper's cost unchanged), for the study to weigh (``tune: add``)."""
+ADD = {"push_box": {"objective[2].radius": [0.01, 0.5], "objective[3].radius": [0.01, 0.5],
+                    "objective[5].weight": {"low": 0.0, "high": 20.0, "log": False},
+                    "objective[6].weight": {"low": 0.0, "high": 20.0, "log": False}}}
+"""Options the paper's weights leave at 0 that a study may also tune (``tune: add``): the fades of the yaw and
+alignment terms, the candidate terms' weights (linear from 0: the study's first trial is the paper's cost)."""
 CASES = {"push_box": ("push_box", None), "push_box_diffdrive": ("push_box_diffdrive", None),
          "push_box_random": ("push_box", "random")}
 
@@ -56,7 +65,9 @@ def paper_task(shipped: str, folder: Path, name: str) -> Path:
     from wmppi.task import task_path
 
     data = load_yaml(task_path(shipped))
-    data.update(name=name, objective=PAPER[shipped], notes=f"{shipped} with the paper's weights.")
+    data.update(name=name, objective=PAPER[shipped] + CANDIDATES.get(shipped, []),
+                notes=f"{shipped} with the paper's weights" + (", and candidate terms at weight 0."
+                                                               if shipped in CANDIDATES else "."))
     data.pop("tune", None)
     if shipped in ADD:
         data["tune"] = {"add": ADD[shipped]}
@@ -98,7 +109,7 @@ def main(argv=None) -> int:
     p.add_argument("--device", default=None)
     p.add_argument("--cases", nargs="+", default=list(CASES), choices=list(CASES))
     p.add_argument("--trials", type=int, default=60)
-    p.add_argument("--episodes", type=int, default=4, help="episodes per pose of a trial")
+    p.add_argument("--episodes", type=int, default=9, help="episodes per pose of a trial")
     p.add_argument("--layouts", type=int, default=8, help="random layouts of push_box_random's trials")
     p.add_argument("--workers", type=int, default=1)
     p.add_argument("--samples", type=int, default=None)

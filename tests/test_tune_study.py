@@ -58,20 +58,22 @@ def test_a_study_runs_resumes_and_writes_a_task_that_loads(tmp_path, monkeypatch
     assert study.user_attrs[SETTINGS_ATTR]["episodes"] == 2
 
 
-def test_a_clearly_worse_trial_is_pruned_after_its_first_episode(tmp_path):
+def test_a_trial_outside_the_best_third_at_a_rung_is_pruned_there(tmp_path):
     task = write_tiny_task(tmp_path, max_time=1.0, tune={"fix": FIXED})
-    settings = TrialSettings(task=str(task), episodes=2, seed=0, device="cpu", prune_after=1)
+    settings = TrialSettings(task=str(task), episodes=3, seed=0, device="cpu", prune_after=1)
     url = f"sqlite:///{tmp_path / 'prune.db'}"
-    study = run_workers(settings, prepare(settings), url=url, name="prune", trials=5, pruner_startup=1,
-                        progress=False)
+    study = run_workers(settings, prepare(settings), url=url, name="prune", trials=9, progress=False)
     pruned = study.get_trials(states=(TrialState.PRUNED,))
-    assert len(study.trials) == 5 and pruned
-    for t in pruned:  # stopped early, each below the complete trials' values at its last step
-        step = max(t.intermediate_values)
-        assert step < 2 and t.user_attrs["episodes"] == step
-        done = [c.intermediate_values[step] for c in study.get_trials(states=(TrialState.COMPLETE,))
-                if c.number < t.number]
-        assert t.intermediate_values[step] < max(done)
+    complete = study.get_trials(states=(TrialState.COMPLETE,))
+    assert len(study.trials) == 9 and pruned and complete
+    for t in study.trials:  # one worker: every earlier trial had reached the first rung (episode 1) before t
+        rung = sorted((c.intermediate_values[1] for c in study.trials if c.number <= t.number), reverse=True)
+        third = rung[max(len(rung) // 3, 1) - 1]  # the worst score of the best third (the best, below 3 trials)
+        if t.state == TrialState.PRUNED:  # stopped at the rung, outside the best third there
+            assert max(t.intermediate_values) == 1 and t.user_attrs["episodes"] == 1
+            assert t.intermediate_values[1] < third
+        else:
+            assert len(t.intermediate_values) == 3 and t.intermediate_values[1] >= third
 
 
 def test_two_worker_processes_run_distinct_trials_of_one_study(tmp_path):

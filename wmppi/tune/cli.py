@@ -18,7 +18,8 @@ def add_parser(sub) -> None:
     p.add_argument("task", help="a shipped task (push_box) or a task YAML file")
     p.add_argument("--trials", type=int, default=50, help="trials of the study in all, resumed ones included "
                    "(default: 50)")
-    p.add_argument("--episodes", type=int, default=4, help="episodes per pose of a trial (default: 4)")
+    p.add_argument("--episodes", type=int, default=9, help="episodes per pose of a trial; a power of 3 makes the "
+                   "pruner's last rung the trial's end (default: 9)")
     p.add_argument("--poses", nargs="+", action="extend", default=None, metavar="P",
                    help="poses of the trials, or random:N for N random layouts (default: every pose)")
     p.add_argument("--storage", default=None, metavar="URL",
@@ -33,7 +34,8 @@ def add_parser(sub) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed S: episode i of a trial uses seed S+i; random layouts "
                    "are drawn with S (default: 0)")
     p.add_argument("--prune-after", type=int, default=None, metavar="N",
-                   help="episodes of a trial before it may be pruned (default: one round over the poses; 0: never)")
+                   help="the pruner's first rung: a trial may be pruned after N, 3N, 9N... episodes "
+                   "(default: one round over the poses; 0: never)")
     p.add_argument("--out", default=None, metavar="FILE.yaml", help="the best trial's task file "
                    "(default: out/tune/TASK.yaml)")
     p.add_argument("--confirm-runs", type=int, default=20, help="episodes per pose of the confirmation, on seeds "

@@ -28,7 +28,7 @@ __all__ = ["open_storage", "open_study", "run_workers", "write_best", "TrialBar"
 SETTINGS_ATTR = "wmppi_settings"
 """The study's user attribute holding the settings its trials ran with (checked when a study resumes)."""
 _NAMES = {"task": "TASK", "poses": "--poses", "episodes": "--episodes", "samples": "--samples",
-          "max_time": "--max-time", "seed": "--seed"}
+          "max_time": "--max-time", "seed": "--seed", "prune_after": "--prune-after"}
 
 
 def open_storage(url: str):
@@ -99,11 +99,19 @@ def _sampler(seed: int | None, shared: bool):
     return optuna.samplers.TPESampler(seed=seed, multivariate=True, constant_liar=shared)
 
 
-def _pruner(startup: int):
+def _pruner(min_resource: int):
+    """Successive halving: at episode ``m``, ``3 m``, ``9 m``... a trial goes on only if its score is in the best
+    third of the scores the study's trials had there (``m`` = ``prune_after``; 0: no pruning). The episodes go to
+    the promising trials, so a complete trial's score stands on all its episodes."""
     import optuna
 
-    # "clearly worse": below the 25th percentile of the finished trials at the same episode
-    return optuna.pruners.PercentilePruner(25.0, n_startup_trials=startup, n_warmup_steps=0)
+    if min_resource <= 0:
+        return optuna.pruners.NopPruner()
+    return optuna.pruners.SuccessiveHalvingPruner(min_resource=min_resource, reduction_factor=PRUNE_FACTOR)
+
+
+PRUNE_FACTOR = 3
+"""Successive halving's reduction factor: a third of the trials at a rung go on to the next."""
 
 
 def finished(study) -> int:
@@ -114,7 +122,7 @@ def finished(study) -> int:
 
 
 def open_study(url: str, name: str, settings: TrialSettings, prepared: Prepared, *, seed: int | None,
-               shared: bool, pruner_startup: int = 4):
+               shared: bool):
     """Create the study or load it; a new study's first trial is the task's own values.
 
     Raises:
@@ -124,7 +132,7 @@ def open_study(url: str, name: str, settings: TrialSettings, prepared: Prepared,
 
     storage = open_storage(url)
     options = {"study_name": name, "storage": storage, "sampler": _sampler(seed, shared),
-               "pruner": _pruner(pruner_startup)}
+               "pruner": _pruner(settings.prune_after)}
     try:  # only the worker that creates the study queues the task's own values (machines start together)
         study = optuna.create_study(direction="maximize", **options)
         created = True
@@ -150,11 +158,11 @@ def open_study(url: str, name: str, settings: TrialSettings, prepared: Prepared,
 def _settings_attr(settings: TrialSettings) -> dict:
     return {"task": Path(settings.task).stem, "poses": list(settings.poses) if settings.poses else None,
             "episodes": settings.episodes, "samples": settings.samples, "max_time": settings.max_time,
-            "seed": settings.seed}
+            "seed": settings.seed, "prune_after": settings.prune_after}
 
 
 def _optimize(settings: TrialSettings, url: str, name: str, total: int, timeout: float | None, n_trials: int,
-              seed: int | None, shared: bool, pruner_startup: int, callback=None) -> None:
+              seed: int | None, shared: bool, callback=None) -> None:
     """One worker: run trials until the study holds ``total`` finished ones, this worker ran ``n_trials``, or
     ``timeout`` seconds have passed (None: no limit; a trial running then finishes)."""
     import optuna
@@ -168,7 +176,7 @@ def _optimize(settings: TrialSettings, url: str, name: str, total: int, timeout:
     optuna.logging.set_verbosity(optuna.logging.WARNING)
     prepared = prepare(settings)
     study = optuna.load_study(study_name=name, storage=open_storage(url), sampler=_sampler(seed, shared),
-                              pruner=_pruner(pruner_startup))
+                              pruner=_pruner(settings.prune_after))
     callbacks = [MaxTrialsCallback(total, states=(TrialState.COMPLETE, TrialState.PRUNED))]
     if callback is not None:
         callbacks.append(callback)
@@ -254,7 +262,7 @@ class TrialBar:
 
 
 def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: str, trials: int, workers: int = 1,
-                shared: bool = False, pruner_startup: int = 4, progress: bool | TextIO = True,
+                shared: bool = False, progress: bool | TextIO = True,
                 timeout: float | None = None):
     """Run the study until it holds ``trials`` finished trials, in ``workers`` processes (1: this one), or until
     ``timeout`` seconds have passed [s] (None: no limit): no trial starts after it, and the trials running then
@@ -269,8 +277,7 @@ def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: 
     import optuna
 
     shared = shared or workers > 1
-    study = open_study(url, name, settings, prepared, seed=None if shared else settings.seed, shared=shared,
-                       pruner_startup=pruner_startup)
+    study = open_study(url, name, settings, prepared, seed=None if shared else settings.seed, shared=shared)
     remaining = trials - finished(study)
     bar = None
     if progress and remaining > 0:
@@ -281,13 +288,13 @@ def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: 
         if remaining <= 0:
             pass
         elif workers == 1:
-            _optimize(*args, remaining, None if shared else settings.seed, shared, pruner_startup,
+            _optimize(*args, remaining, None if shared else settings.seed, shared,
                       (lambda s, t: bar.update(s)) if bar is not None else None)
         else:
             ctx = multiprocessing.get_context("spawn")
             # exact shares: a worker's stop at the total cannot stop a trial another worker is running
             shares = [remaining // workers + (i < remaining % workers) for i in range(workers)]
-            procs = [ctx.Process(target=_worker_main, args=(*args, share, None, True, pruner_startup), daemon=False)
+            procs = [ctx.Process(target=_worker_main, args=(*args, share, None, True), daemon=False)
                      for share in shares if share > 0]
             for p in procs:
                 p.start()

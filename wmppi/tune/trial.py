@@ -37,7 +37,8 @@ class TrialSettings:
         seed: episode ``i`` of every pose runs with seed ``seed + i``; the layouts of ``random:N`` are drawn
             with it.
         device: the Warp device (None: Warp's default).
-        prune_after: episodes of a trial before the pruner may stop it (0: never).
+        prune_after: the pruner's first rung: a trial may be stopped after this many episodes, and after 3 and 9
+            times as many (successive halving; 0: never).
     """
 
     task: str
@@ -123,7 +124,7 @@ def run_trial(trial, prepared: Prepared, settings: TrialSettings) -> float:
     as the trial's user attributes.
 
     Raises:
-        optuna.TrialPruned: the pruner stopped it after ``prune_after`` or more episodes.
+        optuna.TrialPruned: the pruner stopped it at one of its rungs (``prune_after`` episodes, 3 times as many...).
     """
     import os
 
