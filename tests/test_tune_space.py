@@ -112,7 +112,7 @@ def test_the_tuning_pages_sections_load():
 
     page = (Path(__file__).resolve().parent.parent / "docs" / "tuning.md").read_text()
     blocks = [yaml.safe_load(b) for b in re.findall(r"```yaml\n(.*?)```", page, re.S)]
-    sections = {key: b[key] for b in blocks for key in ("tune", "layouts") if key in b}
+    sections = {key: b[key] for b in blocks for key in ("tune", "layouts") if key in b and "objective" not in b}
     for name, key in (("push_box_diffdrive", "tune"), ("push_box", "layouts")):
         data = dict(load_yaml(task_path(name)), **{key: sections[key]})
         source = str(task_path(name))
@@ -123,6 +123,23 @@ def test_the_tuning_pages_sections_load():
             assert "objective[4].weight" not in names
         else:
             assert task.layouts == load_task("push_box").layouts
+    # the candidate term at weight 0, appended to push_box_diffdrive's five terms: its weight is searched from 0
+    candidate = next(b for b in blocks if "objective" in b and "tune" in b)
+    data = load_yaml(task_path("push_box_diffdrive"))
+    data = dict(data, objective=data["objective"] + candidate["objective"], tune=candidate["tune"])
+    source = "candidate.yaml"
+    task = from_mapping(TaskConfig, dict(data, source=source, folder=str(task_path("push_box_diffdrive").parent)),
+                        source)
+    space = {p.name: p for p in search_space(task)}
+    weight = space["objective[5].weight"]
+    assert (weight.low, weight.high, weight.log, weight.start) == (0.0, 20.0, False, 0.0)
+    assert start_values(task, list(space.values()))["objective[5].weight"] == 0.0  # the first trial: the file's cost
+    tuned = apply_values(data, {"objective[5].weight": 3.0}, source=source)  # now > 0: bound, the same range
+    assert tuned["objective"][5]["weight"] == 3.0 and tuned["tune"] == {"bound": candidate["tune"]["add"]}
+    task = from_mapping(TaskConfig, dict(tuned, source=source, folder=str(task_path("push_box_diffdrive").parent)),
+                        source)
+    assert {p.name: (p.low, p.high, p.log) for p in search_space(task)} == {
+        n: (p.low, p.high, p.log) for n, p in space.items()}
 
 
 def test_wmppi_tune_without_the_extra_names_it(monkeypatch, capsys):
