@@ -127,3 +127,23 @@ def test_a_sqlite_study_takes_the_write_lock_when_a_transaction_begins(tmp_path)
     other.execute("BEGIN IMMEDIATE")
     other.execute("ROLLBACK")
     other.close()
+
+
+def test_a_trial_scores_the_episodes_of_fresh_planners_and_worlds(tmp_path):
+    from wmppi.episode import run_episode
+    from wmppi.tune.trial import episode_penalty, score, task_with_values
+
+    path = write_tiny_task(tmp_path, max_time=0.6, tune={"fix": FIXED})
+    settings = TrialSettings(task=str(path), episodes=3, seed=5, device="cpu", prune_after=0)
+    prepared = prepare(settings)
+    study = run_workers(settings, prepared, url=f"sqlite:///{tmp_path / 'fresh.db'}", name="fresh", trials=1,
+                        progress=False)
+    trial = study.trials[0]
+    task = task_with_values(prepared, trial.params)
+    successes, penalties = 0, []
+    for i in range(3):  # each episode with a planner and a world of its own
+        r = run_episode(task, seed=5 + i, device="cpu", max_time=0.6)
+        successes += bool(r.success)
+        penalties.append(episode_penalty(task, "1", r, 0.6))
+        assert trial.intermediate_values[i + 1] == score(successes, penalties, 3)
+    assert len(set(penalties)) == 3  # three seeds, three episodes

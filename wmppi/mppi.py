@@ -144,6 +144,13 @@ class MPPI:
         self.stats.zero_()
         self.counts.zero_()
 
+    def reseed(self, seed: int) -> None:
+        """Draw the noise from ``seed`` from now on (the digit permutations too). The seed is a launch argument:
+        recapture a captured graph afterwards."""
+        self.config = self.config.replace(seed=seed)
+        c = self.config
+        self.permutations.assign(digit_permutations(self.primes.numpy(), seed=c.seed, scramble=c.halton_scramble))
+
     def set_live(self, **changes) -> MPPIConfig:
         """Change options marked live (:func:`wmppi.config.live_fields`: noise_sigma, gamma, eta band, beta_step,
         beta limits) between iterations; returns the new configuration.

@@ -56,6 +56,7 @@ class Planner:
         if samples is not None:
             overrides["samples"] = samples
         self.task = task
+        self.randomize = randomize
         self.config = task.mppi_config(**overrides)
         self.device = wp.get_device(device)
         # the refinement worlds minimise the same objective: a copy made before the planner's binds it
@@ -83,6 +84,26 @@ class Planner:
         self._contact_count = wp.zeros(1, dtype=int, device="cpu", pinned=self.device.is_cuda)
         self._quaternions = self._quaternion_slots()
         if capture:
+            self.mppi.capture()
+
+    def reset(self, *, seed: int) -> None:
+        """Start a new episode at the planner's pose: the rollout worlds randomized afresh from ``seed`` (where the
+        planner randomizes), MPPI restarted from a zero plan with ``seed``'s noise, and the graph recaptured.
+
+        It then plans as a planner built with ``seed`` does, without building the worlds again (closed-loop
+        episodes one after another: ``wmppi tune``'s trials).
+        """
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise ValueError(f"Planner.reset: seed must be an integer, got {seed!r}")
+        if self.randomize:
+            self.sim.randomize(int(seed))
+        captured = self.mppi.captured
+        self.mppi.release_graph()
+        self.config = self.config.replace(seed=int(seed))
+        self.mppi.reseed(int(seed))
+        self.mppi.reset()
+        self._contacts_full = False
+        if captured:
             self.mppi.capture()
 
     def _quaternion_slots(self) -> list[tuple[int, str]]:

@@ -66,6 +66,7 @@ class SimulatedWorld:
             xpbd=None if sim.xpbd is None else dataclasses.replace(sim.xpbd, jacobi=False, rollout_iterations=None))
         self.sim = Simulator(dataclasses.replace(task, simulation=plant), 1, pose=pose, device=device)
         randomize = task.world_randomization if randomize is None else randomize
+        self._randomize = randomize
         self.randomization = self.sim.randomize(10_000 + seed, enabled=randomize)
         self.sim.reset()
         nu = len(task.robot.controls)
@@ -87,6 +88,19 @@ class SimulatedWorld:
             with wp.ScopedCapture(device=self.sim.device) as cap:
                 self._step()
             self._graph = cap.graph
+
+    def reset(self, *, seed: int) -> None:
+        """A new episode: the world randomized afresh from ``seed`` (where it randomizes), back at the pose's
+        initial state, controls zero, no forbidden contact, time 0; as a world built with ``seed`` starts."""
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+            raise ValueError(f"SimulatedWorld.reset: seed must be an integer, got {seed!r}")
+        self.randomization = self.sim.randomize(10_000 + int(seed), enabled=self._randomize)
+        self.sim.reset()
+        self.controls.zero_()
+        if self.forbidden is not None:
+            self.forbidden.zero_()
+        self.time = 0.0
+        self.wall = 0.0
 
     def _step(self):
         self.sim.apply_controls(self.controls, 0)

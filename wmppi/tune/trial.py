@@ -120,7 +120,9 @@ def run_trial(trial, prepared: Prepared, settings: TrialSettings) -> float:
     """Run one trial: suggest the values, run ``episodes`` rounds over the poses, report after every episode.
 
     Episode ``i`` of each pose uses seed ``settings.seed + i`` in every trial (the same worlds for every trial,
-    so the pruner compares like with like). The successes, the mean time to goal and the episodes run are kept
+    so the pruner compares like with like). A pose's planner and world are built once a trial and reset for
+    each later episode (:meth:`~wmppi.planner.Planner.reset`: the same episode as fresh ones, without building
+    the K worlds again). The successes, the mean time to goal and the episodes run are kept
     as the trial's user attributes.
 
     Raises:
@@ -131,6 +133,8 @@ def run_trial(trial, prepared: Prepared, settings: TrialSettings) -> float:
     import optuna
 
     from wmppi.episode import run_episode
+    from wmppi.planner import Planner
+    from wmppi.world import SimulatedWorld
 
     values = {}
     for p in prepared.space:
@@ -143,10 +147,19 @@ def run_trial(trial, prepared: Prepared, settings: TrialSettings) -> float:
     total = settings.episodes * len(prepared.poses)
     trial.set_user_attr("worker", f"{os.uname().nodename}:{os.getpid()}")
     successes, penalties, times = 0, [], []
+    built = {}  # a pose's planner and world, built for its first episode and reset for the next ones
     for i in range(settings.episodes):
         for pose in prepared.poses:
-            r = run_episode(task, pose=pose, samples=settings.samples, seed=settings.seed + i,
-                            device=settings.device, max_time=limit)
+            seed = settings.seed + i
+            if pose in built:
+                planner, world = built[pose]
+                planner.reset(seed=seed)
+                world.reset(seed=seed)
+            else:
+                planner = Planner(task, pose=pose, samples=settings.samples, seed=seed, device=settings.device)
+                world = SimulatedWorld(task, pose=pose, seed=seed, device=settings.device)
+                built[pose] = (planner, world)
+            r = run_episode(task, pose=pose, seed=seed, max_time=limit, planner=planner, world=world)
             successes += bool(r.success)
             if r.success and r.time_to_goal is not None:
                 times.append(float(r.time_to_goal))
