@@ -56,7 +56,7 @@ class Planner:
         if samples is not None:
             overrides["samples"] = samples
         self.task = task
-        self.randomize = randomize
+        self._randomize = randomize
         self.config = task.mppi_config(**overrides)
         self.device = wp.get_device(device)
         # the refinement worlds minimise the same objective: a copy made before the planner's binds it
@@ -95,7 +95,7 @@ class Planner:
         """
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise ValueError(f"Planner.reset: seed must be an integer, got {seed!r}")
-        if self.randomize:
+        if self._randomize:
             self.sim.randomize(int(seed))
         captured = self.mppi.captured
         self.mppi.release_graph()
