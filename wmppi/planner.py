@@ -91,7 +91,7 @@ class Planner:
         planner randomizes), MPPI restarted from a zero plan with ``seed``'s noise, and the graph recaptured.
 
         It then plans as a planner built with ``seed`` does, without building the worlds again (closed-loop
-        episodes one after another: ``wmppi tune``'s trials).
+        episodes one after another: ``wmppi tune``'s trials). A goal moved by :meth:`set_goal` stays moved.
         """
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise ValueError(f"Planner.reset: seed must be an integer, got {seed!r}")
