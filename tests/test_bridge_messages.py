@@ -131,6 +131,7 @@ def test_command_is_clamped_and_turned_into_the_body_frame(task):
 
 
 def test_zenoh_config_file_opens_a_session(tmp_path):
+    import re
     import socket
 
     with socket.socket() as s:
@@ -141,7 +142,8 @@ def test_zenoh_config_file_opens_a_session(tmp_path):
                     f'listen: {{endpoints: ["tcp/127.0.0.1:{port}"]}}}}  // a comment\n')
     session = rz.open_session(config_file=str(conf))
     try:
-        assert len(str(session.info.zid())) == 32
+        zid = str(session.info.zid())  # 128 bits in hex, its leading zeros dropped
+        assert re.fullmatch(r"[0-9a-f]{1,32}", zid) and int(zid, 16) > 0
     finally:
         session.close()
     with pytest.raises(ValueError, match="--zenoh"):
