@@ -31,27 +31,22 @@ def main(argv=None) -> int:
 
     wp.config.log_level = wp.LOG_WARNING
     from wmppi.episode import run_episode
-    from wmppi.planner import Planner
     from wmppi.task import load_task
-    from wmppi.world import SimulatedWorld
+    from wmppi.tune.trial import episode_pair
 
     task = load_task(args.task)
     device = wp.get_device(args.device)
-    built, paths, walls = {}, {}, {}
+    paths, walls = {}, {}
     for way in ("built each episode", "reset each episode"):
         setup = total = 0.0
+        built = {}
         for i in range(args.episodes):
             for pose in task.poses:
                 seed = args.seed + i
                 t0 = time.perf_counter()
-                if way.startswith("reset") and pose in built:
-                    planner, world = built[pose]
-                    planner.reset(seed=seed)
-                    world.reset(seed=seed)
-                else:
-                    planner = Planner(task, pose=pose, samples=args.samples, seed=seed, device=device)
-                    world = SimulatedWorld(task, pose=pose, seed=seed, device=device)
-                    built[pose] = (planner, world)
+                if way.startswith("built"):
+                    built = {}  # nothing kept: a new pair every episode
+                planner, world = episode_pair(built, task, pose, seed=seed, samples=args.samples, device=device)
                 wp.synchronize_device(device)
                 t1 = time.perf_counter()
                 r = run_episode(task, pose=pose, seed=seed, max_time=args.max_time, planner=planner, world=world)
@@ -61,15 +56,14 @@ def main(argv=None) -> int:
                 print(f"{way}: pose {pose} seed {seed}: setup {t1 - t0:.2f} s, episode {t2 - t1:.2f} s "
                       f"({r.steps} steps, {'success' if r.success else 'failure'})", flush=True)
         walls[way] = (setup, total)
-        built = {}
     same = all(len(v) == 2 and v[0].shape == v[1].shape and np.array_equal(v[0], v[1]) for v in paths.values())
     n = args.episodes * len(task.poses)
     print(f"\n{task.name} on {device.alias} ({device.name}), K = {args.samples or task.mppi_config().samples}, "
           f"{n} episodes each way; the same episodes both ways: {same}")
     for way, (setup, total) in walls.items():
         print(f"  {way}: setup {setup:.2f} s ({setup / n:.2f} s an episode), in all {total:.2f} s")
-    (s0, t0), (s1, t1) = walls.values()
-    print(f"  reset / built: in all {t1 / t0:.3f}")
+    (_, built_total), (_, reset_total) = walls.values()
+    print(f"  reset / built: in all {reset_total / built_total:.3f}")
     return 0 if same else 1
 
 

@@ -21,7 +21,8 @@ import numpy as np
 from wmppi.schema import from_mapping, load_yaml
 from wmppi.tune.space import Parameter, apply_values, search_space
 
-__all__ = ["TrialSettings", "Prepared", "prepare", "episode_penalty", "score", "task_with_values", "run_trial"]
+__all__ = ["TrialSettings", "Prepared", "prepare", "episode_penalty", "score", "task_with_values", "episode_pair",
+           "run_trial"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -116,6 +117,24 @@ def score(successes: int, penalties: list[float], total: int) -> float:
     return successes / n - float(np.mean(penalties)) / (total + 1)
 
 
+def episode_pair(built: dict, task, pose: str, *, seed: int, samples: int | None, device):
+    """The planner and the world for an episode of ``pose`` with ``seed``: the pair ``built`` holds for the pose,
+    reset to ``seed`` (:meth:`~wmppi.planner.Planner.reset`, :meth:`~wmppi.world.SimulatedWorld.reset`), or a new
+    pair, kept in ``built`` for the pose's next episode."""
+    from wmppi.planner import Planner
+    from wmppi.world import SimulatedWorld
+
+    if pose in built:
+        planner, world = built[pose]
+        planner.reset(seed=seed)
+        world.reset(seed=seed)
+    else:
+        planner = Planner(task, pose=pose, samples=samples, seed=seed, device=device)
+        world = SimulatedWorld(task, pose=pose, seed=seed, device=device)
+        built[pose] = (planner, world)
+    return planner, world
+
+
 def run_trial(trial, prepared: Prepared, settings: TrialSettings) -> float:
     """Run one trial: suggest the values, run ``episodes`` rounds over the poses, report after every episode.
 
@@ -133,8 +152,6 @@ def run_trial(trial, prepared: Prepared, settings: TrialSettings) -> float:
     import optuna
 
     from wmppi.episode import run_episode
-    from wmppi.planner import Planner
-    from wmppi.world import SimulatedWorld
 
     values = {}
     for p in prepared.space:
@@ -147,18 +164,12 @@ def run_trial(trial, prepared: Prepared, settings: TrialSettings) -> float:
     total = settings.episodes * len(prepared.poses)
     trial.set_user_attr("worker", f"{os.uname().nodename}:{os.getpid()}")
     successes, penalties, times = 0, [], []
-    built = {}  # a pose's planner and world, built for its first episode and reset for the next ones
+    built = {}
     for i in range(settings.episodes):
         for pose in prepared.poses:
             seed = settings.seed + i
-            if pose in built:
-                planner, world = built[pose]
-                planner.reset(seed=seed)
-                world.reset(seed=seed)
-            else:
-                planner = Planner(task, pose=pose, samples=settings.samples, seed=seed, device=settings.device)
-                world = SimulatedWorld(task, pose=pose, seed=seed, device=settings.device)
-                built[pose] = (planner, world)
+            planner, world = episode_pair(built, task, pose, seed=seed, samples=settings.samples,
+                                          device=settings.device)
             r = run_episode(task, pose=pose, seed=seed, max_time=limit, planner=planner, world=world)
             successes += bool(r.success)
             if r.success and r.time_to_goal is not None:
