@@ -55,3 +55,16 @@ def test_traces_is_validated():
     task = load_task("push_box")
     with pytest.raises(ValueError, match="traces"):
         Planner(task, samples=8, device="cpu", traces=-1, capture=False)
+
+
+def test_a_reset_planner_has_no_traces_until_its_first_step():
+    """A viewer reading right after :meth:`Planner.reset` must not draw the last episode's rollouts."""
+    task = load_task("push_box")
+    planner = Planner(task, samples=8, device="cpu", traces=3, capture=False)
+    world = SimulatedWorld(task, device="cpu")
+    planner.compute_action(world.observe())
+    assert planner.trace_frame() is not None
+    planner.reset(seed=5)
+    assert planner.trace_frame() is None
+    planner.compute_action(world.observe())
+    assert planner.trace_frame() is not None

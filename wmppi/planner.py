@@ -91,7 +91,8 @@ class Planner:
         planner randomizes), MPPI restarted from a zero plan with ``seed``'s noise, and the graph recaptured.
 
         It then plans as a planner built with ``seed`` does, without building the worlds again (closed-loop
-        episodes one after another: ``wmppi tune``'s trials). A goal moved by :meth:`set_goal` stays moved.
+        episodes one after another: ``wmppi tune``'s trials). A goal moved by :meth:`set_goal` stays moved;
+        :meth:`trace_frame` gives None until the first step.
         """
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise ValueError(f"Planner.reset: seed must be an integer, got {seed!r}")
@@ -103,6 +104,8 @@ class Planner:
         self.mppi.reseed(int(seed))
         self.mppi.reset()
         self._contacts_full = False
+        if self.traces is not None:
+            self.traces.clear()  # the last episode's traces are not this one's
         if captured:
             self.mppi.capture()
 

@@ -109,6 +109,10 @@ class RolloutTraces:
                 wp.copy(dst, src)
         self._pending = True
 
+    def clear(self) -> None:
+        """Forget the last enqueued traces (a new episode starts): :meth:`read` gives None until the next enqueue."""
+        self._pending = False
+
     def read(self) -> TraceFrame | None:
         """The last enqueued traces (None before the first). Call after the stream's synchronisation."""
         if not self._pending:
