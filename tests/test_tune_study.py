@@ -40,7 +40,8 @@ def test_a_study_runs_resumes_and_writes_a_task_that_loads(tmp_path, monkeypatch
     assert first[0].params["objective[1].weight"] == pytest.approx(0.1)
     assert all(name not in t.params for t in first for name in FIXED)
     assert all(0.05 <= t.params["objective[1].weight"] <= 1.0 for t in first)
-    capsys.readouterr()
+    assert first[1].user_attrs["screen"]  # the screen follows the start
+    assert "one-parameter moves" in capsys.readouterr().out
     # the same command with more trials resumes: the two stored trials are kept, one more runs
     assert main(["tune", *common, "--trials", "3", "--confirm-runs", "1"]) == 0
     text = capsys.readouterr()
