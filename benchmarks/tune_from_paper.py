@@ -7,8 +7,7 @@
 Each case writes a copy of the shipped task with the paper's weights (push_box: omega_t 0.2, omega_Op 2,
 omega_Or 3, omega_a 0.6, omega_c 10, no fades; push_box_diffdrive: omega_t 0.1, omega_Op 2, omega_Or 3,
 omega_a 0.6, omega_c 100 with the shipped 1 cm margin), runs ``wmppi tune`` on it (the default search space: the
-weights, the contact margin, the noise sigmas, the eta band; a new study screens each parameter after the paper's
-values, docs/tuning.md), and confirms on
+weights, the contact margin, the noise sigmas, the eta band), and confirms on
 seeds the study never saw (``--confirm-runs`` per pose, seeds from ``--episodes`` on): the tuned task, the
 paper's weights and the shipped hand-tuned task, on the same seeds. push_box's copy also holds two candidate terms at
 weight 0, clearances of the box from each obstacle (0.55 m): the paper's cost is unchanged, and the study may weigh
@@ -130,7 +129,7 @@ def main(argv=None) -> int:
     from optuna.trial import TrialState
 
     from wmppi.task import load_task
-    from wmppi.tune.study import run_workers, started, write_best
+    from wmppi.tune.study import run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
 
     out = Path(args.out)
@@ -154,12 +153,12 @@ def main(argv=None) -> int:
                             progress=True, timeout=args.timeout)
         wall = time.perf_counter() - t0
         if not study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
-            print(f"{case}: no trial completed in {wall:.0f} s ({started(study)} ran)", flush=True)
+            print(f"{case}: no trial completed in {wall:.0f} s ({len(study.trials)} ran)", flush=True)
             continue
         tuned = write_best(study, prepared, out / f"{case}_tuned.yaml", settings=settings)
         pruned = len(study.get_trials(deepcopy=False, states=(TrialState.PRUNED,)))
         complete = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
-        print(f"{case}: {started(study)} trials ({complete} complete, {pruned} pruned) in {wall:.0f} s "
+        print(f"{case}: {len(study.trials)} trials ({complete} complete, {pruned} pruned) in {wall:.0f} s "
               f"(this run); best trial {study.best_trial.number}, score {study.best_value:.4f}; wrote {tuned}",
               flush=True)
         if args.confirm_runs == 0:

@@ -91,9 +91,4 @@ def test_two_machines_share_a_study_on_a_postgresql_server(tmp_path, postgres):
     assert len({t.number for t in done}) == len(done)
     assert len({t.user_attrs["worker"] for t in done}) == 2, outputs
     assert sum(bool(t.user_attrs.get("start")) for t in study.trials) == 1  # one creator queued the start
-    from wmppi.task import load_task
-    from wmppi.tune.space import screen_values, search_space
-
-    loaded = load_task(task)  # and the screen after it, once
-    assert sum("screen" in t.user_attrs for t in study.trials) == len(screen_values(loaded, search_space(loaded)))
     assert all((tmp_path / f"best{i}.yaml").is_file() for i in range(2))

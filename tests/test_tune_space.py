@@ -9,7 +9,7 @@ from tune_tiny_task import write_tiny_task
 from wmppi.config import ConfigError
 from wmppi.schema import load_yaml
 from wmppi.task import load_task, task_path
-from wmppi.tune.space import apply_values, default_space, screen_values, search_space, start_values
+from wmppi.tune.space import apply_values, default_space, search_space, start_values
 from wmppi.tune.trial import score
 
 
@@ -40,29 +40,6 @@ def test_fix_bound_and_add_change_the_space(tmp_path):
     assert horizon.integer and (horizon.low, horizon.high, horizon.start) == (4, 12, 8)
     assert space["objective[0].radius"].start == 0.0 and space["objective[0].radius"].log
     assert start_values(task, list(space.values()))["objective[0].radius"] == 0.1  # clipped into its bounds
-
-
-def test_the_screen_moves_one_parameter_at_a_time_halfway_to_each_bound_on_its_scale(tmp_path):
-    tune = {"bound": {"objective[1].weight": {"low": 0.05, "high": 2.0, "log": False}},
-            "add": {"mppi.horizon": {"low": 4, "high": 12}, "mppi.n_knots": {"low": 4, "high": 5},
-                    "objective[0].radius": [0.1, 0.5]}}
-    task = load_task(write_tiny_task(tmp_path, tune=tune))
-    space = search_space(task)
-    start = start_values(task, space)
-    moves = screen_values(task, space)
-    seen = {}
-    for name, values in moves:
-        assert {k for k in values if values[k] != start[k]} == {name}  # one parameter moved, the rest at the start
-        seen.setdefault(name, []).append(values[name])
-    by_name = {p.name: p for p in space}
-    goal = by_name["objective[1].weight"]  # linear: the midpoints of start and bound
-    assert seen["objective[1].weight"] == pytest.approx([(goal.start + 0.05) / 2, (goal.start + 2.0) / 2])
-    sigma = by_name["robots[0].controls[0].noise_sigma"]  # log: the geometric means
-    assert seen[sigma.name] == pytest.approx([math.sqrt(sigma.start * sigma.low), math.sqrt(sigma.start * sigma.high)])
-    assert seen["objective[0].radius"] == pytest.approx([math.sqrt(0.1 * 0.5)])  # starts at its low bound: one way
-    assert seen["mppi.horizon"] == [6, 10]  # integers: sqrt(8 * 4), sqrt(8 * 12) rounded
-    assert "mppi.n_knots" not in seen  # starts at 4, its low bound; sqrt(4 * 5) rounds back to 4: left out
-    assert len(moves) == 2 * len(space) - 3
 
 
 @pytest.mark.parametrize("tune, field, words", [

@@ -20,11 +20,6 @@ def _study(url, name):
     return optuna.load_study(study_name=name, storage=url)
 
 
-def _ran(study):
-    """The trials that ran (not the screen's rest, queued and waiting)."""
-    return [t for t in study.trials if t.state != TrialState.WAITING]
-
-
 def test_a_study_runs_resumes_and_writes_a_task_that_loads(tmp_path, monkeypatch, capsys):
     task = write_tiny_task(tmp_path, max_time=1.0,
                            tune={"fix": FIXED, "bound": {"objective[1].weight": [0.05, 1.0]}})
@@ -33,19 +28,17 @@ def test_a_study_runs_resumes_and_writes_a_task_that_loads(tmp_path, monkeypatch
     common = [str(task), "--episodes", "2", "--out", str(out)]
     assert main(["tune", *common, "--trials", "2", "--confirm-runs", "0"]) == 0
     url = f"sqlite:///{tmp_path / 'out' / 'tune' / 'tiny_push.db'}"
-    first = _ran(_study(url, "tiny_push"))
-    assert len(first) == 2 and first[0].state == TrialState.COMPLETE
-    assert first[1].state in (TrialState.COMPLETE, TrialState.PRUNED)  # the screen's first move, pruned if worse
+    first = _study(url, "tiny_push").trials
+    assert len(first) == 2 and all(t.state == TrialState.COMPLETE for t in first)
     # trial 0 is the task's own values; the fixed parameters are not searched, the bound one stays inside
     assert first[0].params["objective[1].weight"] == pytest.approx(0.1)
     assert all(name not in t.params for t in first for name in FIXED)
     assert all(0.05 <= t.params["objective[1].weight"] <= 1.0 for t in first)
-    assert first[1].user_attrs["screen"]  # the screen follows the start
-    assert "one-parameter moves" in capsys.readouterr().out
+    capsys.readouterr()
     # the same command with more trials resumes: the two stored trials are kept, one more runs
     assert main(["tune", *common, "--trials", "3", "--confirm-runs", "1"]) == 0
     text = capsys.readouterr()
-    trials = _ran(_study(url, "tiny_push"))
+    trials = _study(url, "tiny_push").trials
     assert len(trials) == 3
     assert [t.params for t in trials[:2]] == [t.params for t in first]
     assert "3/3 trials" in text.err and "best score" in text.err and "left ~" in text.err
@@ -72,10 +65,9 @@ def test_a_trial_outside_the_best_third_at_a_rung_is_pruned_there(tmp_path):
     study = run_workers(settings, prepare(settings), url=url, name="prune", trials=9, progress=False)
     pruned = study.get_trials(states=(TrialState.PRUNED,))
     complete = study.get_trials(states=(TrialState.COMPLETE,))
-    ran = _ran(study)
-    assert len(ran) == 9 and pruned and complete
-    for t in ran:  # one worker: every earlier trial had reached the first rung (episode 1) before t
-        rung = sorted((c.intermediate_values[1] for c in ran if c.number <= t.number), reverse=True)
+    assert len(study.trials) == 9 and pruned and complete
+    for t in study.trials:  # one worker: every earlier trial had reached the first rung (episode 1) before t
+        rung = sorted((c.intermediate_values[1] for c in study.trials if c.number <= t.number), reverse=True)
         third = rung[max(len(rung) // 3, 1) - 1]  # the worst score of the best third (the best, below 3 trials)
         if t.state == TrialState.PRUNED:  # stopped at the rung, outside the best third there
             assert max(t.intermediate_values) == 1 and t.user_attrs["episodes"] == 1
@@ -84,36 +76,12 @@ def test_a_trial_outside_the_best_third_at_a_rung_is_pruned_there(tmp_path):
             assert len(t.intermediate_values) == 3 and t.intermediate_values[1] >= third
 
 
-def test_a_new_study_screens_each_parameter_after_the_start_and_a_resumed_one_does_not_again(tmp_path):
-    from wmppi.tune.space import screen_values, start_values
-
-    task = write_tiny_task(tmp_path, max_time=0.2, tune={"fix": FIXED})
-    settings = TrialSettings(task=str(task), episodes=1, seed=0, device="cpu", prune_after=0)
-    prepared = prepare(settings)
-    moves = screen_values(prepared.task, prepared.space)
-    url = f"sqlite:///{tmp_path / 'screen.db'}"
-    study = run_workers(settings, prepared, url=url, name="screen", trials=3, progress=False)
-    trials = study.get_trials(states=(TrialState.COMPLETE,))
-    assert trials[0].params == pytest.approx(start_values(prepared.task, prepared.space))
-    assert [t.params for t in trials[1:]] == [pytest.approx(v) for _, v in moves[:2]]
-    assert [t.user_attrs.get("screen") for t in trials] == [None, moves[0][0], moves[1][0]]
-    waiting = study.get_trials(states=(TrialState.WAITING,))
-    assert len(waiting) == len(moves) - 2  # the rest of the screen waits for the next trials
-    study = run_workers(settings, prepared, url=url, name="screen", trials=4, progress=False)  # resumed
-    assert len(study.get_trials(states=(TrialState.WAITING,))) == len(moves) - 3  # queued once, not again
-    plain = run_workers(settings, prepared, url=f"sqlite:///{tmp_path / 'plain.db'}", name="plain", trials=2,
-                        progress=False, screen=False)
-    assert not plain.get_trials(states=(TrialState.WAITING,)) and "screen" not in plain.trials[1].user_attrs
-    moved = {k for k, v in plain.trials[1].params.items() if v != plain.trials[0].params[k]}
-    assert len(moved) > 1  # the sampler's own proposal, not a one-parameter move
-
-
 def test_two_worker_processes_run_distinct_trials_of_one_study(tmp_path):
     task = write_tiny_task(tmp_path, max_time=0.6, tune={"fix": FIXED})
     settings = TrialSettings(task=str(task), episodes=1, seed=0, device="cpu", prune_after=0)
     url = f"sqlite:///{tmp_path / 'workers.db'}"
     study = run_workers(settings, prepare(settings), url=url, name="two", trials=3, workers=2, progress=False)
-    assert len(_ran(study)) == 3  # no more than asked for, although two workers run at once
+    assert len(study.trials) == 3  # no more than asked for, although two workers run at once
     trials = study.get_trials(states=(TrialState.COMPLETE,))
     assert len(trials) == 3 and sorted(t.number for t in trials) == [0, 1, 2]
     assert len({t.user_attrs["worker"] for t in trials}) == 2
@@ -127,7 +95,7 @@ def test_a_timeout_stops_the_study_after_the_trial_running_then(tmp_path, capsys
               "--out", str(tmp_path / "best.yaml")]
     # every trial takes longer than the timeout: the first one finishes and no other starts
     assert main(["tune", *common, "--trials", "20", "--timeout", "0.01"]) == 0
-    assert len(_ran(_study(url, "t"))) == 1 and (tmp_path / "best.yaml").is_file()
+    assert len(_study(url, "t").trials) == 1 and (tmp_path / "best.yaml").is_file()
     for bad in ("0", "-1", "nan", "inf"):
         assert main(["tune", *common, "--trials", "20", "--timeout", bad]) == 2
         assert "--timeout: must be a finite number of seconds > 0" in capsys.readouterr().err

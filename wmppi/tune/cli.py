@@ -36,9 +36,6 @@ def add_parser(sub) -> None:
     p.add_argument("--prune-after", type=int, default=None, metavar="N",
                    help="the pruner's first rung: a trial may be pruned after N, 3N, 9N... episodes "
                    "(default: one round over the poses; 0: never)")
-    p.add_argument("--no-screen", dest="screen", action="store_false",
-                   help="a new study starts its search right after the task's own values (default: first the "
-                   "task's values with each parameter moved alone halfway to each bound, 2 trials a parameter)")
     p.add_argument("--out", default=None, metavar="FILE.yaml", help="the best trial's task file "
                    "(default: out/tune/TASK.yaml)")
     p.add_argument("--confirm-runs", type=int, default=20, help="episodes per pose of the confirmation, on seeds "
@@ -82,8 +79,7 @@ def run(args) -> int:
     from wmppi.progress import ProgressBar
     from wmppi.report import markdown_table
     from wmppi.task import load_task
-    from wmppi.tune.space import screen_values
-    from wmppi.tune.study import run_workers, started, write_best
+    from wmppi.tune.study import run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
 
     try:
@@ -106,13 +102,10 @@ def run(args) -> int:
     where = url.split("@")[-1]  # no password in the output
     print(f"wmppi tune {name}: {len(prepared.space)} parameters, {args.trials} trials of {args.episodes} "
           f"episode(s) on poses {', '.join(prepared.poses)} (seeds {args.seed}..{args.seed + args.episodes - 1}), "
-          f"{args.workers} worker(s) on {device.alias} ({device.name}); study {study_name!r} in {where}"
-          + (f"; a new study starts with the task's values and {len(screen_values(prepared.task, prepared.space))} "
-             "one-parameter moves" if args.screen else ""), flush=True)
+          f"{args.workers} worker(s) on {device.alias} ({device.name}); study {study_name!r} in {where}", flush=True)
     try:
         study = run_workers(settings, prepared, url=url, name=study_name, trials=args.trials, workers=args.workers,
-                            shared=args.storage is not None, progress=True, timeout=args.timeout,
-                            screen=args.screen)
+                            shared=args.storage is not None, progress=True, timeout=args.timeout)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"\nwmppi: {e}", file=sys.stderr)
         return 2
@@ -127,7 +120,7 @@ def run(args) -> int:
         print("wmppi: no trial completed; nothing to write", file=sys.stderr)
         return 1
     best = study.best_trial
-    print(f"best: trial {best.number} of {started(study)} ({pruned} pruned), score {best.value:.4f}, "
+    print(f"best: trial {best.number} of {len(study.trials)} ({pruned} pruned), score {best.value:.4f}, "
           f"{best.user_attrs.get('successes')}/{best.user_attrs.get('episodes')} successes", flush=True)
     for key, value in best.params.items():
         print(f"  {key} = {value:.6g}")

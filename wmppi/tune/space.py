@@ -36,8 +36,7 @@ from typing import Any
 from wmppi.config import ConfigError, MPPIConfig
 from wmppi.schema import check
 
-__all__ = ["Parameter", "search_space", "default_space", "apply_values", "start_values", "screen_values",
-           "MPPI_TUNABLE"]
+__all__ = ["Parameter", "search_space", "default_space", "apply_values", "start_values", "MPPI_TUNABLE"]
 
 _TERM = re.compile(r"^(objective|terminal)\[(\d+)\]\.(weight|radius|margin)$")
 _SIGMA = re.compile(r"^robots\[0\]\.controls\[(\d+)\]\.noise_sigma$")
@@ -191,24 +190,6 @@ def start_values(task, space: list[Parameter]) -> dict[str, float]:
     for p in space:
         v = min(max(p.start, p.low), p.high)
         out[p.name] = int(round(v)) if p.integer else float(v)
-    return out
-
-
-def screen_values(task, space: list[Parameter]) -> list[tuple[str, dict[str, float]]]:
-    """The start with one parameter at a time moved halfway to each of its bounds, on its own scale (log: the
-    geometric mean of start and bound): the trials that follow the start in a new study, so that the search first
-    sees which single change from the task's values helps (a one-at-a-time screen). Returns ``(parameter, values)``
-    pairs; a parameter that starts at a bound moves one way only, and an integer move that rounds back to the start
-    is left out."""
-    start = start_values(task, space)
-    out = []
-    for p in space:
-        s = start[p.name]
-        for bound in (p.low, p.high):
-            v = math.sqrt(s * bound) if p.log else 0.5 * (s + bound)
-            v = int(round(v)) if p.integer else float(v)
-            if v != s:
-                out.append((p.name, {**start, p.name: v}))
     return out
 
 

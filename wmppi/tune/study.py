@@ -19,10 +19,10 @@ from typing import TextIO
 import yaml
 
 from wmppi.config import ConfigError
-from wmppi.tune.space import apply_values, screen_values, start_values
+from wmppi.tune.space import apply_values, start_values
 from wmppi.tune.trial import Prepared, TrialSettings, run_trial
 
-__all__ = ["open_storage", "open_study", "run_workers", "write_best", "TrialBar", "finished", "started", "best_values",
+__all__ = ["open_storage", "open_study", "run_workers", "write_best", "TrialBar", "finished", "best_values",
            "SETTINGS_ATTR"]
 
 SETTINGS_ATTR = "wmppi_settings"
@@ -121,17 +121,9 @@ def finished(study) -> int:
     return len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE, TrialState.PRUNED)))
 
 
-def started(study) -> int:
-    """Trials of ``study`` that ran or run: all but those queued and waiting (the screen's rest)."""
-    from optuna.trial import TrialState
-
-    return sum(t.state != TrialState.WAITING for t in study.get_trials(deepcopy=False))
-
-
 def open_study(url: str, name: str, settings: TrialSettings, prepared: Prepared, *, seed: int | None,
-               shared: bool, screen: bool = True):
-    """Create the study or load it; a new study's first trial is the task's own values, followed (``screen``) by
-    the task's values with one parameter at a time moved halfway to each bound (:func:`screen_values`).
+               shared: bool):
+    """Create the study or load it; a new study's first trial is the task's own values.
 
     Raises:
         ConfigError: the stored study ran with other settings (the message names the argument).
@@ -155,8 +147,6 @@ def open_study(url: str, name: str, settings: TrialSettings, prepared: Prepared,
         study.set_user_attr(SETTINGS_ATTR, mine)
         if created:
             study.enqueue_trial(start_values(prepared.task, prepared.space), user_attrs={"start": True})
-            for parameter, values in screen_values(prepared.task, prepared.space) if screen else ():
-                study.enqueue_trial(values, user_attrs={"screen": parameter})
     else:
         for key, value in mine.items():
             if stored.get(key) != value:
@@ -273,14 +263,13 @@ class TrialBar:
 
 def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: str, trials: int, workers: int = 1,
                 shared: bool = False, progress: bool | TextIO = True,
-                timeout: float | None = None, screen: bool = True):
+                timeout: float | None = None):
     """Run the study until it holds ``trials`` finished trials, in ``workers`` processes (1: this one), or until
     ``timeout`` seconds have passed [s] (None: no limit): no trial starts after it, and the trials running then
     finish.
 
     The TPE sampler is seeded with ``settings.seed`` only for one worker on a study of its own (``shared``
-    false): workers that share a study draw their own seeds, so they do not propose the same values. A new study
-    runs the task's values first and then, with ``screen``, each parameter moved alone (:func:`open_study`).
+    false): workers that share a study draw their own seeds, so they do not propose the same values.
 
     Returns:
         The study, loaded afresh from the storage.
@@ -288,8 +277,7 @@ def run_workers(settings: TrialSettings, prepared: Prepared, *, url: str, name: 
     import optuna
 
     shared = shared or workers > 1
-    study = open_study(url, name, settings, prepared, seed=None if shared else settings.seed, shared=shared,
-                       screen=screen)
+    study = open_study(url, name, settings, prepared, seed=None if shared else settings.seed, shared=shared)
     remaining = trials - finished(study)
     bar = None
     if progress and remaining > 0:
@@ -348,7 +336,7 @@ def write_best(study, prepared: Prepared, out: str | Path, *, settings: TrialSet
             robot["urdf"] = str(prepared.task.resolve_urdf(urdf))
     attrs = best.user_attrs
     header = (f"# {prepared.task.name}, tuned by wmppi tune from {prepared.task.source}: study {study.study_name!r}, "
-              f"trial {best.number} of {started(study)}, score {best.value:.4f} "
+              f"trial {best.number} of {len(study.trials)}, score {best.value:.4f} "
               f"({attrs.get('successes')}/{attrs.get('episodes')} successes on poses {', '.join(prepared.poses)}, "
               f"seeds {settings.seed}..{settings.seed + settings.episodes - 1}).\n")
     out.parent.mkdir(parents=True, exist_ok=True)
