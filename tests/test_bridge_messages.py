@@ -140,12 +140,12 @@ def test_zenoh_config_file_opens_a_session(tmp_path):
     conf = tmp_path / "local.json5"
     conf.write_text('{mode: "peer", scouting: {multicast: {enabled: false}}, '
                     f'listen: {{endpoints: ["tcp/127.0.0.1:{port}"]}}}}  // a comment\n')
-    session = rz.open_session(config_file=str(conf))
+    zenoh_session = rz.open_session(config_file=str(conf))
     try:
-        zid = str(session.info.zid())  # 128 bits in hex, its leading zeros dropped
+        zid = str(zenoh_session.info.zid())  # 128 bits in hex, its leading zeros dropped
         assert re.fullmatch(r"[0-9a-f]{1,32}", zid) and int(zid, 16) > 0
     finally:
-        session.close()
+        zenoh_session.close()
     with pytest.raises(ValueError, match="--zenoh"):
         rz.open_session(config_file=str(tmp_path / "missing.json5"))
 

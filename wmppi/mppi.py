@@ -117,8 +117,7 @@ class MPPI:
             self.shift = wp.zeros(dims, dtype=float)
             self.knots = wp.zeros((K, dims) if c.uses_spline else (1, 1), dtype=float)
             self.primes = wp.array(first_primes(dims))
-            self.permutations = wp.array(digit_permutations(self.primes.numpy(), seed=c.seed,
-                                                            scramble=c.halton_scramble))
+            self.permutations = wp.array(self._digit_permutations())
             basis = spline_basis(T, c.n_knots, c.spline_degree) if c.uses_spline else np.ones((T, 1))
             self.basis = wp.array(basis.astype(np.float32))
         self._block = REDUCTION_BLOCK if self.device.is_cuda else 1
@@ -148,8 +147,11 @@ class MPPI:
         """Draw the noise from ``seed`` from now on (the digit permutations too). The seed is a launch argument:
         recapture a captured graph afterwards."""
         self.config = self.config.replace(seed=seed)
-        c = self.config
-        self.permutations.assign(digit_permutations(self.primes.numpy(), seed=c.seed, scramble=c.halton_scramble))
+        self.permutations.assign(self._digit_permutations())
+
+    def _digit_permutations(self) -> np.ndarray:
+        """The Halton digit permutations of the configuration's seed and scramble, one row per base."""
+        return digit_permutations(self.primes.numpy(), seed=self.config.seed, scramble=self.config.halton_scramble)
 
     def set_live(self, **changes) -> MPPIConfig:
         """Change options marked live (:func:`wmppi.config.live_fields`: noise_sigma, gamma, eta band, beta_step,

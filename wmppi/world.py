@@ -67,7 +67,7 @@ class SimulatedWorld:
         self.sim = Simulator(dataclasses.replace(task, simulation=plant), 1, pose=pose, device=device)
         randomize = task.world_randomization if randomize is None else randomize
         self._randomize = randomize
-        self.randomization = self.sim.randomize(10_000 + seed, enabled=randomize)
+        self._draw(seed)
         self.sim.reset()
         nu = len(task.robot.controls)
         self.controls = wp.zeros((1, 1, nu), dtype=float, device=self.sim.device)
@@ -94,13 +94,17 @@ class SimulatedWorld:
         initial state, controls zero, no forbidden contact, time 0; as a world built with ``seed`` starts."""
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
             raise ValueError(f"SimulatedWorld.reset: seed must be an integer, got {seed!r}")
-        self.randomization = self.sim.randomize(10_000 + int(seed), enabled=self._randomize)
+        self._draw(int(seed))
         self.sim.reset()
         self.controls.zero_()
         if self.forbidden is not None:
             self.forbidden.zero_()
         self.time = 0.0
         self.wall = 0.0
+
+    def _draw(self, seed: int) -> None:
+        """Draw the world's mass, friction and size from ``seed``, apart from the planner's rollout worlds."""
+        self.randomization = self.sim.randomize(10_000 + seed, enabled=self._randomize)
 
     def _step(self):
         self.sim.apply_controls(self.controls, 0)
