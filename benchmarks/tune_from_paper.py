@@ -2,7 +2,7 @@
 
     python benchmarks/tune_from_paper.py --device cuda [--trials 60] [--episodes 9] [--workers 1]
         [--cases push_box push_box_diffdrive push_box_random] [--timeout S] [--trial-max-time S]
-        [--confirm-runs 20] [--confirm-workers 1] [--out out/tune_from_paper]
+        [--confirm-runs 20] [--confirm-workers 1] [--prune-after N] [--fix NAME ...] [--out out/tune_from_paper]
 
 Each case writes a copy of the shipped task with the paper's weights (push_box: omega_t 0.2, omega_Op 2,
 omega_Or 3, omega_a 0.6, omega_c 10, no fades; push_box_diffdrive: omega_t 0.1, omega_Op 2, omega_Or 3,
@@ -15,6 +15,9 @@ them (0 to 20, linear) and fade the yaw and alignment terms (radius 0.01 to 0.5 
 as a user who suspects a term would write it. ``push_box_random`` tunes that push_box copy over ``--layouts``
 random layouts and confirms on 20 other layouts, one episode each.
 ``--confirm-workers N`` runs the confirmations (a weight set and pose each) in N processes at once.
+``--prune-after N`` sets the pruner's first rung (default: one episode a pose, a random layout being a pose).
+``--fix`` keeps parameters at the copy's values through its ``tune: fix``: ``--fix noise eta`` tunes the objective
+alone (the weights and the contact margin; ``noise`` stands for the controls' sigmas, ``eta`` for the band).
 
 Prints, per case: the trials (complete, pruned), the study's wall time, and a success table. ``--samples`` and
 ``--max-time`` shrink the problem for a CPU (say so when quoting such a run).
@@ -23,6 +26,7 @@ Prints, per case: the trials (complete, pruned), the study's wall time, and a su
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 from pathlib import Path
@@ -59,8 +63,15 @@ CASES = {"push_box": ("push_box", None), "push_box_diffdrive": ("push_box_diffdr
          "push_box_random": ("push_box", "random")}
 
 
-def paper_task(shipped: str, folder: Path, name: str) -> Path:
-    """A copy of the shipped task with the paper's objective; returns its path."""
+def fix_names(data: dict, fix: tuple[str, ...]) -> list[str]:
+    """The parameter names of ``--fix``: ``noise`` stands for each control's sigma, ``eta`` for the eta band."""
+    groups = {"noise": [f"robots[0].controls[{j}].noise_sigma" for j in range(len(data["robots"][0]["controls"]))],
+              "eta": ["mppi.eta_lower", "mppi.eta_ratio"]}
+    return [name for item in fix for name in groups.get(item, [item])]
+
+
+def paper_task(shipped: str, folder: Path, name: str, fix: tuple[str, ...] = ()) -> Path:
+    """A copy of the shipped task with the paper's objective and ``fix`` in its ``tune: fix``; returns its path."""
     from wmppi.schema import load_yaml
     from wmppi.task import task_path
 
@@ -69,8 +80,12 @@ def paper_task(shipped: str, folder: Path, name: str) -> Path:
                 notes=f"{shipped} with the paper's weights" + (", and candidate terms at weight 0."
                                                                if shipped in CANDIDATES else "."))
     data.pop("tune", None)
-    if shipped in ADD:
-        data["tune"] = {"add": ADD[shipped]}
+    tune = {"add": ADD[shipped]} if shipped in ADD else {}
+    names = fix_names(data, fix)
+    if names:
+        tune["fix"] = names
+    if tune:
+        data["tune"] = tune
     path = folder / f"{name}.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=110))
     return path
@@ -119,6 +134,10 @@ def main(argv=None) -> int:
     p.add_argument("--timeout", type=float, default=None, help="start no trial of a case after S seconds")
     p.add_argument("--confirm-runs", type=int, default=20, help="episodes a pose of each confirmation (0: none)")
     p.add_argument("--confirm-workers", type=int, default=1, help="confirmation processes at once")
+    p.add_argument("--prune-after", type=int, default=None, metavar="N",
+                   help="the pruner's first rung (default: one episode a pose; 0: never)")
+    p.add_argument("--fix", nargs="+", default=[], metavar="NAME",
+                   help="parameters kept at the copy's values (tune: fix); noise and eta name groups")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/tune_from_paper")
     args = p.parse_args(argv)
@@ -140,13 +159,15 @@ def main(argv=None) -> int:
     rows = []
     for case in args.cases:
         shipped, layouts = CASES[case]
-        path = paper_task(shipped, out, f"{case}_paper")
+        path = paper_task(shipped, out, f"{case}_paper", tuple(args.fix))
         poses = (f"random:{args.layouts}",) if layouts else None
         settings = TrialSettings(task=str(path), poses=poses, episodes=args.episodes, samples=args.samples,
                                  max_time=args.max_time if args.trial_max_time is None else args.trial_max_time,
                                  seed=args.seed, device=str(device.alias),
-                                 prune_after=args.layouts if layouts else 2)
-        prepared = prepare(settings)
+                                 prune_after=0)
+        prepared = prepare(settings)  # the poses, for the pruner's default rung
+        first_rung = len(prepared.poses) if args.prune_after is None else args.prune_after
+        settings = dataclasses.replace(settings, prune_after=first_rung)
         url = f"sqlite:///{out / f'{case}.db'}"
         t0 = time.perf_counter()
         study = run_workers(settings, prepared, url=url, name=case, trials=args.trials, workers=args.workers,
