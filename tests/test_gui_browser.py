@@ -101,6 +101,8 @@ def test_the_page_tunes_push_box_live_in_a_real_browser(tmp_path):
         with playwright.sync_playwright() as p:
             browser = p.chromium.launch(executable_path=CHROMIUM, args=BROWSER_ARGS)
             page = browser.new_page(viewport={"width": 1280, "height": 800})
+            # a planner running beside the page on two cores can hold a key press past Playwright's 30 s default
+            page.set_default_timeout(120000)
             page.goto(url)
             page.get_by_role("button", name="Start").wait_for(timeout=60000)
             page.wait_for_function("document.body.innerText.includes('box: x =')", timeout=60000)
