@@ -15,7 +15,8 @@ them (0 to 20, linear) and fade the yaw and alignment terms (radius 0.01 to 0.5 
 as a user who suspects a term would write it. ``push_box_random`` tunes that push_box copy over ``--layouts``
 random layouts and confirms on 20 other layouts, one episode each.
 ``--confirm-workers N`` runs the confirmations (a weight set and pose each) in N processes at once.
-``--prune-after N`` sets the pruner's first rung (default: one episode a pose, a random layout being a pose).
+``--prune-after N`` sets the pruner's first rung (default: ``wmppi tune``'s, two rounds over the poses, a random
+layout being a pose).
 ``--fix`` keeps parameters at the copy's values through its ``tune: fix``: ``--fix noise eta`` tunes the objective
 alone (the weights and the contact margin; ``noise`` stands for the controls' sigmas, ``eta`` for the band).
 
@@ -135,7 +136,7 @@ def main(argv=None) -> int:
     p.add_argument("--confirm-runs", type=int, default=20, help="episodes a pose of each confirmation (0: none)")
     p.add_argument("--confirm-workers", type=int, default=1, help="confirmation processes at once")
     p.add_argument("--prune-after", type=int, default=None, metavar="N",
-                   help="the pruner's first rung (default: one episode a pose; 0: never)")
+                   help="the pruner's first rung (default: two rounds over the poses; 0: never)")
     p.add_argument("--fix", nargs="+", default=[], metavar="NAME",
                    help="parameters kept at the copy's values (tune: fix); noise and eta name groups")
     p.add_argument("--seed", type=int, default=0)
@@ -148,7 +149,7 @@ def main(argv=None) -> int:
     from optuna.trial import TrialState
 
     from wmppi.task import load_task
-    from wmppi.tune.study import run_workers, write_best
+    from wmppi.tune.study import FIRST_RUNG_ROUNDS, run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
 
     out = Path(args.out)
@@ -166,7 +167,7 @@ def main(argv=None) -> int:
                                  seed=args.seed, device=str(device.alias),
                                  prune_after=0)
         prepared = prepare(settings)  # the poses, for the pruner's default rung
-        first_rung = len(prepared.poses) if args.prune_after is None else args.prune_after
+        first_rung = FIRST_RUNG_ROUNDS * len(prepared.poses) if args.prune_after is None else args.prune_after
         settings = dataclasses.replace(settings, prune_after=first_rung)
         url = f"sqlite:///{out / f'{case}.db'}"
         t0 = time.perf_counter()

@@ -112,7 +112,8 @@ def test_the_tuning_pages_sections_load():
 
     page = (Path(__file__).resolve().parent.parent / "docs" / "tuning.md").read_text()
     blocks = [yaml.safe_load(b) for b in re.findall(r"```yaml\n(.*?)```", page, re.S)]
-    sections = {key: b[key] for b in blocks for key in ("tune", "layouts") if key in b and "objective" not in b}
+    alone = [b["tune"] for b in blocks if "tune" in b and "objective" not in b]
+    sections = {key: b[key] for b in blocks[::-1] for key in ("tune", "layouts") if key in b and "objective" not in b}
     for name, key in (("push_box_diffdrive", "tune"), ("push_box", "layouts")):
         data = dict(load_yaml(task_path(name)), **{key: sections[key]})
         source = str(task_path(name))
@@ -123,6 +124,13 @@ def test_the_tuning_pages_sections_load():
             assert "objective[4].weight" not in names
         else:
             assert task.layouts == load_task("push_box").layouts
+    # the objective alone: the noise sigmas and the eta band fixed, every weight and the contact margin searched
+    data = dict(load_yaml(task_path("push_box_diffdrive")), tune=alone[1])
+    source = str(task_path("push_box_diffdrive"))
+    task = from_mapping(TaskConfig, dict(data, source=source, folder=str(task_path("push_box_diffdrive").parent)),
+                        source)
+    assert [p.name for p in search_space(task)] == [f"objective[{i}].weight" for i in range(5)] + [
+        "objective[4].margin"]
     # the candidate term at weight 0, appended to push_box_diffdrive's five terms: its weight is searched from 0
     candidate = next(b for b in blocks if "objective" in b and "tune" in b)
     data = load_yaml(task_path("push_box_diffdrive"))

@@ -56,6 +56,7 @@ def test_a_study_runs_resumes_and_writes_a_task_that_loads(tmp_path, monkeypatch
     err = capsys.readouterr().err
     assert "--episodes" in err and "ran with episodes = 2" in err
     assert study.user_attrs[SETTINGS_ATTR]["episodes"] == 2
+    assert study.user_attrs[SETTINGS_ATTR]["prune_after"] == 2  # the first rung: two rounds over the one pose
 
 
 def test_a_trial_outside_the_best_third_at_a_rung_is_pruned_there(tmp_path):

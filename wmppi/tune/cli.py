@@ -18,8 +18,7 @@ def add_parser(sub) -> None:
     p.add_argument("task", help="a shipped task (push_box) or a task YAML file")
     p.add_argument("--trials", type=int, default=50, help="trials of the study in all, resumed ones included "
                    "(default: 50)")
-    p.add_argument("--episodes", type=int, default=9, help="episodes per pose of a trial; a power of 3 makes the "
-                   "pruner's last rung the trial's end (default: 9)")
+    p.add_argument("--episodes", type=int, default=9, help="episodes per pose of a trial (default: 9)")
     p.add_argument("--poses", nargs="+", action="extend", default=None, metavar="P",
                    help="poses of the trials, or random:N for N random layouts (default: every pose)")
     p.add_argument("--storage", default=None, metavar="URL",
@@ -35,7 +34,7 @@ def add_parser(sub) -> None:
                    "are drawn with S (default: 0)")
     p.add_argument("--prune-after", type=int, default=None, metavar="N",
                    help="the pruner's first rung: a trial may be pruned after N, 3N, 9N... episodes "
-                   "(default: one round over the poses; 0: never)")
+                   "(default: two rounds over the poses; 0: never)")
     p.add_argument("--out", default=None, metavar="FILE.yaml", help="the best trial's task file "
                    "(default: out/tune/TASK.yaml)")
     p.add_argument("--confirm-runs", type=int, default=20, help="episodes per pose of the confirmation, on seeds "
@@ -79,7 +78,7 @@ def run(args) -> int:
     from wmppi.progress import ProgressBar
     from wmppi.report import markdown_table
     from wmppi.task import load_task
-    from wmppi.tune.study import run_workers, write_best
+    from wmppi.tune.study import FIRST_RUNG_ROUNDS, run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
 
     try:
@@ -90,7 +89,7 @@ def run(args) -> int:
         settings = TrialSettings(task=str(args.task), poses=poses, episodes=args.episodes, samples=args.samples,
                                  max_time=args.max_time, seed=args.seed, device=str(device.alias), prune_after=0)
         prepared = prepare(settings)
-        prune_after = len(prepared.poses) if args.prune_after is None else args.prune_after
+        prune_after = FIRST_RUNG_ROUNDS * len(prepared.poses) if args.prune_after is None else args.prune_after
         settings = dataclasses.replace(settings, prune_after=prune_after)
         url = storage_url(args.storage, name)
         study_name = args.study or name

@@ -23,7 +23,7 @@ from wmppi.tune.space import apply_values, start_values
 from wmppi.tune.trial import Prepared, TrialSettings, run_trial
 
 __all__ = ["open_storage", "open_study", "run_workers", "write_best", "TrialBar", "finished", "best_values",
-           "SETTINGS_ATTR"]
+           "SETTINGS_ATTR", "FIRST_RUNG_ROUNDS"]
 
 SETTINGS_ATTR = "wmppi_settings"
 """The study's user attribute holding the settings its trials ran with (checked when a study resumes)."""
@@ -112,6 +112,9 @@ def _pruner(min_resource: int):
 
 PRUNE_FACTOR = 3
 """Successive halving's reduction factor: a third of the trials at a rung go on to the next."""
+FIRST_RUNG_ROUNDS = 2
+"""The pruner's default first rung, in rounds over the poses: a weight set that succeeds at a pose 19 times in 20
+may fail its first episode there, and one episode a pose would then prune it (benchmarks/RESULTS.md)."""
 
 
 def finished(study) -> int:
