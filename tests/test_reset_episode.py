@@ -3,6 +3,7 @@
 
 import numpy as np
 import pytest
+import yaml
 from tune_tiny_task import write_tiny_task
 
 from wmppi.episode import run_episode
@@ -18,8 +19,14 @@ def _same(a, b):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
-def test_a_reset_planner_and_world_run_the_episode_of_fresh_ones(tmp_path):
-    task = load_task(write_tiny_task(tmp_path, max_time=0.8))
+@pytest.mark.parametrize("scramble", [False, True])
+def test_a_reset_planner_and_world_run_the_episode_of_fresh_ones(tmp_path, scramble):
+    path = write_tiny_task(tmp_path, max_time=0.8)
+    data = yaml.safe_load(path.read_text())
+    data["mppi"]["halton_scramble"] = scramble  # scrambled: the Halton digit permutations come from the seed
+    path.write_text(yaml.safe_dump(data, sort_keys=False))
+    task = load_task(path)
+    assert task.mppi_config().halton_scramble == scramble
     assert task.world_randomization and any(a.randomize.mass > 0 for a in task.objects)  # re-randomized below
     fresh = run_episode(task, seed=7, device="cpu")
     planner, world = Planner(task, seed=3, device="cpu"), SimulatedWorld(task, seed=3, device="cpu")
