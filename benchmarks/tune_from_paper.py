@@ -142,6 +142,8 @@ def main(argv=None) -> int:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/tune_from_paper")
     args = p.parse_args(argv)
+    if args.prune_after is not None and args.prune_after < 0:
+        p.error(f"--prune-after: must be >= 0, got {args.prune_after}")
 
     import warp as wp
 
