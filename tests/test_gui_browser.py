@@ -41,8 +41,8 @@ class Server:
         self.port = _free_port()
         self.lines: list[str] = []
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "wmppi.cli", "gui", "push_box", "--device", "cpu", "--samples", "32",
-             "--traces", "8", "--port", str(self.port), "--out", str(out)],
+            [sys.executable, "-X", "faulthandler", "-m", "wmppi.cli", "gui", "push_box", "--device", "cpu",
+             "--samples", "32", "--traces", "8", "--port", str(self.port), "--out", str(out)],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
         threading.Thread(target=self._read, daemon=True).start()
 
@@ -169,8 +169,10 @@ def test_the_page_tunes_push_box_live_in_a_real_browser(tmp_path):
             try:
                 server.proc.wait(timeout=30)
             except subprocess.TimeoutExpired:
+                server.proc.send_signal(signal.SIGABRT)  # -X faulthandler: every thread's stack into the output
+                time.sleep(3.0)
                 server.proc.kill()
-                raise
+                raise AssertionError("Ctrl-C did not stop wmppi gui in 30 s:\n" + server.output) from None
     time.sleep(0.2)
     assert server.proc.returncode == 0, server.output
     assert "Traceback" not in server.output and "wmppi gui: stopped" in server.output, server.output

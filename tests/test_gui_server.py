@@ -80,3 +80,22 @@ def test_the_page_is_drawn_at_most_draw_rate_times_a_second(app, monkeypatch):
         clock[0] += 0.01
     app.running = False
     assert len(draws) == 4 and all(b - a >= 0.25 - 1e-9 for a, b in zip(draws, draws[1:]))
+
+
+def test_a_first_ctrl_c_stops_the_loop_after_its_step_and_a_second_interrupts_at_once(app):
+    from wmppi.gui.command import _stop_at_the_next_step
+
+    handler = _stop_at_the_next_step(app)
+    app.running = True
+    app.serve(max_steps=app.steps + 1)  # planning runs while no stop is asked
+    steps = app.steps
+    assert steps >= 1
+    try:
+        handler(2, None)  # Ctrl-C (SIGINT)
+        assert app.stop_requested
+        app.serve(max_steps=app.steps + 3)
+        assert app.steps == steps  # stopped before another step
+        with pytest.raises(KeyboardInterrupt):
+            handler(2, None)  # a second Ctrl-C does not wait for the loop
+    finally:
+        app.running = app.stop_requested = False

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 
 __all__ = ["add_parser", "run"]
 
@@ -22,6 +24,17 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/gui", metavar="DIR", help="folder of saved tasks and recordings")
     p.add_argument("--start", action="store_true", help="start planning at once (default: paused)")
     return p
+
+
+def _stop_at_the_next_step(app):
+    """A SIGINT handler: the first Ctrl-C asks ``app`` to stop after its current step; a second interrupts at once."""
+
+    def handler(signum, frame):
+        if app.stop_requested:
+            raise KeyboardInterrupt
+        app.stop_requested = True
+
+    return handler
 
 
 def run(args) -> int:
@@ -55,7 +68,14 @@ def run(args) -> int:
         print(f"wmppi gui: {app.doc.task.name} on {app.device.alias}; open {app.url} (listening on {where}); "
               "Ctrl-C stops", flush=True)
         app.running = bool(args.start)
-        app.serve()
+        main = threading.current_thread() is threading.main_thread()  # only the main thread may set a handler
+        previous = signal.signal(signal.SIGINT, _stop_at_the_next_step(app)) if main else None
+        try:
+            app.serve()
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, previous)
+        print("\nwmppi gui: stopped", flush=True)
     except (ConfigError, ValueError, RuntimeError) as e:
         print(f"wmppi: {e}", file=sys.stderr)
         return 2

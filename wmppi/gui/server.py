@@ -72,6 +72,7 @@ class GuiApp:
             handle.visible = False  # the viewer's own pause/step/reset: this page has its own
         self.running = False
         self.step_requested = False
+        self.stop_requested = False  # set by Ctrl-C (wmppi gui's handler): serve returns after the current step
         self.file_recorder = None
         self.pending: dict[str, object] = {}  # values waiting for "apply"
         self.handles: dict[str, object] = {}
@@ -359,8 +360,9 @@ class GuiApp:
 
     # ------------------------------------------------------------------------------------------------------------
     def serve(self, *, max_steps: int | None = None) -> None:
-        """Run until interrupted (Ctrl-C; or ``max_steps`` planning steps): apply the page's events between steps."""
-        while self.viewer.is_running() and (max_steps is None or self.steps < max_steps):
+        """Run until :attr:`stop_requested` (Ctrl-C) or ``max_steps`` planning steps: apply the page's events between
+        steps. The stop is checked between steps, so that no library call is cut off halfway (a lock left held)."""
+        while not self.stop_requested and self.viewer.is_running() and (max_steps is None or self.steps < max_steps):
             self.handle_events()
             if self.running or self.step_requested:
                 self.step_requested = False
