@@ -151,7 +151,7 @@ def main(argv=None) -> int:
     from optuna.trial import TrialState
 
     from wmppi.task import load_task
-    from wmppi.tune.study import FIRST_RUNG_ROUNDS, run_workers, write_best
+    from wmppi.tune.study import first_rung, run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
 
     out = Path(args.out)
@@ -169,8 +169,7 @@ def main(argv=None) -> int:
                                  seed=args.seed, device=str(device.alias),
                                  prune_after=0)
         prepared = prepare(settings)  # the poses, for the pruner's default rung
-        first_rung = FIRST_RUNG_ROUNDS * len(prepared.poses) if args.prune_after is None else args.prune_after
-        settings = dataclasses.replace(settings, prune_after=first_rung)
+        settings = dataclasses.replace(settings, prune_after=first_rung(args.prune_after, len(prepared.poses)))
         url = f"sqlite:///{out / f'{case}.db'}"
         t0 = time.perf_counter()
         study = run_workers(settings, prepared, url=url, name=case, trials=args.trials, workers=args.workers,

@@ -113,6 +113,7 @@ def test_the_tuning_pages_sections_load():
     page = (Path(__file__).resolve().parent.parent / "docs" / "tuning.md").read_text()
     blocks = [yaml.safe_load(b) for b in re.findall(r"```yaml\n(.*?)```", page, re.S)]
     alone = [b["tune"] for b in blocks if "tune" in b and "objective" not in b]
+    # each key's first block (a later one written first, then overwritten)
     sections = {key: b[key] for b in blocks[::-1] for key in ("tune", "layouts") if key in b and "objective" not in b}
     for name, key in (("push_box_diffdrive", "tune"), ("push_box", "layouts")):
         data = dict(load_yaml(task_path(name)), **{key: sections[key]})

@@ -78,7 +78,7 @@ def run(args) -> int:
     from wmppi.progress import ProgressBar
     from wmppi.report import markdown_table
     from wmppi.task import load_task
-    from wmppi.tune.study import FIRST_RUNG_ROUNDS, run_workers, write_best
+    from wmppi.tune.study import first_rung, run_workers, write_best
     from wmppi.tune.trial import TrialSettings, prepare
 
     try:
@@ -89,8 +89,7 @@ def run(args) -> int:
         settings = TrialSettings(task=str(args.task), poses=poses, episodes=args.episodes, samples=args.samples,
                                  max_time=args.max_time, seed=args.seed, device=str(device.alias), prune_after=0)
         prepared = prepare(settings)
-        prune_after = FIRST_RUNG_ROUNDS * len(prepared.poses) if args.prune_after is None else args.prune_after
-        settings = dataclasses.replace(settings, prune_after=prune_after)
+        settings = dataclasses.replace(settings, prune_after=first_rung(args.prune_after, len(prepared.poses)))
         url = storage_url(args.storage, name)
         study_name = args.study or name
         out = Path(args.out) if args.out is not None else Path("out") / "tune" / f"{name}.yaml"

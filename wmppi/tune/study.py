@@ -23,7 +23,7 @@ from wmppi.tune.space import apply_values, start_values
 from wmppi.tune.trial import Prepared, TrialSettings, run_trial
 
 __all__ = ["open_storage", "open_study", "run_workers", "write_best", "TrialBar", "finished", "best_values",
-           "SETTINGS_ATTR", "FIRST_RUNG_ROUNDS"]
+           "SETTINGS_ATTR", "FIRST_RUNG_ROUNDS", "first_rung"]
 
 SETTINGS_ATTR = "wmppi_settings"
 """The study's user attribute holding the settings its trials ran with (checked when a study resumes)."""
@@ -115,6 +115,11 @@ PRUNE_FACTOR = 3
 FIRST_RUNG_ROUNDS = 2
 """The pruner's default first rung, in rounds over the poses: a weight set that succeeds at a pose 19 times in 20
 may fail its first episode there, and one episode a pose would then prune it (benchmarks/RESULTS.md)."""
+
+
+def first_rung(prune_after: int | None, poses: int) -> int:
+    """The pruner's first rung in episodes: ``prune_after``, or :data:`FIRST_RUNG_ROUNDS` rounds over ``poses``."""
+    return FIRST_RUNG_ROUNDS * poses if prune_after is None else prune_after
 
 
 def finished(study) -> int:
